@@ -1,0 +1,88 @@
+//! `upsps-twin inverse-dynamics`: tau for each row of a CSV of states.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use nalgebra::Vector4;
+
+use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
+use upsps_twin::robot::kinematics::check_pose;
+use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
+
+const COLUMNS: [&str; 12] = [
+    "z", "phi_x", "phi_y", "phi_z", "dz", "dphi_x", "dphi_y", "dphi_z", "ddz", "ddphi_x",
+    "ddphi_y", "ddphi_z",
+];
+
+#[derive(clap::Args)]
+pub struct InverseDynamicsArgs {
+    /// CSV with header z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,ddz,ddphi_x,ddphi_y,ddphi_z (SI, rad).
+    #[arg(long)]
+    input: PathBuf,
+    /// Output CSV tau0,tau1,tau2,tau3 (N); standard output if absent.
+    #[arg(long)]
+    output: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "exact")]
+    variant: Variant,
+}
+
+pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
+    let file = args.input.display().to_string();
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(&args.input)
+        .with_context(|| format!("{file}: cannot open"))?;
+    let header: Vec<String> = reader
+        .headers()
+        .with_context(|| format!("{file}: cannot read the header"))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    if header != COLUMNS {
+        bail!(
+            "{file}: line 1: header is {:?}; expected {}",
+            header.join(","),
+            COLUMNS.join(",")
+        );
+    }
+    let mut model = RobotModel::new(robot, args.variant);
+    model.cond_limit = f64::INFINITY; // report singular J through the solve, not the limit
+    let mut data = ModelData::new();
+    let mut out = String::from("tau0,tau1,tau2,tau3\n");
+    for (k, rec) in reader.records().enumerate() {
+        let line = k + 2;
+        let rec = rec.with_context(|| format!("{file}: line {line}: malformed CSV"))?;
+        if rec.len() != 12 {
+            bail!("{file}: line {line}: {} fields; expected 12", rec.len());
+        }
+        let mut v = [0.0; 12];
+        for (j, field) in rec.iter().enumerate() {
+            v[j] = field
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .with_context(|| {
+                    format!(
+                        "{file}: line {line}: column {}: `{field}` is not a finite number",
+                        COLUMNS[j]
+                    )
+                })?;
+        }
+        let x = Vector4::new(v[0], v[1], v[2], v[3]);
+        let xd = Vector4::new(v[4], v[5], v[6], v[7]);
+        let xdd = Vector4::new(v[8], v[9], v[10], v[11]);
+        evaluate(&model, &mut data, &x, &xd);
+        check_pose(&model, &data).map_err(|e| anyhow::anyhow!("{file}: line {line}: {e}"))?;
+        let tau = inverse_dynamics(&data, &xdd, &Vector4::zeros())
+            .map_err(|e| anyhow::anyhow!("{file}: line {line}: {e}"))?;
+        out += &format!("{:e},{:e},{:e},{:e}\n", tau[0], tau[1], tau[2], tau[3]);
+    }
+    match &args.output {
+        Some(p) => {
+            std::fs::write(p, out).with_context(|| format!("{}: cannot write", p.display()))?
+        }
+        None => std::io::stdout().write_all(out.as_bytes())?,
+    }
+    Ok(())
+}

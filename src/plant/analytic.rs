@@ -1,0 +1,159 @@
+//! The analytic plant: forward dynamics of the virtual-work model (Eq. 34 solved for x_dd),
+//! integrated with classical RK4 over a configurable number of sub-steps per control period.
+//! It may use other parameters than the controller (mismatch) and adds friction and the
+//! disturbance of MODEL.md section 8.
+
+use nalgebra::{Isometry3, Vector3, Vector4};
+
+use super::imperfections::{Disturbance, Friction};
+use super::{Plant, PlantError, Telemetry};
+use crate::error::ModelError;
+use crate::robot::dynamics::{evaluate, forward_dynamics, wrench_to_generalised};
+use crate::robot::kinematics::{check_finite, check_strokes, link_poses, update_kinematics};
+use crate::robot::{ModelData, RobotModel, State};
+
+pub struct AnalyticPlant {
+    pub model: RobotModel,
+    data: ModelData,
+    pub friction: Friction,
+    pub disturbance: Disturbance,
+    state: State,
+    t: f64,
+    dt: f64,
+    substeps: usize,
+    telemetry: Telemetry,
+}
+
+impl AnalyticPlant {
+    /// `dt` is the control period; each period is integrated with `substeps` RK4 steps.
+    pub fn new(
+        model: RobotModel,
+        friction: Friction,
+        disturbance: Disturbance,
+        initial: State,
+        dt: f64,
+        substeps: usize,
+    ) -> Result<Self, PlantError> {
+        check_finite(&initial)?;
+        let mut p = Self {
+            model,
+            data: ModelData::new(),
+            friction,
+            disturbance,
+            state: initial,
+            t: 0.0,
+            dt,
+            substeps: substeps.max(1),
+            telemetry: Telemetry::default(),
+        };
+        update_kinematics(&p.model, &mut p.data, &initial.x, &initial.xd);
+        check_strokes(&p.model, &p.data.q)?;
+        p.telemetry.q = p.data.q;
+        p.telemetry.qd = p.data.qd;
+        Ok(p)
+    }
+
+    /// Generalised forces of friction and passive-joint damping at the evaluated state in `data`
+    /// (friction along each limb through J^T; viscous torques at the U joints, the S joints
+    /// at A_i, and the central S joint at A0).
+    fn friction_forces(&self, limb_friction: &mut Vector4<f64>) -> Vector4<f64> {
+        let d = &self.data;
+        for i in 0..4 {
+            limb_friction[i] = self.friction.limb_force(d.qd[i]);
+        }
+        let mut q = d.jac.transpose() * *limb_friction;
+        let b = self.friction.passive();
+        if b > 0.0 {
+            let et = d.e_map.transpose();
+            // Torque on the platform, as a moment vector, from all S joints.
+            let mut n_pl = -d.omega * b; // central S joint (the central piston does not rotate)
+            for leg in &d.legs {
+                let rel = d.omega - leg.omega; // S joint at A_i
+                n_pl -= rel * b;
+                // On the leg: the U joint resists omega_leg, the S joint pushes with b * rel.
+                let n_leg = -leg.omega * b + rel * b;
+                q += leg.j_omega.transpose() * n_leg;
+            }
+            let qr: Vector3<f64> = et * n_pl;
+            q[1] += qr.x;
+            q[2] += qr.y;
+            q[3] += qr.z;
+        }
+        q
+    }
+
+    /// x_dd at (t, x, x_dot) under actuator forces tau.
+    fn acceleration(
+        &mut self,
+        t: f64,
+        x: &Vector4<f64>,
+        xd: &Vector4<f64>,
+        tau: &Vector4<f64>,
+        limb_friction: &mut Vector4<f64>,
+    ) -> Result<Vector4<f64>, ModelError> {
+        evaluate(&self.model, &mut self.data, x, xd);
+        let wrench = self.disturbance.wrench(t);
+        let q_ext =
+            wrench_to_generalised(&self.data, &wrench) + self.friction_forces(limb_friction);
+        forward_dynamics(&self.data, tau, &q_ext)
+    }
+}
+
+impl Plant for AnalyticPlant {
+    fn name(&self) -> &'static str {
+        "analytic"
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> State {
+        self.state
+    }
+
+    fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
+        let h = self.dt / self.substeps as f64;
+        let mut fr = Vector4::zeros();
+        let mut fr_first = Vector4::zeros();
+        self.telemetry.disturbance = self.disturbance.wrench(self.t);
+        for k in 0..self.substeps {
+            let t0 = self.t + k as f64 * h;
+            let (x, v) = (self.state.x, self.state.xd);
+            let a1 = self.acceleration(t0, &x, &v, tau, &mut fr)?;
+            if k == 0 {
+                fr_first = fr;
+            }
+            let (x2, v2) = (x + v * (0.5 * h), v + a1 * (0.5 * h));
+            let a2 = self.acceleration(t0 + 0.5 * h, &x2, &v2, tau, &mut fr)?;
+            let (x3, v3) = (x + v2 * (0.5 * h), v + a2 * (0.5 * h));
+            let a3 = self.acceleration(t0 + 0.5 * h, &x3, &v3, tau, &mut fr)?;
+            let (x4, v4) = (x + v3 * h, v + a3 * h);
+            let a4 = self.acceleration(t0 + h, &x4, &v4, tau, &mut fr)?;
+            self.state.x = x + (v + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
+            self.state.xd = v + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+        }
+        self.t += self.dt;
+        if let Err(ModelError::NonFinite { what, axis, .. }) = check_finite(&self.state) {
+            return Err(PlantError::Diverged {
+                what: format!("{what} {axis}"),
+                t: self.t,
+            });
+        }
+        update_kinematics(&self.model, &mut self.data, &self.state.x, &self.state.xd);
+        self.telemetry.q = self.data.q;
+        self.telemetry.qd = self.data.qd;
+        self.telemetry.tau = *tau;
+        self.telemetry.friction = fr_first;
+        check_strokes(&self.model, &self.data.q)?;
+        Ok(())
+    }
+
+    fn telemetry(&self) -> Telemetry {
+        self.telemetry
+    }
+
+    fn link_poses(&self) -> [Isometry3<f64>; 10] {
+        link_poses(&self.model, &self.data)
+    }
+}

@@ -1,0 +1,365 @@
+//! Kinematics of the 3UPS-PS robot (paper Section 2.1, MODEL.md sections 1, 4, 5).
+//!
+//! Position (Eqs. 5-6), velocity (Eqs. 7-18) and acceleration (Eqs. 19-23) analysis, written as
+//! velocity Jacobians of every body plus the velocity-product ("bias") accelerations at
+//! x_dd = 0, so that the dynamics (Eqs. 26-30) is a sum of projected Newton-Euler terms.
+//!
+//! Errata relative to the paper, followed here:
+//! - Eq. (2b) takes omega = phi_dot; for the ZYX angles of Eq. (1) the exact map is
+//!   omega = E(phi) phi_dot with E = [Rz Ry e_x, Rz e_y, e_z] (`Variant::Exact`).
+//! - Eq. (9) gives only the leg's angular velocity perpendicular to its axis; the U joint also
+//!   forces a spin s = (u1.w)(u1.omega_perp) / (1 - (u1.w)^2) about the axis (MODEL.md 4).
+
+use nalgebra::{
+    Isometry3, Matrix3, Matrix3x4, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3,
+    Vector4,
+};
+
+use super::model::ModelData;
+use super::model::{skew, RobotModel, State, Variant};
+use crate::error::{ModelError, AXIS_NAMES, LIMB_NAMES};
+
+/// Platform rotation R = Rz(phi_z) Ry(phi_y) Rx(phi_x) (Eq. 1).
+pub fn rotation(x: &Vector4<f64>) -> Matrix3<f64> {
+    Rotation3::from_euler_angles(x[1], x[2], x[3]).into_inner()
+}
+
+/// Euler-rate map E(phi) (omega = E phi_dot) and E_dot phi_dot, for the given variant.
+pub fn euler_rate_map(
+    variant: Variant,
+    x: &Vector4<f64>,
+    xd: &Vector4<f64>,
+) -> (Matrix3<f64>, Vector3<f64>) {
+    match variant {
+        Variant::Paper => (Matrix3::identity(), Vector3::zeros()),
+        Variant::Exact => {
+            let (sy, cy) = x[2].sin_cos();
+            let (sz, cz) = x[3].sin_cos();
+            // Columns: Rz Ry e_x, Rz e_y, e_z.
+            let ex = Vector3::new(cz * cy, sz * cy, -sy);
+            let ey = Vector3::new(-sz, cz, 0.0);
+            let ez = Vector3::z();
+            let e = Matrix3::from_columns(&[ex, ey, ez]);
+            // d/dt(Rz e_y) = (phi_z' e_z) x Rz e_y; d/dt(Rz Ry e_x) = (phi_z' e_z + phi_y' Rz e_y) x Rz Ry e_x.
+            let (dx, dy, dz) = (xd[1], xd[2], xd[3]);
+            let w_zy = ez * dz + ey * dy;
+            let bias = (ez * dz).cross(&ey) * dy + w_zy.cross(&ex) * dx;
+            (e, bias)
+        }
+    }
+}
+
+/// Inverse kinematics (Eq. 6): limb lengths q = [q0, q1, q2, q3] at pose x.
+pub fn inverse_kinematics(model: &RobotModel, x: &Vector4<f64>) -> Vector4<f64> {
+    let r = rotation(x);
+    let p = Vector3::new(0.0, 0.0, x[0]);
+    let mut q = Vector4::new(x[0], 0.0, 0.0, 0.0);
+    for i in 0..3 {
+        q[i + 1] = (p + r * model.a[i] - model.b[i]).norm();
+    }
+    q
+}
+
+/// Rejects NaN/inf in a state, naming the axis.
+pub fn check_finite(state: &State) -> Result<(), ModelError> {
+    for i in 0..4 {
+        if !state.x[i].is_finite() {
+            return Err(ModelError::NonFinite {
+                what: "position",
+                axis: AXIS_NAMES[i],
+                value: state.x[i],
+            });
+        }
+        if !state.xd[i].is_finite() {
+            return Err(ModelError::NonFinite {
+                what: "velocity",
+                axis: AXIS_NAMES[i],
+                value: state.xd[i],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks every limb length against its stroke.
+pub fn check_strokes(model: &RobotModel, q: &Vector4<f64>) -> Result<(), ModelError> {
+    for i in 0..4 {
+        let [min, max] = model.stroke[i];
+        if !(q[i] >= min && q[i] <= max) {
+            return Err(ModelError::StrokeLimit {
+                limb: LIMB_NAMES[i],
+                length: q[i],
+                min,
+                max,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Positions, velocity Jacobians and bias accelerations of every body (Eqs. 5-23).
+///
+/// Fills `data` in place; allocation-free. Call before [`super::dynamics::update_dynamics`].
+pub fn update_kinematics(
+    model: &RobotModel,
+    data: &mut ModelData,
+    x: &Vector4<f64>,
+    xd: &Vector4<f64>,
+) {
+    data.x = *x;
+    data.xd = *xd;
+    data.rot = rotation(x);
+    let (e, omega_dot_bias) = euler_rate_map(model.variant, x, xd);
+    data.e_map = e;
+    let phid = Vector3::new(xd[1], xd[2], xd[3]);
+    let omega = e * phid;
+    data.omega = omega;
+    data.omega_dot_bias = omega_dot_bias;
+    let ez = Vector3::z();
+    let p = ez * x[0];
+
+    // Platform centre of mass (Eq. 24 takes it at A0; an offset is kept for payload studies).
+    let r_com = data.rot * model.platform_com;
+    data.r_com = r_com;
+    data.j_vpl = point_jacobian(&r_com, &e);
+    data.a_pl_bias = omega_dot_bias.cross(&r_com) + omega.cross(&omega.cross(&r_com));
+
+    data.q[0] = x[0];
+    data.qd[0] = xd[0];
+    data.jac = Matrix4::zeros();
+    data.jac[(0, 0)] = 1.0; // central limb: q0 = z (Eq. 8, first row)
+
+    let spin = model.variant == Variant::Exact;
+    for i in 0..3 {
+        let leg = &mut data.legs[i];
+        let r = data.rot * model.a[i];
+        let l = p + r - model.b[i];
+        let q = l.norm();
+        let w = l / q;
+        let j_a = point_jacobian(&r, &e);
+        let v_a = j_a * xd;
+        let qd = w.dot(&v_a);
+        let w_dot = (v_a - w * qd) / q;
+        let proj = Matrix3::identity() - w * w.transpose();
+        let j_wdot = proj * j_a / q;
+        // Eq. 9: omega_perp = w x w_dot = S(w) v_A / q.
+        let j_operp = skew(&w) * j_a / q;
+        let omega_perp = j_operp * xd;
+
+        // U-joint spin (MODEL.md 4): omega_leg lies in span{u1, u1'}, i.e. is normal to
+        // n = w - (u1.w) u1; solving omega_leg . n = 0 for s gives s = c (u1.omega_perp) / (1 - c^2).
+        let u = model.u1[i];
+        let c = u.dot(&w);
+        let one_m_c2 = 1.0 - c * c;
+        let sigma = if spin { c / one_m_c2 } else { 0.0 };
+        let j_spin = (u.transpose() * j_operp) * sigma;
+        let j_omega = j_operp + w * j_spin;
+        let p_u = u.dot(&omega_perp);
+        let s = sigma * p_u;
+        let omega_leg = omega_perp + w * s;
+
+        // Bias accelerations (x_dd = 0): Eqs. 19-22 written through l, q, w.
+        let a_a_bias = omega_dot_bias.cross(&r) + omega.cross(&omega.cross(&r));
+        let qdd_bias = w.dot(&a_a_bias) + w_dot.dot(&v_a); // Eq. 19
+        let w_dd_bias = (a_a_bias - w * qdd_bias - w_dot * (2.0 * qd)) / q;
+        let operp_dot_bias = w.cross(&w_dd_bias); // w_dot x w_dot = 0
+        let omega_dot_leg_bias = if spin {
+            let c_dot = u.dot(&w_dot);
+            let p_dot = u.dot(&operp_dot_bias);
+            let s_dot = ((c_dot * p_u + c * p_dot) * one_m_c2 + 2.0 * c * c * c_dot * p_u)
+                / (one_m_c2 * one_m_c2);
+            operp_dot_bias + w * s_dot + w_dot * s
+        } else {
+            operp_dot_bias
+        };
+
+        leg.r = r;
+        leg.l = l;
+        leg.q = q;
+        leg.w = w;
+        leg.j_a = j_a;
+        leg.j_wdot = j_wdot;
+        leg.j_omega = j_omega;
+        leg.j_spin = j_spin;
+        leg.j_vcyl = j_wdot * model.cyl_offset;
+        leg.j_vpis = j_a - j_wdot * model.pis_offset;
+        leg.v_a = v_a;
+        leg.qd = qd;
+        leg.w_dot = w_dot;
+        leg.omega = omega_leg;
+        leg.a_a_bias = a_a_bias;
+        leg.qdd_bias = qdd_bias;
+        leg.w_dd_bias = w_dd_bias;
+        leg.omega_dot_bias = omega_dot_leg_bias;
+        leg.a_cyl_bias = w_dd_bias * model.cyl_offset;
+        leg.a_pis_bias = a_a_bias - w_dd_bias * model.pis_offset;
+        leg.cos_u = c;
+
+        data.q[i + 1] = q;
+        data.qd[i + 1] = qd;
+        // Eq. 8 row: [w . w0, (a_i x w_i)^T E] (exactly dq_i/dx).
+        data.jac
+            .fixed_view_mut::<1, 4>(i + 1, 0)
+            .copy_from(&(w.transpose() * j_a));
+    }
+}
+
+/// Velocity Jacobian of a platform point at offset r (world) from A0: v = z_dot e_z + omega x r.
+#[inline]
+fn point_jacobian(r: &Vector3<f64>, e: &Matrix3<f64>) -> Matrix3x4<f64> {
+    let mut j = Matrix3x4::zeros();
+    j[(2, 0)] = 1.0;
+    j.fixed_view_mut::<3, 3>(0, 1).copy_from(&(-skew(r) * e));
+    j
+}
+
+/// Limb accelerations q_dd = J x_dd + J_dot x_dot (Eq. 19), after [`update_kinematics`].
+pub fn limb_accelerations(data: &ModelData, xdd: &Vector4<f64>) -> Vector4<f64> {
+    let mut qdd = data.jac * xdd;
+    for i in 0..3 {
+        qdd[i + 1] += data.legs[i].qdd_bias;
+    }
+    qdd
+}
+
+/// 2-norm condition number of the limb Jacobian J (infinite when singular).
+pub fn condition_number(jac: &Matrix4<f64>) -> f64 {
+    let sv = jac.singular_values_unordered();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for s in sv.iter() {
+        lo = lo.min(*s);
+        hi = hi.max(*s);
+    }
+    if lo <= 0.0 || !lo.is_finite() {
+        f64::INFINITY
+    } else {
+        hi / lo
+    }
+}
+
+/// Validates a state for the model: finite, within the strokes, U joints regular, J regular.
+/// Returns cond(J). Call after [`update_kinematics`].
+pub fn check_pose(model: &RobotModel, data: &ModelData) -> Result<f64, ModelError> {
+    check_finite(&State {
+        x: data.x,
+        xd: data.xd,
+    })?;
+    check_strokes(model, &data.q)?;
+    for (i, leg) in data.legs.iter().enumerate() {
+        if leg.cos_u.abs() >= 0.999 {
+            return Err(ModelError::UJointSingular {
+                leg: i + 1,
+                cos: leg.cos_u,
+            });
+        }
+    }
+    let cond = condition_number(&data.jac);
+    if cond.is_nan() || cond > model.cond_limit {
+        return Err(ModelError::Singular {
+            cond,
+            limit: model.cond_limit,
+        });
+    }
+    Ok(cond)
+}
+
+/// Forward kinematics: the pose x whose limb lengths are q, by damped Newton iteration on the
+/// inverse kinematics from `guess`. Errors when it does not converge, or converges outside the
+/// strokes or onto a singular pose.
+pub fn forward_kinematics(
+    model: &RobotModel,
+    q: &Vector4<f64>,
+    guess: &Vector4<f64>,
+) -> Result<Vector4<f64>, ModelError> {
+    let mut data = ModelData::new();
+    let mut x = *guess;
+    let zero = Vector4::zeros();
+    let mut residual = f64::INFINITY;
+    const MAX_ITER: usize = 100;
+    for _ in 0..MAX_ITER {
+        update_kinematics(model, &mut data, &x, &zero);
+        let f = data.q - q;
+        residual = f.amax();
+        if !residual.is_finite() {
+            break;
+        }
+        if residual < 1e-14 {
+            check_strokes(model, &data.q)?;
+            let cond = condition_number(&data.jac);
+            if cond > model.cond_limit {
+                return Err(ModelError::Singular {
+                    cond,
+                    limit: model.cond_limit,
+                });
+            }
+            return Ok(x);
+        }
+        // Levenberg-Marquardt step: robust where J is ill-conditioned near the yaw singularity.
+        let jt = data.jac.transpose();
+        let jtj = jt * data.jac;
+        let lambda = 1e-12 * jtj.trace();
+        let a = jtj + Matrix4::identity() * lambda;
+        let Some(dx) = a.cholesky().map(|c| c.solve(&(jt * f))) else {
+            break;
+        };
+        x -= dx;
+    }
+    Err(ModelError::FkNoConvergence {
+        residual,
+        iterations: MAX_ITER,
+    })
+}
+
+/// Names of the links whose poses [`link_poses`] returns, in order; these are the URDF link names.
+pub const LINK_NAMES: [&str; 10] = [
+    "central_cylinder",
+    "central_piston",
+    "platform",
+    "leg1_cylinder",
+    "leg1_piston",
+    "leg2_cylinder",
+    "leg2_piston",
+    "leg3_cylinder",
+    "leg3_piston",
+    "base",
+];
+
+/// U-joint angles (alpha, beta) of each leg at the given leg directions (MODEL.md 4):
+/// beta = asin(w . u1), alpha = atan2(-w . v, w . e_z), v = e_z x u1.
+pub fn u_joint_angles(model: &RobotModel, data: &ModelData) -> [(f64, f64); 3] {
+    std::array::from_fn(|i| {
+        let u = model.u1[i];
+        let v = Vector3::z().cross(&u);
+        let w = data.legs[i].w;
+        let beta = w.dot(&u).clamp(-1.0, 1.0).asin();
+        let alpha = (-w.dot(&v)).atan2(w.dot(&Vector3::z()));
+        (alpha, beta)
+    })
+}
+
+/// World poses of every link frame (names in [`LINK_NAMES`]) at pose x, after
+/// [`update_kinematics`]. Each frame is the URDF link frame: leg cylinder frames sit at B_i with
+/// orientation R_leg = Rot(u1, alpha) Rot(v, beta) R0, pistons at A_i with the same orientation,
+/// the platform at A0, the central piston at A0, the central cylinder and base at the origin.
+pub fn link_poses(model: &RobotModel, data: &ModelData) -> [Isometry3<f64>; 10] {
+    let iso = |p: Vector3<f64>, r: Matrix3<f64>| {
+        Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_matrix(&r))
+    };
+    let p = Vector3::new(0.0, 0.0, data.x[0]);
+    let angles = u_joint_angles(model, data);
+    let mut out = [Isometry3::identity(); 10];
+    out[1] = iso(p, Matrix3::identity());
+    out[2] = iso(p, data.rot);
+    for i in 0..3 {
+        let u = model.u1[i];
+        let v = Vector3::z().cross(&u);
+        let r0 = Matrix3::from_columns(&[u, v, Vector3::z()]);
+        let (alpha, beta) = angles[i];
+        let r1 = Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(u), alpha).into_inner();
+        let r2 = Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(v), beta).into_inner();
+        let r_leg = r1 * r2 * r0;
+        out[3 + 2 * i] = iso(model.b[i], r_leg);
+        out[4 + 2 * i] = iso(model.b[i] + data.legs[i].l, r_leg);
+    }
+    out
+}

@@ -1,0 +1,358 @@
+//! Robot parameters: `models/robot.toml`, the one source of truth (MODEL.md sections 2-4).
+//!
+//! Loaded with serde (unknown keys rejected) and validated: every error names the file, the
+//! field and the allowed range.
+
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::ConfigError;
+
+/// The reference parameters, embedded so that the twin runs with no file at all.
+pub const DEFAULT_ROBOT_TOML: &str = include_str!("../../models/robot.toml");
+
+/// Everything that describes the robot. Immutable once loaded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotParams {
+    /// A human-readable name, copied into every run's metadata.
+    pub name: String,
+    /// Gravity in the base frame (m/s^2).
+    pub gravity: [f64; 3],
+    pub platform: PlatformParams,
+    pub central: CentralLimbParams,
+    /// The three UPS legs, in order 1, 2, 3.
+    pub legs: Vec<LegParams>,
+    pub leg_cylinder: LimbBodyParams,
+    pub leg_piston: LimbBodyParams,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformParams {
+    pub mass: f64,
+    /// Centre of mass in the platform frame, relative to A0 (m).
+    pub com: [f64; 3],
+    /// Inertia about the centre of mass, in the platform frame (kg m^2).
+    pub inertia: [[f64; 3]; 3],
+    pub radius: f64,
+    pub thickness: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CentralLimbParams {
+    /// Allowed piston length [min, max] (m).
+    pub stroke: [f64; 2],
+    pub cylinder_mass: f64,
+    pub cylinder_radius: f64,
+    pub cylinder_length: f64,
+    pub piston_mass: f64,
+    /// Centre of mass at A0 - offset * w0 (m).
+    pub piston_com_offset: f64,
+    pub piston_radius: f64,
+    pub piston_length: f64,
+    pub piston_inertia_transverse: f64,
+    pub piston_inertia_axial: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegParams {
+    /// B_i in the base frame (m).
+    pub base: [f64; 3],
+    /// A_i in the platform frame (m).
+    pub platform: [f64; 3],
+    /// First universal-joint axis u1, fixed in the base, horizontal, unit.
+    pub u_axis: [f64; 3],
+    /// Allowed leg length [min, max] (m).
+    pub stroke: [f64; 2],
+}
+
+/// A slender axisymmetric limb body (cylinder or piston).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimbBodyParams {
+    pub mass: f64,
+    /// Cylinder: centre of mass at B_i + offset w_i. Piston: at A_i - offset w_i (m).
+    pub com_offset: f64,
+    pub radius: f64,
+    pub length: f64,
+    /// Inertia about the centre of mass, perpendicular to the leg axis (kg m^2).
+    pub inertia_transverse: f64,
+    /// Inertia about the centre of mass, about the leg axis (kg m^2).
+    pub inertia_axial: f64,
+}
+
+impl Default for RobotParams {
+    fn default() -> Self {
+        Self::from_toml_str(DEFAULT_ROBOT_TOML, "<embedded models/robot.toml>")
+            .expect("the embedded models/robot.toml is valid (tested)")
+    }
+}
+
+impl RobotParams {
+    /// Loads and validates a robot file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            file: path.display().to_string(),
+            source: e,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates; `origin` names the source in error messages.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let p: RobotParams = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        p.validate(origin)?;
+        Ok(p)
+    }
+
+    pub fn platform_inertia(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|r, c| self.platform.inertia[r][c])
+    }
+
+    pub fn gravity(&self) -> Vector3<f64> {
+        Vector3::from(self.gravity)
+    }
+
+    /// Checks physical plausibility; every failure names the field and the allowed range.
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let bad = |field: String, msg: String| ConfigError::Invalid {
+            file: origin.to_string(),
+            field,
+            msg,
+        };
+        let finite = |field: &str, v: f64| -> Result<(), ConfigError> {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(bad(
+                    field.into(),
+                    format!("is {v}; must be a finite number"),
+                ))
+            }
+        };
+        let positive = |field: &str, v: f64| -> Result<(), ConfigError> {
+            finite(field, v)?;
+            if v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field.into(), format!("is {v}; allowed range (0, inf)")))
+            }
+        };
+        let non_negative = |field: &str, v: f64| -> Result<(), ConfigError> {
+            finite(field, v)?;
+            if v >= 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field.into(), format!("is {v}; allowed range [0, inf)")))
+            }
+        };
+        let stroke = |field: &str, s: [f64; 2]| -> Result<(), ConfigError> {
+            finite(field, s[0])?;
+            finite(field, s[1])?;
+            if s[0] > 0.0 && s[1] > s[0] {
+                Ok(())
+            } else {
+                Err(bad(
+                    field.into(),
+                    format!(
+                        "is [{}, {}]; must be [min, max] with 0 < min < max",
+                        s[0], s[1]
+                    ),
+                ))
+            }
+        };
+
+        for (i, g) in self.gravity.iter().enumerate() {
+            finite(&format!("gravity[{i}]"), *g)?;
+        }
+        positive("platform.mass", self.platform.mass)?;
+        for (i, c) in self.platform.com.iter().enumerate() {
+            finite(&format!("platform.com[{i}]"), *c)?;
+        }
+        positive("platform.radius", self.platform.radius)?;
+        positive("platform.thickness", self.platform.thickness)?;
+        check_inertia("platform.inertia", &self.platform_inertia())
+            .map_err(|m| bad("platform.inertia".into(), m))?;
+
+        let c = &self.central;
+        stroke("central.stroke", c.stroke)?;
+        positive("central.cylinder_mass", c.cylinder_mass)?;
+        positive("central.cylinder_radius", c.cylinder_radius)?;
+        positive("central.cylinder_length", c.cylinder_length)?;
+        positive("central.piston_mass", c.piston_mass)?;
+        non_negative("central.piston_com_offset", c.piston_com_offset)?;
+        positive("central.piston_radius", c.piston_radius)?;
+        positive("central.piston_length", c.piston_length)?;
+        positive(
+            "central.piston_inertia_transverse",
+            c.piston_inertia_transverse,
+        )?;
+        positive("central.piston_inertia_axial", c.piston_inertia_axial)?;
+
+        for (name, b) in [
+            ("leg_cylinder", &self.leg_cylinder),
+            ("leg_piston", &self.leg_piston),
+        ] {
+            positive(&format!("{name}.mass"), b.mass)?;
+            non_negative(&format!("{name}.com_offset"), b.com_offset)?;
+            positive(&format!("{name}.radius"), b.radius)?;
+            positive(&format!("{name}.length"), b.length)?;
+            positive(&format!("{name}.inertia_transverse"), b.inertia_transverse)?;
+            positive(&format!("{name}.inertia_axial"), b.inertia_axial)?;
+            // Triangle inequality of an axisymmetric body: I_axial <= 2 I_transverse.
+            if b.inertia_axial > 2.0 * b.inertia_transverse {
+                return Err(bad(
+                    format!("{name}.inertia_axial"),
+                    format!(
+                        "is {}; allowed range (0, 2 * inertia_transverse = {}] (triangle inequality)",
+                        b.inertia_axial,
+                        2.0 * b.inertia_transverse
+                    ),
+                ));
+            }
+        }
+
+        if self.legs.len() != 3 {
+            return Err(bad(
+                "legs".into(),
+                format!(
+                    "has {} entries; a 3UPS-PS robot has exactly 3",
+                    self.legs.len()
+                ),
+            ));
+        }
+        for (i, leg) in self.legs.iter().enumerate() {
+            let f = |k: &str| format!("legs[{i}].{k}");
+            for j in 0..3 {
+                finite(&f("base"), leg.base[j])?;
+                finite(&f("platform"), leg.platform[j])?;
+                finite(&f("u_axis"), leg.u_axis[j])?;
+            }
+            stroke(&f("stroke"), leg.stroke)?;
+            let u = Vector3::from(leg.u_axis);
+            if (u.norm() - 1.0).abs() > 1e-9 || u.z.abs() > 1e-9 {
+                return Err(bad(
+                    f("u_axis"),
+                    format!("is {:?}; must be a horizontal unit vector (|u| = 1 and u_z = 0 within 1e-9)", leg.u_axis),
+                ));
+            }
+            for (k, other) in self.legs.iter().enumerate().skip(i + 1) {
+                let db = (Vector3::from(leg.base) - Vector3::from(other.base)).norm();
+                let da = (Vector3::from(leg.platform) - Vector3::from(other.platform)).norm();
+                if db < 1e-6 {
+                    return Err(bad(f("base"), format!("coincides with legs[{k}].base; attachment points must be distinct (> 1e-6 m apart)")));
+                }
+                if da < 1e-6 {
+                    return Err(bad(f("platform"), format!("coincides with legs[{k}].platform; attachment points must be distinct (> 1e-6 m apart)")));
+                }
+            }
+            if Vector3::from(leg.platform).norm() < 1e-6 {
+                return Err(bad(
+                    f("platform"),
+                    "coincides with A0; must be > 1e-6 m from the platform centre".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Symmetric positive definite, and the triangle inequalities of a physical inertia.
+fn check_inertia(_field: &str, i: &Matrix3<f64>) -> Result<(), String> {
+    if i.iter().any(|v| !v.is_finite()) {
+        return Err("has a non-finite entry".into());
+    }
+    if (i - i.transpose()).abs().max() > 1e-12 * i.abs().max().max(1e-300) {
+        return Err("is not symmetric".into());
+    }
+    let eig = i.symmetric_eigenvalues();
+    if eig.iter().any(|&e| e <= 0.0) {
+        return Err(format!(
+            "has eigenvalues {:?}; all must be > 0 (positive definite)",
+            eig.as_slice()
+        ));
+    }
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    let tol = 1e-12 * (a + b + c);
+    if a > b + c + tol || b > a + c + tol || c > a + b + tol {
+        return Err(format!(
+            "principal moments {:?} violate the triangle inequality",
+            eig.as_slice()
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_default_is_valid_and_matches_model_md() {
+        let p = RobotParams::default();
+        assert_eq!(p.legs.len(), 3);
+        assert_eq!(p.platform.mass, 5.5);
+        // u1 = (-sin theta_i, cos theta_i, 0) with theta_i the azimuth of B_i (MODEL.md 4).
+        for leg in &p.legs {
+            let th = leg.base[1].atan2(leg.base[0]);
+            assert!((leg.u_axis[0] + th.sin()).abs() < 1e-12);
+            assert!((leg.u_axis[1] - th.cos()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn captions_reading_is_valid_and_swaps_radii() {
+        let text = include_str!("../../models/robot_captions.toml");
+        let p = RobotParams::from_toml_str(text, "robot_captions.toml").unwrap();
+        let d = RobotParams::default();
+        for (a, b) in p.legs.iter().zip(&d.legs) {
+            assert_eq!(a.base, b.platform);
+            assert_eq!(a.platform, b.base);
+        }
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let bad = DEFAULT_ROBOT_TOML.replace("mass = 5.5", "mass = -5.5");
+        let e = RobotParams::from_toml_str(&bad, "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("x.toml") && e.contains("platform.mass") && e.contains("(0, inf)"),
+            "{e}"
+        );
+
+        let bad = DEFAULT_ROBOT_TOML.replace("name = ", "colour = \"red\"\nname = ");
+        let e = RobotParams::from_toml_str(&bad, "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("colour"), "{e}");
+
+        let bad = DEFAULT_ROBOT_TOML.replacen("stroke = [0.25, 0.40]", "stroke = [0.40, 0.25]", 1);
+        let e = RobotParams::from_toml_str(&bad, "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("central.stroke"), "{e}");
+
+        let bad = DEFAULT_ROBOT_TOML.replace("[0.0, 0.0, 0.11]", "[0.0, 0.0, -0.11]");
+        let e = RobotParams::from_toml_str(&bad, "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("platform.inertia") && e.contains("positive definite"),
+            "{e}"
+        );
+
+        let bad = DEFAULT_ROBOT_TOML
+            .replace("base = [-0.0520, 0.0901, 0.0]", "base = [0.1040, 0.0, 0.0]");
+        let e = RobotParams::from_toml_str(&bad, "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("legs[0].base") && e.contains("distinct"), "{e}");
+    }
+}

@@ -1,0 +1,127 @@
+//! Rest-to-rest septic trajectory (paper Section 2.3, Eqs. 31-33; MODEL.md section 6).
+//!
+//! P(t) = P0 + h (35 s^4 - 84 s^5 + 70 s^6 - 20 s^7), s = t / T: position, velocity, acceleration
+//! and jerk match the boundary conditions (31) at both ends. Eq. (33) as printed has sign and
+//! coefficient misprints for phi_z and z; the scenario's default is the corrected reading
+//! (z 0.313 -> 0.323 m, phi_x and phi_y 0 -> 10 deg, phi_z -10 -> 0 deg).
+
+use nalgebra::Vector4;
+
+/// Desired position, velocity and acceleration at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reference {
+    pub x: Vector4<f64>,
+    pub xd: Vector4<f64>,
+    pub xdd: Vector4<f64>,
+}
+
+/// A septic rest-to-rest move of every axis from `start` to `end` over `duration` seconds;
+/// constant outside [0, duration].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Septic {
+    pub start: Vector4<f64>,
+    pub end: Vector4<f64>,
+    pub duration: f64,
+}
+
+impl Septic {
+    pub fn new(start: Vector4<f64>, end: Vector4<f64>, duration: f64) -> Self {
+        Self {
+            start,
+            end,
+            duration,
+        }
+    }
+
+    /// The paper's move (Eq. 33 corrected, MODEL.md 6), 10 s.
+    pub fn paper() -> Self {
+        let d = std::f64::consts::PI / 180.0;
+        Self::new(
+            Vector4::new(0.313, 0.0, 0.0, -10.0 * d),
+            Vector4::new(0.323, 10.0 * d, 10.0 * d, 0.0),
+            10.0,
+        )
+    }
+
+    /// The shape function and its first three derivatives with respect to s.
+    fn shape(s: f64) -> [f64; 4] {
+        let s2 = s * s;
+        let s3 = s2 * s;
+        let s4 = s3 * s;
+        [
+            s4 * (35.0 - 84.0 * s + 70.0 * s2 - 20.0 * s3),
+            s3 * (140.0 - 420.0 * s + 420.0 * s2 - 140.0 * s3),
+            s2 * (420.0 - 1680.0 * s + 2100.0 * s2 - 840.0 * s3),
+            s * (840.0 - 5040.0 * s + 8400.0 * s2 - 4200.0 * s3),
+        ]
+    }
+
+    /// Position, velocity, acceleration and jerk at time t.
+    pub fn eval_with_jerk(&self, t: f64) -> (Reference, Vector4<f64>) {
+        let tt = self.duration;
+        let s = (t / tt).clamp(0.0, 1.0);
+        let [p, v, a, j] = Self::shape(s);
+        let h = self.end - self.start;
+        let inside = t > 0.0 && t < tt;
+        let k = |c: f64, n: i32| if inside { c / tt.powi(n) } else { 0.0 };
+        (
+            Reference {
+                x: self.start + h * p,
+                xd: h * k(v, 1),
+                xdd: h * k(a, 2),
+            },
+            h * k(j, 3),
+        )
+    }
+
+    pub fn eval(&self, t: f64) -> Reference {
+        self.eval_with_jerk(t).0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boundary_conditions_hold() {
+        let tr = Septic::paper();
+        for t in [0.0, tr.duration] {
+            let (r, j) = tr.eval_with_jerk(t);
+            let want = if t == 0.0 { tr.start } else { tr.end };
+            assert!((r.x - want).amax() < 1e-15);
+            assert!(r.xd.amax() < 1e-15 && r.xdd.amax() < 1e-15 && j.amax() < 1e-15);
+        }
+        // Just inside the ends the derivatives also tend to zero (no jump).
+        let (r, j) = tr.eval_with_jerk(1e-6);
+        assert!(r.xd.amax() < 1e-15 && r.xdd.amax() < 1e-12 && j.amax() < 1e-6);
+        let (r, j) = tr.eval_with_jerk(tr.duration - 1e-6);
+        assert!(r.xd.amax() < 1e-15 && r.xdd.amax() < 1e-12 && j.amax() < 1e-6);
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences_and_eq33_phi_x() {
+        let tr = Septic::new(
+            Vector4::new(0.3, -0.1, 0.2, 0.0),
+            Vector4::new(0.35, 0.1, 0.0, 0.3),
+            3.0,
+        );
+        let h = 1e-5;
+        for &t in &[0.3, 1.1, 2.2, 2.9] {
+            let (r, j) = tr.eval_with_jerk(t);
+            let (rp, jp) = tr.eval_with_jerk(t + h);
+            let (rm, jm) = tr.eval_with_jerk(t - h);
+            assert!(((rp.x - rm.x) / (2.0 * h) - r.xd).amax() < 1e-8);
+            assert!(((rp.xd - rm.xd) / (2.0 * h) - r.xdd).amax() < 1e-7);
+            assert!(((rp.xdd - rm.xdd) / (2.0 * h) - j).amax() < 1e-6);
+            let _ = (jp, jm);
+        }
+        // Eq. (33), phi_x (printed correctly): (0.035 t^4 - 0.0084 t^5 + 7e-4 t^6 - 2e-5 t^7) deg.
+        let tr = Septic::paper();
+        for &t in &[1.0f64, 4.0, 7.5] {
+            let deg: f64 =
+                0.035 * t.powi(4) - 0.0084 * t.powi(5) + 7e-4 * t.powi(6) - 2e-5 * t.powi(7);
+            assert!((tr.eval(t).x[1] - deg.to_radians()).abs() < 1e-12);
+        }
+    }
+}
