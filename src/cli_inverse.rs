@@ -46,8 +46,7 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
             COLUMNS.join(",")
         );
     }
-    let mut model = RobotModel::new(robot, args.variant);
-    model.cond_limit = f64::INFINITY; // report singular J through the solve, not the limit
+    let model = RobotModel::new(robot, args.variant);
     let mut data = ModelData::new();
     let mut out = String::from("tau0,tau1,tau2,tau3\n");
     for (k, rec) in reader.records().enumerate() {

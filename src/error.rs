@@ -25,7 +25,7 @@ pub enum ConfigError {
 impl ConfigError {
     pub fn parse(file: &str, e: &toml::de::Error) -> Self {
         // toml's message spans several lines (a source excerpt); keep it on one line.
-        let msg = e.message().to_string();
+        let msg = e.message().trim().replace('\n', "; ");
         let at = e
             .span()
             .map(|s| format!(" (at byte {})", s.start))
