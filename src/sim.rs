@@ -31,6 +31,7 @@ pub fn run(
     let mut metrics = MetricsAccumulator::new(dt);
     let mut error: Option<String> = None;
     let mut done = 0;
+    let poses = recorder.wants_link_poses();
 
     for k in 0..=steps {
         let t = k as f64 * dt;
@@ -50,7 +51,7 @@ pub fn run(
                 error_rate: reference.xd - measured.xd,
                 control: Default::default(),
                 telemetry,
-                link_poses: plant.link_poses(),
+                link_poses: poses.then(|| plant.link_poses()),
             };
             if let Err(err) = recorder.record(&sample) {
                 error = Some(err.to_string());
@@ -74,7 +75,7 @@ pub fn run(
                 error_rate: reference.xd - measured.xd,
                 control: out,
                 telemetry,
-                link_poses: plant.link_poses(),
+                link_poses: poses.then(|| plant.link_poses()),
             };
             if let Err(err) = recorder.record(&sample) {
                 error = Some(err.to_string());

@@ -14,6 +14,9 @@ use upsps_twin::scenario::Scenario;
 struct Errors(Vec<(f64, Vector4<f64>)>);
 
 impl Recorder for Errors {
+    fn wants_link_poses(&self) -> bool {
+        false
+    }
     fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
         self.0.push((s.t, s.error));
         Ok(())

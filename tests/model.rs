@@ -307,7 +307,7 @@ fn variants_agree_at_small_angles_and_rates_and_differ_at_10_degrees() {
     );
     let d = std::f64::consts::PI / 180.0;
     let large = rel_diff(
-        Vector4::new(0.318, 10.0 * d, 10.0 * d, -10.0 * d),
+        Vector4::new(0.317, 10.0 * d, 10.0 * d, -10.0 * d),
         Vector4::new(0.002, 0.05, 0.05, 0.05),
         Vector4::new(0.01, 0.5, -0.5, 0.5),
         &mut de,

@@ -8,7 +8,9 @@ use nalgebra::{Isometry3, Vector3, Vector4};
 use super::imperfections::{Disturbance, Friction};
 use super::{Plant, PlantError, Telemetry};
 use crate::error::ModelError;
-use crate::robot::dynamics::{evaluate, forward_dynamics, wrench_to_generalised};
+use crate::robot::dynamics::{
+    evaluate, forward_dynamics, leg_torque_to_generalised, wrench_to_generalised,
+};
 use crate::robot::kinematics::{check_finite, check_strokes, link_poses, update_kinematics};
 use crate::robot::{ModelData, RobotModel, State};
 
@@ -67,12 +69,12 @@ impl AnalyticPlant {
             let et = d.e_map.transpose();
             // Torque on the platform, as a moment vector, from all S joints.
             let mut n_pl = -d.omega * b; // central S joint (the central piston does not rotate)
-            for leg in &d.legs {
+            for (i, leg) in d.legs.iter().enumerate() {
                 let rel = d.omega - leg.omega; // S joint at A_i
                 n_pl -= rel * b;
                 // On the leg: the U joint resists omega_leg, the S joint pushes with b * rel.
                 let n_leg = -leg.omega * b + rel * b;
-                q += leg.j_omega.transpose() * n_leg;
+                q += leg_torque_to_generalised(d, i, &n_leg);
             }
             let qr: Vector3<f64> = et * n_pl;
             q[1] += qr.x;

@@ -23,8 +23,9 @@ pub struct StepSample {
     pub control: ControlOutput,
     /// The plant's measurements (of the period that ended at t).
     pub telemetry: Telemetry,
-    /// World poses of the links ([`crate::robot::kinematics::LINK_NAMES`]).
-    pub link_poses: [Isometry3<f64>; 10],
+    /// World poses of the links ([`crate::robot::kinematics::LINK_NAMES`]); `None` when the
+    /// recorder does not want them ([`Recorder::wants_link_poses`]).
+    pub link_poses: Option<[Isometry3<f64>; 10]>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -35,6 +36,10 @@ pub enum RecordError {
 
 /// A sink for a run's data.
 pub trait Recorder {
+    /// Whether [`StepSample::link_poses`] should be filled (they cost a little per period).
+    fn wants_link_poses(&self) -> bool {
+        true
+    }
     /// Called once per recorded control period, in time order.
     fn record(&mut self, sample: &StepSample) -> Result<(), RecordError>;
     /// Called exactly once at the end, whether the run completed or failed.
@@ -45,6 +50,9 @@ pub trait Recorder {
 pub struct NullRecorder;
 
 impl Recorder for NullRecorder {
+    fn wants_link_poses(&self) -> bool {
+        false
+    }
     fn record(&mut self, _sample: &StepSample) -> Result<(), RecordError> {
         Ok(())
     }

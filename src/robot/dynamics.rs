@@ -10,7 +10,7 @@
 //! G = -sum J_b^T m_b g (Eq. 30). External wrenches enter as Q_ext = J_c^T [f; n] (Eq. 34 with
 //! J_c of Eq. 29; the paper's tau_B is -Q_ext).
 
-use nalgebra::{Matrix3, Matrix3x4, Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix3x4, Matrix4, Vector3, Vector4};
 
 use super::kinematics::update_kinematics;
 use super::model::{ModelData, RobotModel};
@@ -67,34 +67,37 @@ pub fn update_dynamics(model: &RobotModel, data: &mut ModelData) {
     mass[(0, 0)] += model.central_piston_mass;
     grav[0] -= model.central_piston_mass * g.z;
 
-    // Legs (Eqs. 11-22, 25): cylinder and piston share omega_leg; both axisymmetric about w.
+    // Legs (Eqs. 11-22, 25). Every leg-body Jacobian is J_a times a 3x3 factor (see LegData),
+    // so the three bodies' terms collapse onto J_a with P = 1 - w w^T and J_a^T P J_a =
+    // J_a^T J_a - j_q^T j_q:
+    //   translation: m_p J_a^T J_a + [(m_c d_c^2 + m_p d_p^2)/q^2 - 2 m_p d_p/q] J_a^T P J_a,
+    //   rotation (both bodies share omega_leg, axisymmetric about w): i_t J_a^T P J_a / q^2
+    //   + i_a j_spin^T j_spin (omega_perp and the spin are orthogonal).
     let (it, ia) = (model.leg_inertia_transverse, model.leg_inertia_axial);
+    let (mc, dc, mp, dp) = (
+        model.cyl_mass,
+        model.cyl_offset,
+        model.pis_mass,
+        model.pis_offset,
+    );
     for leg in &data.legs {
-        add_point_mass(
-            model.cyl_mass,
-            &leg.j_vcyl,
-            &leg.a_cyl_bias,
-            &g,
-            &mut mass,
-            &mut cor,
-            &mut grav,
-        );
-        add_point_mass(
-            model.pis_mass,
-            &leg.j_vpis,
-            &leg.a_pis_bias,
-            &g,
-            &mut mass,
-            &mut cor,
-            &mut grav,
-        );
-        // I_leg = it (1 - w w^T) + ia w w^T; w^T J_omega = J_spin since w . omega_perp = 0.
-        let w = leg.w;
-        let jo = leg.j_omega;
-        mass += jo.transpose() * jo * it + leg.j_spin.transpose() * leg.j_spin * (ia - it);
-        let i_leg = Matrix3::identity() * it + w * w.transpose() * (ia - it);
-        let n = i_leg * leg.omega_dot_bias + leg.omega.cross(&(i_leg * leg.omega));
-        cor += jo.transpose() * n;
+        let (w, q, a) = (leg.w, leg.q, &leg.j_a);
+        let ata = a.transpose() * a;
+        let atpa = ata - leg.j_q.transpose() * leg.j_q;
+        let k = (mc * dc * dc + mp * dp * dp + it) / (q * q) - 2.0 * mp * dp / q;
+        mass += ata * mp + atpa * k + leg.j_spin.transpose() * leg.j_spin * ia;
+
+        // C: sum of J_b^T (m_b a_b,bias) + J_omega^T n_bias, gathered into one force vector.
+        let i_leg_w = |v: &Vector3<f64>| v * it + w * (w.dot(v) * (ia - it));
+        let n = i_leg_w(&leg.omega_dot_bias) + leg.omega.cross(&i_leg_w(&leg.omega));
+        let proj = |v: &Vector3<f64>| v - w * w.dot(v);
+        let f_c = proj(&(leg.a_cyl_bias * (mc * dc) - leg.a_pis_bias * (mp * dp) + n.cross(&w)))
+            / q
+            + leg.a_pis_bias * mp;
+        cor += a.transpose() * f_c + leg.j_spin.transpose() * w.dot(&n);
+        // G (Eq. 30): -J_b^T m_b g for cylinder and piston.
+        let f_g = proj(&(g * (mc * dc - mp * dp))) / q + g * mp;
+        grav -= a.transpose() * f_g;
     }
 
     data.mass = mass;
@@ -146,6 +149,13 @@ pub fn forward_dynamics(
         .cholesky()
         .map(|c| c.solve(&rhs))
         .ok_or(ModelError::MassMatrixNotPd)
+}
+
+/// Generalised force of a torque `n` (world frame) acting on leg `i` (LegData docs).
+#[inline]
+pub fn leg_torque_to_generalised(data: &ModelData, i: usize, n: &Vector3<f64>) -> Vector4<f64> {
+    let leg = &data.legs[i];
+    leg.j_a.transpose() * (n.cross(&leg.w) / leg.q) + leg.j_spin.transpose() * leg.w.dot(n)
 }
 
 /// Kinetic energy 1/2 x_dot^T M x_dot.

@@ -21,7 +21,27 @@ use crate::error::{ModelError, AXIS_NAMES, LIMB_NAMES};
 
 /// Platform rotation R = Rz(phi_z) Ry(phi_y) Rx(phi_x) (Eq. 1).
 pub fn rotation(x: &Vector4<f64>) -> Matrix3<f64> {
-    Rotation3::from_euler_angles(x[1], x[2], x[3]).into_inner()
+    rotation_from_trig(x[1].sin_cos(), x[2].sin_cos(), x[3].sin_cos())
+}
+
+/// Eq. (1) from the (sin, cos) of each angle.
+#[inline]
+fn rotation_from_trig(
+    (sx, cx): (f64, f64),
+    (sy, cy): (f64, f64),
+    (sz, cz): (f64, f64),
+) -> Matrix3<f64> {
+    Matrix3::new(
+        cz * cy,
+        cz * sy * sx - sz * cx,
+        cz * sy * cx + sz * sx,
+        sz * cy,
+        sz * sy * sx + cz * cx,
+        sz * sy * cx - cz * sx,
+        -sy,
+        cy * sx,
+        cy * cx,
+    )
 }
 
 /// Euler-rate map E(phi) (omega = E phi_dot) and E_dot phi_dot, for the given variant.
@@ -30,11 +50,19 @@ pub fn euler_rate_map(
     x: &Vector4<f64>,
     xd: &Vector4<f64>,
 ) -> (Matrix3<f64>, Vector3<f64>) {
+    euler_rate_map_trig(variant, x[2].sin_cos(), x[3].sin_cos(), xd)
+}
+
+#[inline]
+fn euler_rate_map_trig(
+    variant: Variant,
+    (sy, cy): (f64, f64),
+    (sz, cz): (f64, f64),
+    xd: &Vector4<f64>,
+) -> (Matrix3<f64>, Vector3<f64>) {
     match variant {
         Variant::Paper => (Matrix3::identity(), Vector3::zeros()),
         Variant::Exact => {
-            let (sy, cy) = x[2].sin_cos();
-            let (sz, cz) = x[3].sin_cos();
             // Columns: Rz Ry e_x, Rz e_y, e_z.
             let ex = Vector3::new(cz * cy, sz * cy, -sy);
             let ey = Vector3::new(-sz, cz, 0.0);
@@ -108,8 +136,9 @@ pub fn update_kinematics(
 ) {
     data.x = *x;
     data.xd = *xd;
-    data.rot = rotation(x);
-    let (e, omega_dot_bias) = euler_rate_map(model.variant, x, xd);
+    let (tx, ty, tz) = (x[1].sin_cos(), x[2].sin_cos(), x[3].sin_cos());
+    data.rot = rotation_from_trig(tx, ty, tz);
+    let (e, omega_dot_bias) = euler_rate_map_trig(model.variant, ty, tz, xd);
     data.e_map = e;
     let phid = Vector3::new(xd[1], xd[2], xd[3]);
     let omega = e * phid;
@@ -140,11 +169,8 @@ pub fn update_kinematics(
         let v_a = j_a * xd;
         let qd = w.dot(&v_a);
         let w_dot = (v_a - w * qd) / q;
-        let proj = Matrix3::identity() - w * w.transpose();
-        let j_wdot = proj * j_a / q;
         // Eq. 9: omega_perp = w x w_dot = S(w) v_A / q.
-        let j_operp = skew(&w) * j_a / q;
-        let omega_perp = j_operp * xd;
+        let omega_perp = w.cross(&w_dot);
 
         // U-joint spin (MODEL.md 4): omega_leg lies in span{u1, u1'}, i.e. is normal to
         // n = w - (u1.w) u1; solving omega_leg . n = 0 for s gives s = c (u1.omega_perp) / (1 - c^2).
@@ -152,8 +178,8 @@ pub fn update_kinematics(
         let c = u.dot(&w);
         let one_m_c2 = 1.0 - c * c;
         let sigma = if spin { c / one_m_c2 } else { 0.0 };
-        let j_spin = (u.transpose() * j_operp) * sigma;
-        let j_omega = j_operp + w * j_spin;
+        // u^T S(w) = (u x w)^T.
+        let j_spin = (u.cross(&w).transpose() * j_a) * (sigma / q);
         let p_u = u.dot(&omega_perp);
         let s = sigma * p_u;
         let omega_leg = omega_perp + w * s;
@@ -177,12 +203,10 @@ pub fn update_kinematics(
         leg.l = l;
         leg.q = q;
         leg.w = w;
+        let j_q = w.transpose() * j_a;
         leg.j_a = j_a;
-        leg.j_wdot = j_wdot;
-        leg.j_omega = j_omega;
+        leg.j_q = j_q;
         leg.j_spin = j_spin;
-        leg.j_vcyl = j_wdot * model.cyl_offset;
-        leg.j_vpis = j_a - j_wdot * model.pis_offset;
         leg.v_a = v_a;
         leg.qd = qd;
         leg.w_dot = w_dot;
@@ -222,18 +246,15 @@ pub fn limb_accelerations(data: &ModelData, xdd: &Vector4<f64>) -> Vector4<f64> 
     qdd
 }
 
-/// 2-norm condition number of the limb Jacobian J (infinite when singular).
+/// 2-norm condition number of the limb Jacobian J (infinite when singular), from the
+/// eigenvalues of J^T J (cheaper than an SVD; exact to ~1e-8 relative up to cond ~ 1e7).
 pub fn condition_number(jac: &Matrix4<f64>) -> f64 {
-    let sv = jac.singular_values_unordered();
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-    for s in sv.iter() {
-        lo = lo.min(*s);
-        hi = hi.max(*s);
-    }
-    if lo <= 0.0 || !lo.is_finite() {
+    let ev = (jac.transpose() * jac).symmetric_eigenvalues();
+    let (lo, hi) = (ev.min(), ev.max());
+    if lo <= 0.0 || !lo.is_finite() || !hi.is_finite() {
         f64::INFINITY
     } else {
-        hi / lo
+        (hi / lo).sqrt()
     }
 }
 
@@ -342,8 +363,13 @@ pub fn u_joint_angles(model: &RobotModel, data: &ModelData) -> [(f64, f64); 3] {
 /// orientation R_leg = Rot(u1, alpha) Rot(v, beta) R0, pistons at A_i with the same orientation,
 /// the platform at A0, the central piston at A0, the central cylinder and base at the origin.
 pub fn link_poses(model: &RobotModel, data: &ModelData) -> [Isometry3<f64>; 10] {
+    // Shepperd's method (from_rotation_matrix), not the iterative from_matrix: cheap enough to
+    // run every recorded period.
     let iso = |p: Vector3<f64>, r: Matrix3<f64>| {
-        Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_matrix(&r))
+        Isometry3::from_parts(
+            Translation3::from(p),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
+        )
     };
     let p = Vector3::new(0.0, 0.0, data.x[0]);
     let angles = u_joint_angles(model, data);

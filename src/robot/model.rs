@@ -114,17 +114,16 @@ pub struct LegData {
     pub l: Vector3<f64>,
     pub q: f64,
     pub w: Vector3<f64>,
-    /// Velocity of A_i: v_A = J_a x_dot.
+    /// Velocity of A_i: v_A = J_a x_dot. Every leg-body Jacobian follows from it:
+    /// w_dot = P J_a x_dot / q (P = 1 - w w^T), cylinder COM d_c w_dot, piston COM
+    /// v_A - d_p w_dot, omega_perp = S(w) J_a x_dot / q (Eq. 9).
     pub j_a: Matrix3x4<f64>,
-    /// w_dot = J_wdot x_dot.
-    pub j_wdot: Matrix3x4<f64>,
-    /// Leg angular velocity (cylinder and piston share it): omega_leg = J_omega x_dot.
-    pub j_omega: Matrix3x4<f64>,
-    /// Spin about w: s = J_spin x_dot (zero in the paper variant).
+    /// Spin about w: s = J_spin x_dot (zero in the paper variant). The leg's angular velocity
+    /// (shared by cylinder and piston) is omega_leg = S(w) J_a x_dot / q + w J_spin x_dot, so a
+    /// torque n on the leg maps to J_a^T (n x w) / q + J_spin^T (w . n).
     pub j_spin: RowVector4<f64>,
-    /// Centre-of-mass velocity Jacobians of the cylinder and the piston.
-    pub j_vcyl: Matrix3x4<f64>,
-    pub j_vpis: Matrix3x4<f64>,
+    /// The limb Jacobian row dq_i/dx = w^T J_a (Eq. 8).
+    pub j_q: RowVector4<f64>,
     pub v_a: Vector3<f64>,
     pub qd: f64,
     pub w_dot: Vector3<f64>,
