@@ -22,4 +22,5 @@ pub mod robot;
 pub mod runner;
 pub mod scenario;
 pub mod sim;
+pub mod study;
 pub mod trajectory;

@@ -12,6 +12,7 @@ use upsps_twin::runner::run_scenario;
 use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
 
 mod cli_inverse;
+mod cli_study;
 
 #[derive(Parser)]
 #[command(
@@ -33,6 +34,8 @@ enum Command {
     Simulate(SimulateArgs),
     /// Actuator forces for a CSV of states (no friction, no disturbance).
     InverseDynamics(cli_inverse::InverseDynamicsArgs),
+    /// Robustness studies: sweeps and Monte Carlo (also `study merge`, `study report`).
+    Study(cli_study::StudyArgs),
     /// Regenerate the URDF and MJCF from the robot parameters.
     Models {
         /// Output directory.
@@ -110,6 +113,7 @@ fn main() {
         match &cli.command {
             Command::Simulate(a) => simulate(&robot, a),
             Command::InverseDynamics(a) => cli_inverse::run(&robot, a),
+            Command::Study(a) => cli_study::run(&robot, a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?

@@ -54,6 +54,8 @@ pub struct Summary {
     /// True when the run reached its duration; otherwise `error` says why it stopped.
     pub completed: bool,
     pub error: Option<String>,
+    /// The kind of failure when `completed` is false.
+    pub failure: Option<crate::sim::FailureKind>,
     #[serde(flatten)]
     pub axes: AxesMetrics,
     pub max_abs_tau: f64,

@@ -34,7 +34,27 @@ pub struct Scenario {
     pub mismatch: Mismatch,
     pub limits: Limits,
     pub record: RecordConfig,
+    pub sensor: SensorConfig,
     pub rapier: RapierSettings,
+}
+
+/// Measurement noise on the state the controller sees (white, Gaussian, seeded).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorConfig {
+    /// Standard deviation per axis of x (m, rad).
+    pub position_noise_std: [f64; 4],
+    /// Standard deviation per axis of x_dot (m/s, rad/s).
+    pub velocity_noise_std: [f64; 4],
+}
+
+impl SensorConfig {
+    pub fn is_noisy(&self) -> bool {
+        self.position_noise_std
+            .iter()
+            .chain(&self.velocity_noise_std)
+            .any(|v| *v > 0.0)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -210,6 +230,7 @@ impl Scenario {
             mismatch: Mismatch::default(),
             limits: Limits::default(),
             record: RecordConfig::default(),
+            sensor: SensorConfig::default(),
             rapier: RapierSettings::default(),
         }
     }
@@ -418,6 +439,19 @@ impl Scenario {
             0.0,
             1.0,
         )?;
+        for (name, arr) in [
+            ("sensor.position_noise_std", &self.sensor.position_noise_std),
+            ("sensor.velocity_noise_std", &self.sensor.velocity_noise_std),
+        ] {
+            for (i, v) in arr.iter().enumerate() {
+                if !(v.is_finite() && *v >= 0.0) {
+                    return Err(bad(
+                        &format!("{name}[{i}]"),
+                        format!("is {v}; allowed range [0, inf)"),
+                    ));
+                }
+            }
+        }
         if self.record.decimation == 0 {
             return Err(bad(
                 "record.decimation",
