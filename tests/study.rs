@@ -166,7 +166,7 @@ fn a_killed_study_resumes_to_the_same_table() {
     child.kill().unwrap();
     child.wait().unwrap();
     let partial = done(&runs);
-    assert!(partial >= 5 && partial < 40, "killed after {partial} runs");
+    assert!((5..40).contains(&partial), "killed after {partial} runs");
     assert!(
         !d.join("killed/results.csv").exists(),
         "the table is written only at the end"
