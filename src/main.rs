@@ -6,11 +6,12 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 use upsps_twin::metrics::format_table;
-use upsps_twin::record::NullRecorder;
+use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::{RobotParams, Variant};
 use upsps_twin::runner::run_scenario;
 use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
 
+mod cli_inspect;
 mod cli_inverse;
 
 #[derive(Parser)]
@@ -33,6 +34,8 @@ enum Command {
     Simulate(SimulateArgs),
     /// Actuator forces for a CSV of states (no friction, no disturbance).
     InverseDynamics(cli_inverse::InverseDynamicsArgs),
+    /// Print a run's MCAP: channels, message counts, duration, metadata, summary metrics.
+    Inspect(cli_inspect::InspectArgs),
     /// Regenerate the URDF and MJCF from the robot parameters.
     Models {
         /// Output directory.
@@ -70,7 +73,7 @@ fn load_robot(path: &Option<PathBuf>) -> Result<RobotParams> {
     })
 }
 
-fn simulate(robot: &RobotParams, args: &SimulateArgs) -> Result<()> {
+fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateArgs) -> Result<()> {
     let mut scenario = match &args.scenario {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
@@ -84,9 +87,24 @@ fn simulate(robot: &RobotParams, args: &SimulateArgs) -> Result<()> {
     if let Some(v) = args.variant {
         scenario.controller.variant = v;
     }
-    let _ = &args.out;
-    let mut recorder = NullRecorder;
-    let result = run_scenario(&scenario, robot, &mut recorder)?;
+    let mut info = RunInfo::new(&scenario, robot);
+    if let Some(p) = &args.scenario {
+        let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
+        info = info.with_scenario_file(&p.display().to_string(), text);
+    }
+    if let Some(p) = robot_path {
+        let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
+        info = info.with_robot_file(&p.display().to_string(), text);
+    }
+    let mut recorder = McapRecorder::create(&args.out, info)?;
+    let result = match run_scenario(&scenario, robot, &mut recorder) {
+        Ok(r) => r,
+        Err(e) => {
+            // The file still says why the run never started.
+            recorder.abort(&e.to_string())?;
+            return Err(e.into());
+        }
+    };
     let s = &result.summary;
     println!(
         "scenario {} | plant {} | controller {} ({} model) | {} steps, {:.3} s simulated",
@@ -108,8 +126,9 @@ fn main() {
     let outcome = (|| -> Result<()> {
         let robot = load_robot(&cli.robot)?;
         match &cli.command {
-            Command::Simulate(a) => simulate(&robot, a),
+            Command::Simulate(a) => simulate(&robot, &cli.robot, a),
             Command::InverseDynamics(a) => cli_inverse::run(&robot, a),
+            Command::Inspect(a) => cli_inspect::run(a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?

@@ -342,8 +342,13 @@ pub fn u_joint_angles(model: &RobotModel, data: &ModelData) -> [(f64, f64); 3] {
 /// orientation R_leg = Rot(u1, alpha) Rot(v, beta) R0, pistons at A_i with the same orientation,
 /// the platform at A0, the central piston at A0, the central cylinder and base at the origin.
 pub fn link_poses(model: &RobotModel, data: &ModelData) -> [Isometry3<f64>; 10] {
+    // The matrices are rotations by construction: convert directly (Shepperd's method) rather
+    // than with `from_matrix`, whose iterative orthonormalisation cost more than the dynamics.
     let iso = |p: Vector3<f64>, r: Matrix3<f64>| {
-        Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_matrix(&r))
+        Isometry3::from_parts(
+            Translation3::from(p),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
+        )
     };
     let p = Vector3::new(0.0, 0.0, data.x[0]);
     let angles = u_joint_angles(model, data);

@@ -1,0 +1,141 @@
+//! `upsps-twin inspect RUN.mcap`: what a run's file holds, from a terminal: channels with
+//! message counts, duration, the run's metadata (scenario, robot, status) and summary metrics.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+
+use upsps_twin::metrics::{format_table, Summary};
+use upsps_twin::record::inspect::{format_time, read_run, RunReport};
+
+#[derive(clap::Args)]
+pub struct InspectArgs {
+    /// The run's MCAP file.
+    pub file: PathBuf,
+    /// Print long metadata values (TOML files, JSON) in full.
+    #[arg(long)]
+    pub full: bool,
+}
+
+/// Metadata values longer than this many lines are abbreviated unless `--full`.
+const SHORT_LINES: usize = 1;
+
+pub fn run(args: &InspectArgs) -> Result<()> {
+    let path = &args.file;
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let r = read_run(&bytes);
+    if r.channels.is_empty() && r.truncated.is_some() {
+        bail!(
+            "{}: not a readable MCAP file: {}",
+            path.display(),
+            r.truncated.as_deref().unwrap_or("")
+        );
+    }
+    print!("{}", render(path, bytes.len(), &r, args.full));
+    Ok(())
+}
+
+fn render(path: &std::path::Path, size: usize, r: &RunReport, full: bool) -> String {
+    let mut out = format!(
+        "file      {} ({:.2} MB)\n",
+        path.display(),
+        size as f64 / 1e6
+    );
+    out += &if r.finalised {
+        format!("finalised yes (summary section, {} chunks)\n", r.chunks)
+    } else {
+        "finalised NO: the writer did not finish (killed?); `mcap recover` repairs it\n".into()
+    };
+    if let Some(t) = &r.truncated {
+        out += &format!("truncated {t}\n");
+    }
+    if let Some((a, b)) = r.time_range() {
+        out += &format!(
+            "duration  {:.3} s ({} .. {})\n",
+            (b - a) as f64 * 1e-9,
+            format_time(a),
+            format_time(b)
+        );
+    }
+    out += &format!(
+        "messages  {}{}\n\n",
+        r.message_count(),
+        if r.non_monotonic > 0 {
+            format!(" ({} with log time going backwards!)", r.non_monotonic)
+        } else {
+            String::new()
+        }
+    );
+
+    let w_topic = r
+        .channels
+        .iter()
+        .map(|c| c.topic.len())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    let w_schema = r
+        .channels
+        .iter()
+        .map(|c| c.schema_name.len())
+        .max()
+        .unwrap_or(6)
+        .max(6);
+    out += &format!(
+        "{:<w_topic$}  {:<w_schema$}  {:<18}  {:>8}\n",
+        "topic", "schema", "encoding", "messages"
+    );
+    for c in &r.channels {
+        let enc = format!("{}/{}", c.schema_encoding, c.message_encoding);
+        out += &format!(
+            "{:<w_topic$}  {:<w_schema$}  {:<18}  {:>8}\n",
+            c.topic, c.schema_name, enc, c.messages
+        );
+    }
+
+    if !r.attachments.is_empty() {
+        out += "\nattachments\n";
+        for a in &r.attachments {
+            out += &format!("  {} ({}, {} B)\n", a.name, a.media_type, a.data.len());
+        }
+    }
+
+    out += "\nmetadata\n";
+    for (name, kv) in &r.metadata {
+        if name == "summary" {
+            continue; // printed as a table below
+        }
+        out += &format!("  [{name}]\n");
+        for (k, v) in kv {
+            let lines = v.lines().count();
+            if !full && lines > SHORT_LINES {
+                out += &format!("    {k} = ({lines} lines; --full prints them)\n");
+            } else if lines > 1 {
+                out += &format!("    {k} =\n");
+                for l in v.lines() {
+                    out += &format!("      {l}\n");
+                }
+            } else {
+                out += &format!("    {k} = {v}\n");
+            }
+        }
+    }
+
+    out += "\nsummary\n";
+    match r.metadata("summary").and_then(|m| m.get("json")) {
+        None => out += "  (none: the run did not finish)\n",
+        Some(json) => match serde_json::from_str::<Summary>(json) {
+            Ok(s) => {
+                for l in format_table(&s).lines() {
+                    out += &format!("  {l}\n");
+                }
+            }
+            Err(_) => {
+                for l in json.lines() {
+                    out += &format!("  {l}\n");
+                }
+            }
+        },
+    }
+    out
+}

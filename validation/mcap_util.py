@@ -1,0 +1,164 @@
+"""Helpers for the MCAP read-back tests (test_mcap.py, test_rerun.py).
+
+Runs `upsps-twin` (the binary named by UPSPS_BIN, else target/release/upsps-twin) and decodes a
+run's MCAP with the pinned `mcap`, `mcap-protobuf-support` and `mcap-ros2-support` packages. An
+import error is a test failure, never a skip.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# The URDF link names (src/robot/kinematics.rs LINK_NAMES); `base` is the root frame of /tf.
+LINKS = [
+    "central_cylinder",
+    "central_piston",
+    "platform",
+    "leg1_cylinder",
+    "leg1_piston",
+    "leg2_cylinder",
+    "leg2_piston",
+    "leg3_cylinder",
+    "leg3_piston",
+    "base",
+]
+ROOT_FRAME = "base"
+JOINT_NAMES = ["central", "leg1", "leg2", "leg3"]
+AXES = ["z", "phi_x", "phi_y", "phi_z"]
+
+# Every channel a run writes: topic -> (schema name, schema encoding, message encoding).
+CHANNELS = {
+    "/robot_description": ("std_msgs/msg/String", "ros2msg", "cdr"),
+    "/scene": ("foxglove.SceneUpdate", "protobuf", "protobuf"),
+    "/tf": ("foxglove.FrameTransforms", "protobuf", "protobuf"),
+    "/joint_states": ("sensor_msgs/msg/JointState", "ros2msg", "cdr"),
+    "/state/desired": ("upsps.Reference", "protobuf", "protobuf"),
+    "/state/actual": ("upsps.PlatformState", "protobuf", "protobuf"),
+    "/control/error": ("upsps.TrackingError", "protobuf", "protobuf"),
+    "/control/tau": ("upsps.ActuatorForces", "protobuf", "protobuf"),
+    "/control/gains": ("upsps.Gains", "protobuf", "protobuf"),
+    "/diagnostics": ("upsps.Diagnostics", "protobuf", "protobuf"),
+    "/plant/disturbance": ("upsps.Wrench", "protobuf", "protobuf"),
+    "/plant/friction": ("upsps.LimbForces", "protobuf", "protobuf"),
+}
+# Channels with one message per recorded period; the control ones lack the final sample.
+PER_PERIOD = ["/tf", "/joint_states", "/state/desired", "/state/actual", "/control/error",
+              "/plant/disturbance", "/plant/friction"]
+CONTROL = ["/control/tau", "/control/gains", "/diagnostics"]
+
+
+def binary() -> Path:
+    b = Path(os.environ.get("UPSPS_BIN", ROOT / "target" / "release" / "upsps-twin"))
+    assert b.is_file(), f"{b}: the upsps-twin binary is missing (cargo build --release)"
+    return b
+
+
+def run_twin(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([str(binary()), *args], capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+@dataclass
+class Run:
+    """One `simulate` invocation and its outputs."""
+
+    proc: subprocess.CompletedProcess
+    mcap: Path
+    summary: dict | None
+
+
+def simulate(tmp: Path, scenario: str | None = None, name: str = "run") -> Run:
+    """Runs `simulate` (the embedded default scenario, or the TOML text `scenario`)."""
+    out = tmp / f"{name}.mcap"
+    summary = tmp / f"{name}.json"
+    args = ["simulate", "--out", str(out), "--summary", str(summary)]
+    if scenario is not None:
+        path = tmp / f"{name}.toml"
+        path.write_text(scenario)
+        args += ["--scenario", str(path)]
+    proc = run_twin(*args)
+    data = json.loads(summary.read_text()) if summary.exists() else None
+    return Run(proc, out, data)
+
+
+@dataclass
+class Decoded:
+    """Every message of a file, decoded, grouped by topic, in log-time order per topic."""
+
+    channels: dict = field(default_factory=dict)  # topic -> mcap Channel
+    schemas: dict = field(default_factory=dict)  # topic -> mcap Schema
+    log_times: dict = field(default_factory=dict)  # topic -> [ns]
+    messages: dict = field(default_factory=dict)  # topic -> [decoded]
+    metadata: dict = field(default_factory=dict)  # name -> {key: value}
+    attachments: dict = field(default_factory=dict)  # name -> (media type, bytes)
+    statistics: object = None
+
+
+def decode(path: Path) -> Decoded:
+    d = Decoded()
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[ProtobufDecoderFactory(),
+                                                   Ros2DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary is not None, f"{path}: no summary section"
+        d.statistics = summary.statistics
+        for schema, channel, message, decoded in reader.iter_decoded_messages(
+                log_time_order=False):
+            t = channel.topic
+            d.channels[t] = channel
+            d.schemas[t] = schema
+            d.log_times.setdefault(t, []).append(message.log_time)
+            d.messages.setdefault(t, []).append(decoded)
+        for m in reader.iter_metadata():
+            d.metadata[m.name] = dict(m.metadata)
+        for a in reader.iter_attachments():
+            d.attachments[a.name] = (a.media_type, a.data)
+    return d
+
+
+def stamp_ns(ts) -> int:
+    """A protobuf Timestamp (seconds, nanos) or a ROS 2 Time (sec, nanosec) in ns."""
+    if hasattr(ts, "seconds"):
+        return ts.seconds * 1_000_000_000 + ts.nanos
+    return ts.sec * 1_000_000_000 + ts.nanosec
+
+
+def fields(msgs, names) -> np.ndarray:
+    """The named fields of a list of protobuf messages as an (n, len(names)) array."""
+    return np.array([[getattr(m, n) for n in names] for m in msgs], dtype=float)
+
+
+def rotation(phi_x: float, phi_y: float, phi_z: float) -> np.ndarray:
+    """R = Rz(phi_z) Ry(phi_y) Rx(phi_x) (paper Eq. 1)."""
+    cx, sx = np.cos(phi_x), np.sin(phi_x)
+    cy, sy = np.cos(phi_y), np.sin(phi_y)
+    cz, sz = np.cos(phi_z), np.sin(phi_z)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def short_scenario(duration: float, decimation: int = 1, extra: str = "") -> str:
+    """The paper setup, shortened (a partial scenario file takes the defaults)."""
+    return (f'name = "short"\nduration = {duration}\n{extra}\n'
+            f"[record]\ndecimation = {decimation}\n")
