@@ -6,12 +6,14 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 use upsps_twin::metrics::format_table;
+use upsps_twin::record::trace::{Tee, TraceRecorder};
 use upsps_twin::record::NullRecorder;
 use upsps_twin::robot::{RobotParams, Variant};
 use upsps_twin::runner::run_scenario;
 use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
 
 mod cli_inverse;
+mod cli_validate;
 
 #[derive(Parser)]
 #[command(
@@ -39,6 +41,8 @@ enum Command {
         #[arg(long, default_value = "models")]
         out_dir: PathBuf,
     },
+    /// Re-prove a robot file: regenerate its URDF/MJCF and run the MuJoCo cross-check on them.
+    Validate(cli_validate::ValidateArgs),
 }
 
 #[derive(clap::Args)]
@@ -61,6 +65,9 @@ struct SimulateArgs {
     /// Where to write the summary JSON.
     #[arg(long)]
     summary: Option<PathBuf>,
+    /// Also write a CSV trace (t, x, x_dot, tau per control period).
+    #[arg(long)]
+    trace: Option<PathBuf>,
 }
 
 fn load_robot(path: &Option<PathBuf>) -> Result<RobotParams> {
@@ -86,7 +93,13 @@ fn simulate(robot: &RobotParams, args: &SimulateArgs) -> Result<()> {
     }
     let _ = &args.out;
     let mut recorder = NullRecorder;
-    let result = run_scenario(&scenario, robot, &mut recorder)?;
+    let result = match &args.trace {
+        Some(path) => {
+            let mut trace = TraceRecorder::create(path)?;
+            run_scenario(&scenario, robot, &mut Tee(&mut recorder, &mut trace))?
+        }
+        None => run_scenario(&scenario, robot, &mut recorder)?,
+    };
     let s = &result.summary;
     println!(
         "scenario {} | plant {} | controller {} ({} model) | {} steps, {:.3} s simulated",
@@ -110,6 +123,7 @@ fn main() {
         match &cli.command {
             Command::Simulate(a) => simulate(&robot, a),
             Command::InverseDynamics(a) => cli_inverse::run(&robot, a),
+            Command::Validate(a) => cli_validate::run(&robot, cli.robot.as_deref(), a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?

@@ -4,6 +4,7 @@
 use nalgebra::Vector4;
 
 use crate::control::ctc::Ctc;
+use crate::control::feedforward::Feedforward;
 use crate::control::Controller;
 use crate::plant::analytic::AnalyticPlant;
 use crate::plant::imperfections::Disturbance;
@@ -32,6 +33,7 @@ pub fn build_controller(
     match scenario.controller.kind {
         ControllerKind::Ctc => Ok(Box::new(Ctc::new(model, scenario.gains(), limit))),
         ControllerKind::GaCtc => Err(BuildError::Controller("ga-ctc")),
+        ControllerKind::Feedforward => Ok(Box::new(Feedforward::new(model))),
     }
 }
 

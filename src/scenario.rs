@@ -62,6 +62,10 @@ pub enum ControllerKind {
     #[serde(rename = "ga-ctc")]
     #[value(name = "ga-ctc")]
     GaCtc,
+    /// Open loop: the analytic inverse dynamics of the reference, no feedback.
+    #[serde(rename = "feedforward")]
+    #[value(name = "feedforward")]
+    Feedforward,
 }
 
 impl ControllerKind {
@@ -69,6 +73,7 @@ impl ControllerKind {
         match self {
             ControllerKind::Ctc => "ctc",
             ControllerKind::GaCtc => "ga-ctc",
+            ControllerKind::Feedforward => "feedforward",
         }
     }
 }

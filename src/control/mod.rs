@@ -3,8 +3,10 @@
 //!
 //! - [`ctc`]: computed torque control with fixed PD gains (paper Section 3.1, Eq. 43).
 //! - [`ga`]: the same law with gains tuned online by a genetic algorithm (Section 3.2).
+//! - [`feedforward`]: open-loop inverse-dynamics forces along the reference (validation).
 
 pub mod ctc;
+pub mod feedforward;
 pub mod ga;
 
 use nalgebra::Vector4;

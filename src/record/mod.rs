@@ -52,3 +52,6 @@ impl Recorder for NullRecorder {
         Ok(())
     }
 }
+
+/// CSV trace of a run (`upsps-twin simulate --trace`).
+pub mod trace;

@@ -1,0 +1,107 @@
+//! `upsps-twin validate`: re-proves a robot file against MuJoCo (issue 4 item 7).
+//!
+//! Writes the URDF and MJCF of the robot into a temporary directory and runs the Python
+//! validation (`validation/`, pytest) on them: model files, the exact inverse-dynamics check
+//! with its term-by-term diagnosis, and the open-loop forward agreement. The Python side reads
+//! its inputs from environment variables: `UPSPS_ROBOT`, `UPSPS_MJCF`, `UPSPS_URDF`, `UPSPS_BIN`
+//! and `UPSPS_REPORT` (each defaults to the repository's own files when unset).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{bail, Context, Result};
+
+use upsps_twin::export::{write_all, MJCF_FILE, URDF_FILE};
+use upsps_twin::robot::params::DEFAULT_ROBOT_TOML;
+use upsps_twin::robot::RobotParams;
+
+/// The source tree this binary was built from (where `validation/` and `target/venv` live).
+const SOURCE_DIR: &str = env!("CARGO_MANIFEST_DIR");
+
+#[derive(clap::Args)]
+pub struct ValidateArgs {
+    /// Python virtual environment with validation/requirements.txt installed
+    /// [default: $UPSPS_VENV, else target/venv of the source tree (made by scripts/test-all.sh)].
+    #[arg(long)]
+    venv: Option<PathBuf>,
+    /// The validation test directory [default: validation/ of the source tree].
+    #[arg(long)]
+    validation_dir: Option<PathBuf>,
+    /// Where to write the JSON report of every figure and its bound.
+    #[arg(long, default_value = "validation-report.json")]
+    report: PathBuf,
+}
+
+fn absolute(p: &Path) -> Result<PathBuf> {
+    std::path::absolute(p).with_context(|| format!("{}: cannot resolve", p.display()))
+}
+
+pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) -> Result<()> {
+    let venv = match (&args.venv, std::env::var_os("UPSPS_VENV")) {
+        (Some(v), _) => v.clone(),
+        (None, Some(v)) => PathBuf::from(v),
+        (None, None) => Path::new(SOURCE_DIR).join("target/venv"),
+    };
+    let python = venv.join("bin/python");
+    if !python.is_file() {
+        bail!(
+            "{}: no Python environment there; run `bash scripts/test-all.sh` once (it creates \
+             target/venv), or pass --venv / set UPSPS_VENV to a venv with validation/requirements.txt",
+            venv.display()
+        );
+    }
+    let tests = args
+        .validation_dir
+        .clone()
+        .unwrap_or_else(|| Path::new(SOURCE_DIR).join("validation"));
+    if !tests.join("conftest.py").is_file() {
+        bail!(
+            "{}: not the validation directory (no conftest.py); pass --validation-dir",
+            tests.display()
+        );
+    }
+
+    let dir = tempfile::tempdir().context("creating a temporary directory")?;
+    write_all(robot, dir.path())
+        .with_context(|| format!("writing the models into {}", dir.path().display()))?;
+    let robot_file = match robot_path {
+        Some(p) => absolute(p)?,
+        None => {
+            let p = dir.path().join("robot.toml");
+            std::fs::write(&p, DEFAULT_ROBOT_TOML)
+                .with_context(|| format!("{}: cannot write", p.display()))?;
+            p
+        }
+    };
+    let exe = std::env::current_exe().context("locating the upsps-twin binary")?;
+    let report = absolute(&args.report)?;
+    println!(
+        "validating {} with {} (models in {})",
+        robot_file.display(),
+        python.display(),
+        dir.path().display()
+    );
+    let status = Command::new(&python)
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
+        .arg(&tests)
+        .env("UPSPS_ROBOT", &robot_file)
+        .env("UPSPS_MJCF", dir.path().join(MJCF_FILE))
+        .env("UPSPS_URDF", dir.path().join(URDF_FILE))
+        .env("UPSPS_BIN", &exe)
+        .env("UPSPS_REPORT", &report)
+        .status()
+        .with_context(|| format!("{}: cannot run", python.display()))?;
+    if !status.success() {
+        bail!(
+            "validation failed ({}); figures in {}",
+            status
+                .code()
+                .map_or("killed by a signal".to_string(), |c| format!(
+                    "pytest exit code {c}"
+                )),
+            report.display()
+        );
+    }
+    println!("validation passed; figures in {}", report.display());
+    Ok(())
+}

@@ -1,0 +1,131 @@
+//! Open-loop feedforward: the actuator forces of the analytic inverse dynamics along the
+//! reference, with no feedback (Eq. 43 with Kp = Kd = 0 and the model evaluated at x_d, x_dot_d):
+//! J(x_d)^T tau = M(x_d) x_dd_d + C(x_d, x_dot_d) + G(x_d).
+//!
+//! It ignores the measured state, so every plant driven by it receives the same force history:
+//! the forward-agreement check (issue 4 item 4) replays those forces in MuJoCo and rapier.
+
+use nalgebra::Vector4;
+
+use super::{ControlOutput, Controller};
+use crate::error::ModelError;
+use crate::robot::dynamics::{evaluate, inverse_dynamics};
+use crate::robot::kinematics::check_pose;
+use crate::robot::{ModelData, RobotModel, State};
+use crate::trajectory::Reference;
+
+pub struct Feedforward {
+    pub model: RobotModel,
+    data: ModelData,
+}
+
+impl Feedforward {
+    pub fn new(model: RobotModel) -> Self {
+        Self {
+            model,
+            data: ModelData::new(),
+        }
+    }
+}
+
+impl Controller for Feedforward {
+    fn name(&self) -> &'static str {
+        "feedforward"
+    }
+
+    fn compute(
+        &mut self,
+        _t: f64,
+        reference: &Reference,
+        _measured: &State,
+    ) -> Result<ControlOutput, ModelError> {
+        evaluate(&self.model, &mut self.data, &reference.x, &reference.xd);
+        let cond = check_pose(&self.model, &self.data)?;
+        let tau = inverse_dynamics(&self.data, &reference.xdd, &Vector4::zeros())?;
+        Ok(ControlOutput {
+            tau,
+            kp: Vector4::zeros(),
+            kd: Vector4::zeros(),
+            jacobian_condition: cond,
+            saturated: false,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::analytic::AnalyticPlant;
+    use crate::plant::imperfections::{Disturbance, DisturbanceConfig, Friction};
+    use crate::plant::Plant;
+    use crate::robot::{RobotParams, Variant};
+    use crate::trajectory::Septic;
+
+    #[test]
+    fn drives_a_matched_plant_along_the_reference() {
+        // With the plant's own model and no imperfections, open-loop forces reproduce the
+        // reference up to the integration error.
+        let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
+        let traj = Septic::new(
+            Septic::paper().start,
+            Septic::paper().end,
+            1.0, // fast, so that the forces are far from static
+        );
+        let start = traj.eval(0.0);
+        let mut plant = AnalyticPlant::new(
+            model.clone(),
+            Friction {
+                enabled: false,
+                ..Friction::default()
+            },
+            Disturbance::new(
+                DisturbanceConfig {
+                    enabled: false,
+                    ..DisturbanceConfig::default()
+                },
+                1.0,
+                1e-3,
+                1,
+            ),
+            State {
+                x: start.x,
+                xd: start.xd,
+            },
+            1e-3,
+            4,
+        )
+        .unwrap();
+        let mut ff = Feedforward::new(model);
+        let mut worst: f64 = 0.0;
+        for k in 0..500 {
+            let t = k as f64 * 1e-3;
+            let out = ff.compute(t, &traj.eval(t), &plant.state()).unwrap();
+            // Zero-order hold: the force is that of the period's start.
+            plant.step(&out.tau).unwrap();
+            worst = worst.max((plant.state().x - traj.eval(t + 1e-3).x).amax());
+        }
+        assert!(worst < 1e-4, "open-loop drift {worst:e}");
+        assert!(worst > 0.0);
+    }
+}
+
+#[cfg(test)]
+mod scenario_tests {
+    use crate::record::NullRecorder;
+    use crate::runner::run_scenario;
+    use crate::scenario::{ControllerKind, Scenario};
+
+    #[test]
+    fn open_loop_scenario_file_runs() {
+        let s = Scenario::from_toml_str(
+            include_str!("../../models/scenarios/open_loop.toml"),
+            "open_loop.toml",
+        )
+        .unwrap();
+        assert_eq!(s.controller.kind, ControllerKind::Feedforward);
+        assert!(!s.friction.enabled && !s.disturbance.enabled);
+        let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
+        assert!(r.error.is_none(), "{:?}", r.error);
+        assert_eq!(r.summary.steps, 500);
+    }
+}

@@ -1,0 +1,122 @@
+//! A plain CSV trace of a run: per recorded control period the time, the measured state and the
+//! actuator forces held over the period that starts there. Small and easy to read anywhere
+//! (spreadsheets, numpy); the validation replays its forces in MuJoCo (issue 4 item 4).
+//!
+//! Columns: `t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3` (SI, rad).
+//! Numbers are in the shortest form that reads back to the same f64. The last row is the final
+//! state; its forces are zero (nothing acts after the end).
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use super::{RecordError, Recorder, StepSample};
+use crate::metrics::Summary;
+
+/// The header line of a trace (without the newline).
+pub const TRACE_HEADER: &str = "t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3";
+
+pub struct TraceRecorder {
+    file: String,
+    out: BufWriter<File>,
+}
+
+impl TraceRecorder {
+    /// Creates (truncates) the file and writes the header.
+    pub fn create(path: &Path) -> Result<Self, RecordError> {
+        let file = path.display().to_string();
+        let f = File::create(path).map_err(|e| RecordError::Write {
+            file: file.clone(),
+            msg: format!("cannot create: {e}"),
+        })?;
+        let mut r = Self {
+            file,
+            out: BufWriter::new(f),
+        };
+        writeln!(r.out, "{TRACE_HEADER}").map_err(|e| r.err(e))?;
+        Ok(r)
+    }
+
+    fn err(&self, e: std::io::Error) -> RecordError {
+        RecordError::Write {
+            file: self.file.clone(),
+            msg: e.to_string(),
+        }
+    }
+}
+
+impl Recorder for TraceRecorder {
+    fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
+        let (x, xd, tau) = (&s.state.x, &s.state.xd, &s.control.tau);
+        writeln!(
+            self.out,
+            "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            s.t, x[0], x[1], x[2], x[3], xd[0], xd[1], xd[2], xd[3], tau[0], tau[1], tau[2], tau[3]
+        )
+        .map_err(|e| self.err(e))
+    }
+
+    fn finish(&mut self, _summary: &Summary) -> Result<(), RecordError> {
+        self.out.flush().map_err(|e| self.err(e))
+    }
+}
+
+/// Sends every sample to two recorders (e.g. the MCAP and a trace).
+pub struct Tee<'a>(pub &'a mut dyn Recorder, pub &'a mut dyn Recorder);
+
+impl Recorder for Tee<'_> {
+    fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
+        self.0.record(s)?;
+        self.1.record(s)
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<(), RecordError> {
+        // Both are finished even when the first fails.
+        let a = self.0.finish(summary);
+        let b = self.1.finish(summary);
+        a.and(b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runner::run_scenario;
+    use crate::scenario::{ControllerKind, Scenario};
+
+    #[test]
+    fn trace_reads_back_one_row_per_period() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("trace.csv");
+        let mut scenario = Scenario::default();
+        scenario.duration = 0.01;
+        scenario.controller.kind = ControllerKind::Feedforward;
+        let mut rec = TraceRecorder::create(&path).unwrap();
+        let result = run_scenario(&scenario, &Default::default(), &mut rec).unwrap();
+        assert!(result.error.is_none(), "{:?}", result.error);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(TRACE_HEADER));
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len(), 11);
+        let x0 = scenario.initial_state().x;
+        assert_eq!(rows[0][1..5], [x0[0], x0[1], x0[2], x0[3]]);
+        assert!((rows[10][0] - 0.01).abs() < 1e-15);
+        assert!(rows[0][9] > 1.0, "gravity needs a positive central force");
+        assert_eq!(rows[10][9..], [0.0; 4]);
+    }
+
+    #[test]
+    fn unwritable_path_is_a_clear_error() {
+        let e = TraceRecorder::create(Path::new("/nonexistent-dir/trace.csv"))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("/nonexistent-dir/trace.csv") && e.contains("cannot create"),
+            "{e}"
+        );
+    }
+}
