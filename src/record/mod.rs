@@ -96,3 +96,6 @@ impl Recorder for NullRecorder {
         Ok(())
     }
 }
+
+/// CSV trace of a run (`upsps-twin simulate --trace`).
+pub mod trace;
