@@ -105,3 +105,73 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
     println!("validation passed; figures in {}", report.display());
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    /// A stand-in for the venv's python: checks what `validate` hands to pytest, then exits
+    /// with `code`.
+    fn fake_venv(dir: &Path, code: i32) -> PathBuf {
+        let venv = dir.join(format!("venv{code}"));
+        std::fs::create_dir_all(venv.join("bin")).unwrap();
+        let script = format!(
+            "#!/bin/sh\n\
+             test \"$1 $2 $3\" = \"-m pytest -q\" || exit 10\n\
+             test -f \"$UPSPS_MJCF\" && test -f \"$UPSPS_URDF\" && test -x \"$UPSPS_BIN\" || exit 11\n\
+             grep -q 'mass = 6.25' \"$UPSPS_ROBOT\" || exit 12\n\
+             grep -q 'mass=\"6.25\"' \"$UPSPS_MJCF\" || exit 13\n\
+             echo ok > \"$UPSPS_REPORT\"\n\
+             exit {code}\n"
+        );
+        let python = venv.join("bin/python");
+        std::fs::write(&python, script).unwrap();
+        std::fs::set_permissions(&python, std::fs::Permissions::from_mode(0o755)).unwrap();
+        venv
+    }
+
+    #[test]
+    fn hands_the_robot_and_its_models_to_pytest_and_reports_failure() {
+        let dir = tempfile::tempdir().unwrap();
+        let tests = dir.path().join("validation");
+        std::fs::create_dir_all(&tests).unwrap();
+        std::fs::write(tests.join("conftest.py"), "").unwrap();
+        let robot_path = dir.path().join("heavy.toml");
+        let text = DEFAULT_ROBOT_TOML.replace("mass = 5.5", "mass = 6.25");
+        std::fs::write(&robot_path, &text).unwrap();
+        let robot = RobotParams::from_toml_str(&text, "heavy.toml").unwrap();
+        let args = |code| ValidateArgs {
+            venv: Some(fake_venv(dir.path(), code)),
+            validation_dir: Some(tests.clone()),
+            report: dir.path().join(format!("report{code}.json")),
+        };
+
+        run(&robot, Some(&robot_path), &args(0)).unwrap();
+        assert!(dir.path().join("report0.json").is_file());
+
+        let e = run(&robot, Some(&robot_path), &args(1))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("validation failed") && e.contains("exit code 1"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn missing_venv_is_a_clear_error() {
+        let args = ValidateArgs {
+            venv: Some(PathBuf::from("/nonexistent/venv")),
+            validation_dir: None,
+            report: PathBuf::from("r.json"),
+        };
+        let e = run(&RobotParams::default(), None, &args)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("/nonexistent/venv") && e.contains("UPSPS_VENV"),
+            "{e}"
+        );
+    }
+}

@@ -1,19 +1,11 @@
-"""Shared setup of the MuJoCo cross-check (issue 4). Inputs come from environment variables so
-that `upsps-twin validate` can point the same tests at a user's robot; each defaults to the
-repository's own file:
-
-- UPSPS_BIN     the upsps-twin binary (target/release/upsps-twin, built by scripts/test-all.sh)
-- UPSPS_ROBOT   the robot parameters (models/robot.toml)
-- UPSPS_MJCF    the MJCF generated from them (models/upsps.xml)
-- UPSPS_URDF    the URDF generated from them (models/upsps.urdf)
-- UPSPS_REPORT  where the report goes (target/validation/report.json)
+"""Shared setup of the MuJoCo cross-check (issue 4). Inputs come from environment variables
+(paths.py), so that `upsps-twin validate` can point the same tests at a user's robot.
 
 MuJoCo is not optional: if it cannot be imported the session fails (never skips).
 """
 
 from __future__ import annotations
 
-import os
 import subprocess
 from pathlib import Path
 
@@ -27,23 +19,10 @@ except ImportError as e:  # a missing MuJoCo must fail the run, not skip the che
         "(bash scripts/test-all.sh does) and run pytest with that environment's python"
     ) from e
 
+from paths import BIN, MJCF, REPORT_PATH, ROBOT, URDF
 from report import REPORT
 from robot import Robot
 
-REPO = Path(__file__).resolve().parent.parent
-
-
-def _path(var: str, default: Path) -> Path:
-    v = os.environ.get(var)
-    return Path(v) if v else default
-
-
-BIN = _path("UPSPS_BIN", REPO / "target/release/upsps-twin")
-ROBOT = _path("UPSPS_ROBOT", REPO / "models/robot.toml")
-MJCF = _path("UPSPS_MJCF", REPO / "models/upsps.xml")
-URDF = _path("UPSPS_URDF", REPO / "models/upsps.urdf")
-REPORT_PATH = _path("UPSPS_REPORT", REPO / "target/validation/report.json")
-OPEN_LOOP_SCENARIO = REPO / "models/scenarios/open_loop.toml"
 
 
 class Twin:

@@ -61,51 +61,55 @@ mod tests {
     use crate::robot::{RobotParams, Variant};
     use crate::trajectory::Septic;
 
-    #[test]
-    fn drives_a_matched_plant_along_the_reference() {
-        // With the plant's own model and no imperfections, open-loop forces reproduce the
-        // reference up to the integration error.
+    /// Max |x - x_d| over 0.5 s of a fast (1-s) move, open loop on a matched, frictionless
+    /// plant, with the forces of the reference sampled at `offset` (s) into each period.
+    fn open_loop_drift(offset: f64) -> f64 {
         let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
-        let traj = Septic::new(
-            Septic::paper().start,
-            Septic::paper().end,
-            1.0, // fast, so that the forces are far from static
-        );
+        let traj = Septic::new(Septic::paper().start, Septic::paper().end, 1.0);
         let start = traj.eval(0.0);
-        let mut plant = AnalyticPlant::new(
-            model.clone(),
-            Friction {
+        let off = Disturbance::new(
+            DisturbanceConfig {
                 enabled: false,
-                ..Friction::default()
+                ..DisturbanceConfig::default()
             },
-            Disturbance::new(
-                DisturbanceConfig {
-                    enabled: false,
-                    ..DisturbanceConfig::default()
-                },
-                1.0,
-                1e-3,
-                1,
-            ),
-            State {
-                x: start.x,
-                xd: start.xd,
-            },
+            1.0,
             1e-3,
-            4,
-        )
-        .unwrap();
+            1,
+        );
+        let friction = Friction {
+            enabled: false,
+            ..Friction::default()
+        };
+        let initial = State {
+            x: start.x,
+            xd: start.xd,
+        };
+        let mut plant = AnalyticPlant::new(model.clone(), friction, off, initial, 1e-3, 4).unwrap();
         let mut ff = Feedforward::new(model);
         let mut worst: f64 = 0.0;
         for k in 0..500 {
             let t = k as f64 * 1e-3;
-            let out = ff.compute(t, &traj.eval(t), &plant.state()).unwrap();
-            // Zero-order hold: the force is that of the period's start.
+            let out = ff
+                .compute(t, &traj.eval(t + offset), &plant.state())
+                .unwrap();
             plant.step(&out.tau).unwrap();
             worst = worst.max((plant.state().x - traj.eval(t + 1e-3).x).amax());
         }
-        assert!(worst < 1e-4, "open-loop drift {worst:e}");
-        assert!(worst > 0.0);
+        worst
+    }
+
+    #[test]
+    fn drives_a_matched_plant_along_the_reference() {
+        // Zero-order hold of the period-start force lags by half a period: an O(dt) drift
+        // (about 2e-4 over a 0.087-rad travel). Sampling at mid-period removes the lag, so
+        // what remains is O(dt^2): the forces are the plant's own inverse dynamics.
+        let zoh = open_loop_drift(0.0);
+        let mid = open_loop_drift(0.5e-3);
+        assert!(zoh < 1e-3, "open-loop drift {zoh:e}");
+        assert!(
+            mid < zoh / 20.0,
+            "mid-period drift {mid:e} vs zero-order hold {zoh:e}"
+        );
     }
 }
 

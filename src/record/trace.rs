@@ -88,8 +88,10 @@ mod tests {
     fn trace_reads_back_one_row_per_period() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("trace.csv");
-        let mut scenario = Scenario::default();
-        scenario.duration = 0.01;
+        let mut scenario = Scenario {
+            duration: 0.01,
+            ..Scenario::default()
+        };
         scenario.controller.kind = ControllerKind::Feedforward;
         let mut rec = TraceRecorder::create(&path).unwrap();
         let result = run_scenario(&scenario, &Default::default(), &mut rec).unwrap();
