@@ -121,7 +121,7 @@ def test_connect_residuals_vanish_at_the_assembled_pose(model, robot):
     p = m.body("platform").id
     x = np.concatenate([[d.xpos[p][2]], euler_zyx(d.xmat[p].reshape(3, 3))])
     np.testing.assert_allclose(x, [0.313, 0, 0, np.radians(-10)], atol=1e-15)
-    assert in_workspace(robot, x)[0]
+    assert in_workspace(robot, x)[0], f"the assembled pose {x} is outside this robot's workspace (strokes, cond)"
     # Slides measure the limb lengths themselves.
     for i in (1, 2, 3):
         q = d.qpos[m.jnt_qposadr[m.joint(f"leg{i}_slide").id]]

@@ -28,6 +28,8 @@
 //! unlimited: `central_motor`, `leg1_motor`, `leg2_motor`, `leg3_motor` (ctrl = tau0..tau3, N).
 //!
 //! Inertias are explicit (`inertiafromgeom="false"`); geoms are visual only (contact disabled).
+//! Slides carry their stroke as `range` with `limited="false"`: like the other plants, a MuJoCo
+//! run must report a stroke violation, not stop at a joint limit (MODEL.md 3).
 
 use std::fmt::Write;
 
