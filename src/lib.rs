@@ -12,6 +12,7 @@
 //!   disturbance, mismatch.
 //! - [`sim`]: the closed loop; [`record`]: MCAP; [`scenario`]: scenario files; [`metrics`].
 
+pub mod bench;
 pub mod control;
 pub mod error;
 pub mod export;

@@ -12,6 +12,7 @@ use upsps_twin::robot::{RobotParams, Variant};
 use upsps_twin::runner::run_scenario;
 use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
 
+mod cli_bench;
 mod cli_inspect;
 mod cli_inverse;
 mod cli_study;
@@ -49,6 +50,8 @@ enum Command {
     },
     /// Re-prove a robot file: regenerate its URDF/MJCF and run the MuJoCo cross-check on them.
     Validate(cli_validate::ValidateArgs),
+    /// Time the twin beside MuJoCo (model, plant periods, controllers, whole runs) with accuracy.
+    Bench(cli_bench::BenchArgs),
 }
 
 #[derive(clap::Args)]
@@ -148,6 +151,7 @@ fn main() {
             Command::Study(a) => cli_study::run(&robot, a),
             Command::Inspect(a) => cli_inspect::run(a),
             Command::Validate(a) => cli_validate::run(&robot, cli.robot.as_deref(), a),
+            Command::Bench(a) => cli_bench::run(&robot, a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?

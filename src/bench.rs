@@ -1,0 +1,1104 @@
+//! `upsps-twin bench` (issue 8): the twin's speed beside MuJoCo's, measured in one invocation on
+//! one machine, with the accuracy of every timed plant setting beside its speed.
+//!
+//! The Rust side is timed in-process by [`Harness`] (criterion's scheme without its statistics:
+//! warm-up, batches sized to a target duration, the median of repeated batches), in wall-clock
+//! and in this thread's CPU time: on a shared machine wall time also counts the time spent
+//! waiting for a core, CPU time does not, so ratios and targets are judged on CPU time and both
+//! are reported. The MuJoCo side is `validation/bench_mujoco.py` (a C loop against the wheel's
+//! libmujoco: no Python per call) run with the tests' virtual environment.
+//!
+//! Accuracy: the open-loop forces of models/scenarios/open_loop_fast.toml (the paper's move in
+//! 1 s, feedforward inverse dynamics, no friction, no disturbance) drive every plant setting for
+//! 0.5 s; the reference "exact" solution is the analytic plant at [`EXACT_SUBSTEPS`] RK4 steps per
+//! millisecond. The feedforward controller ignores the measured state, so every plant receives
+//! the same force history.
+
+use std::collections::BTreeMap;
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector4;
+use serde::Serialize;
+
+use crate::control::Controller;
+use crate::metrics::Summary;
+use crate::plant::Plant;
+use crate::record::trace::{Tee, TraceRecorder};
+use crate::record::{NullRecorder, RecordError, Recorder, StepSample};
+use crate::robot::dynamics::{evaluate, inverse_dynamics};
+use crate::robot::{ModelData, RobotModel, RobotParams, State, Variant};
+use crate::runner::{build_controller, build_plant, run_scenario};
+use crate::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::trajectory::Reference;
+
+/// The open-loop scenario of the accuracy figures (embedded: the bench needs no file).
+pub const ACCURACY_SCENARIO_TOML: &str = include_str!("../models/scenarios/open_loop_fast.toml");
+/// RK4 steps per 1-ms control period of the "exact" solution.
+pub const EXACT_SUBSTEPS: usize = 100;
+/// Horizon of the accuracy comparison (s).
+pub const ACCURACY_HORIZON: f64 = 0.5;
+
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("{what}: {msg}")]
+    Run { what: String, msg: String },
+    #[error("MuJoCo side (`{cmd}`): {msg}")]
+    Mujoco { cmd: String, msg: String },
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
+
+fn run_err(what: &str, e: impl std::fmt::Display) -> BenchError {
+    BenchError::Run {
+        what: what.to_string(),
+        msg: e.to_string(),
+    }
+}
+
+/// How long and how often to measure.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct BenchConfig {
+    /// Few repeats (the smoke test): figures exist but are rough.
+    pub quick: bool,
+    /// Timed batches per figure; the median is reported.
+    pub samples: usize,
+    /// Untimed calls before the first batch, for at least this long.
+    pub warmup_s: f64,
+    /// Target duration of one batch (its call count follows from the warm-up).
+    pub batch_s: f64,
+    /// Repeats of each whole closed-loop run (after one untimed run).
+    pub runs: usize,
+    /// Simulated duration of the whole closed-loop runs (s).
+    pub run_duration_s: f64,
+    /// MuJoCo: repeats and calls per sample.
+    pub mj_repeats: usize,
+    pub mj_calls: usize,
+}
+
+impl BenchConfig {
+    pub fn new(quick: bool) -> Self {
+        if quick {
+            Self {
+                quick,
+                samples: 3,
+                warmup_s: 0.01,
+                batch_s: 0.002,
+                runs: 1,
+                run_duration_s: 0.5,
+                mj_repeats: 3,
+                mj_calls: 300,
+            }
+        } else {
+            Self {
+                quick,
+                samples: 21,
+                warmup_s: 0.3,
+                batch_s: 0.02,
+                runs: 5,
+                run_duration_s: 10.0,
+                mj_repeats: 21,
+                mj_calls: 5000,
+            }
+        }
+    }
+
+    fn harness(&self) -> Harness {
+        Harness {
+            warmup: Duration::from_secs_f64(self.warmup_s),
+            batch: Duration::from_secs_f64(self.batch_s),
+            samples: self.samples,
+        }
+    }
+}
+
+/// CPU time of the calling thread (s), from CLOCK_THREAD_CPUTIME_ID.
+pub fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Median wall and CPU time per call (microseconds) over the timed batches.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Timing {
+    pub wall_us: f64,
+    pub cpu_us: f64,
+    pub samples: usize,
+    pub calls_per_sample: usize,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Batch size of a [`Harness`] measurement.
+#[derive(Debug, Clone, Copy)]
+pub enum Batch {
+    /// As many calls as fill the harness's batch time, at most this many (e.g. how far a plant
+    /// may run from its setup).
+    Auto(usize),
+    /// Exactly this many calls (e.g. one whole replayed run).
+    Fixed(usize),
+}
+
+/// Warm-up, then `samples` batches, each after an untimed `setup`; medians per call.
+#[derive(Debug, Clone, Copy)]
+pub struct Harness {
+    pub warmup: Duration,
+    pub batch: Duration,
+    pub samples: usize,
+}
+
+impl Harness {
+    /// `routine(state, i)` is call `i` of a batch on the state `setup` made.
+    pub fn time<S>(
+        &self,
+        mut setup: impl FnMut() -> Result<S, BenchError>,
+        mut routine: impl FnMut(&mut S, usize) -> Result<(), BenchError>,
+        batch: Batch,
+    ) -> Result<Timing, BenchError> {
+        let cap = match batch {
+            Batch::Auto(m) | Batch::Fixed(m) => m.max(1),
+        };
+        // Warm-up: whole batches until the warm-up time has passed; estimates the call time.
+        let (start, mut calls) = (Instant::now(), 0usize);
+        let mut probe = 1usize;
+        while start.elapsed() < self.warmup || calls == 0 {
+            let mut s = setup()?;
+            let n = match batch {
+                Batch::Auto(_) => probe.min(cap),
+                Batch::Fixed(_) => cap,
+            };
+            for i in 0..n {
+                routine(&mut s, i)?;
+            }
+            calls += n;
+            probe = (probe * 2).min(cap);
+        }
+        let per_call = start.elapsed().as_secs_f64() / calls as f64;
+        let n = match batch {
+            Batch::Auto(_) => ((self.batch.as_secs_f64() / per_call) as usize).clamp(1, cap),
+            Batch::Fixed(_) => cap,
+        };
+        let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+        for _ in 0..self.samples.max(1) {
+            let mut s = setup()?;
+            let (t0, c0) = (Instant::now(), thread_cpu_seconds());
+            for i in 0..n {
+                routine(&mut s, i)?;
+            }
+            let (w, c) = (t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0);
+            wall.push(w / n as f64 * 1e6);
+            cpu.push(c / n as f64 * 1e6);
+        }
+        Ok(Timing {
+            wall_us: median(&mut wall),
+            cpu_us: median(&mut cpu),
+            samples: wall.len(),
+            calls_per_sample: n,
+        })
+    }
+}
+
+/// Keeps (t, reference, state, tau) of every recorded period (allocates: not for timed code).
+#[derive(Default)]
+struct Log {
+    rows: Vec<(f64, Reference, State, Vector4<f64>)>,
+}
+
+impl Recorder for Log {
+    fn wants_link_poses(&self) -> bool {
+        false
+    }
+    fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
+        self.rows.push((s.t, s.reference, s.state, s.control.tau));
+        Ok(())
+    }
+    fn finish(&mut self, _summary: &Summary) -> Result<(), RecordError> {
+        Ok(())
+    }
+}
+
+/// Per-axis max |x - x_exact| and |x_dot - x_dot_exact| of one plant setting.
+#[derive(Debug, Clone, Serialize)]
+pub struct Accuracy {
+    pub max_abs_x: [f64; 4],
+    pub max_abs_xd: [f64; 4],
+    /// Largest of max_abs_x over the axes (m and rad; both are tiny here).
+    pub max_x: f64,
+    /// The plant's loop-closure error, where it has loops to close (m).
+    pub max_closure_error: Option<f64>,
+}
+
+impl Accuracy {
+    fn new(max_abs_x: [f64; 4], max_abs_xd: [f64; 4], closure: Option<f64>) -> Self {
+        Self {
+            max_x: max_abs_x.iter().cloned().fold(0.0, f64::max),
+            max_abs_x,
+            max_abs_xd,
+            max_closure_error: closure,
+        }
+    }
+}
+
+fn accuracy_scenario() -> Scenario {
+    let mut s = Scenario::from_toml_str(
+        ACCURACY_SCENARIO_TOML,
+        "<embedded models/scenarios/open_loop_fast.toml>",
+    )
+    .expect("embedded scenario is valid (tested)");
+    s.duration = ACCURACY_HORIZON;
+    s.record.decimation = 1;
+    s
+}
+
+/// Runs the accuracy scenario on a plant; returns its log and its max closure error.
+fn open_loop(
+    scenario: &Scenario,
+    robot: &RobotParams,
+    trace: Option<&Path>,
+) -> Result<(Log, f64), BenchError> {
+    let what = format!(
+        "open-loop run on the {} plant",
+        scenario.plant.kind.as_str()
+    );
+    let mut log = Log::default();
+    let result = match trace {
+        Some(p) => {
+            let mut tr = TraceRecorder::create(p)?;
+            run_scenario(scenario, robot, &mut Tee(&mut log, &mut tr))
+        }
+        None => run_scenario(scenario, robot, &mut log),
+    }
+    .map_err(|e| run_err(&what, e))?;
+    if let Some(e) = result.error {
+        return Err(run_err(&what, e));
+    }
+    Ok((log, result.summary.max_loop_closure_error))
+}
+
+fn divergence(a: &Log, exact: &Log, closure: Option<f64>) -> Accuracy {
+    let (mut dx, mut dxd) = ([0.0f64; 4], [0.0f64; 4]);
+    for (ra, re) in a.rows.iter().zip(&exact.rows) {
+        for j in 0..4 {
+            dx[j] = dx[j].max((ra.2.x[j] - re.2.x[j]).abs());
+            dxd[j] = dxd[j].max((ra.2.xd[j] - re.2.xd[j]).abs());
+        }
+    }
+    Accuracy::new(dx, dxd, closure)
+}
+
+/// The twin's plants against the exact solution; writes the exact trace for the MuJoCo replay.
+struct TwinAccuracy {
+    analytic: Accuracy,
+    rapier: Result<Accuracy, String>,
+}
+
+fn twin_accuracy(robot: &RobotParams, exact_trace: &Path) -> Result<TwinAccuracy, BenchError> {
+    let base = accuracy_scenario();
+    let mut s = base.clone();
+    s.plant.substeps = EXACT_SUBSTEPS;
+    let (exact, _) = open_loop(&s, robot, Some(exact_trace))?;
+    let mut s = base.clone();
+    s.plant.substeps = Scenario::default().plant.substeps;
+    let (analytic, _) = open_loop(&s, robot, None)?;
+    let mut s = base;
+    s.plant.kind = PlantKind::Rapier;
+    let rapier = match build_plant(&s, robot) {
+        Err(e) => Err(e.to_string()),
+        Ok(_) => {
+            let (log, closure) = open_loop(&s, robot, None)?;
+            Ok(divergence(&log, &exact, Some(closure)))
+        }
+    };
+    Ok(TwinAccuracy {
+        analytic: divergence(&analytic, &exact, None),
+        rapier,
+    })
+}
+
+/// Where the MuJoCo side runs.
+#[derive(Debug, Clone)]
+pub struct MujocoSide {
+    /// The tests' virtual environment's python.
+    pub python: PathBuf,
+    /// validation/bench_mujoco.py
+    pub script: PathBuf,
+    /// The MJCF generated from the benchmarked robot.
+    pub mjcf: PathBuf,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct MujocoResult {
+    pub version: String,
+    pub mj_inverse: Timing,
+    pub mj_step_rk4: Timing,
+    pub mj_step_implicitfast: Timing,
+    /// mj_step through mujoco.rollout (wall), for reference.
+    pub rollout_rk4_wall_us: Option<f64>,
+    pub rollout_implicitfast_wall_us: Option<f64>,
+    pub accuracy_rk4: Accuracy,
+    pub accuracy_implicitfast: Accuracy,
+}
+
+fn json_f64(v: &serde_json::Value, path: &[&str]) -> Option<f64> {
+    let mut cur = v;
+    for k in path {
+        cur = cur.get(k)?;
+    }
+    cur.as_f64()
+}
+
+fn json_axes(v: &serde_json::Value, path: &[&str]) -> Option<[f64; 4]> {
+    let mut cur = v;
+    for k in path {
+        cur = cur.get(k)?;
+    }
+    let a = cur.as_array()?;
+    if a.len() != 4 {
+        return None;
+    }
+    Some(std::array::from_fn(|j| a[j].as_f64().unwrap_or(f64::NAN)))
+}
+
+impl MujocoSide {
+    fn run(&self, exact_trace: &Path, cfg: &BenchConfig) -> Result<MujocoResult, BenchError> {
+        let mut cmd = Command::new(&self.python);
+        cmd.arg(&self.script)
+            .arg("--model")
+            .arg(&self.mjcf)
+            .arg("--exact")
+            .arg(exact_trace)
+            .arg("--repeats")
+            .arg(cfg.mj_repeats.to_string())
+            .arg("--calls")
+            .arg(cfg.mj_calls.to_string());
+        let text = format!("{} {}", self.python.display(), self.script.display());
+        let err = |msg: String| BenchError::Mujoco {
+            cmd: text.clone(),
+            msg,
+        };
+        let out = cmd
+            .output()
+            .map_err(|e| err(format!("cannot start: {e}")))?;
+        if !out.status.success() {
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            let last = stderr.trim().lines().last().unwrap_or("").to_string();
+            return Err(err(format!("exited with {}: {last}", out.status)));
+        }
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .map_err(|e| err(format!("output is not JSON: {e}")))?;
+        let missing = |k: &str| err(format!("output lacks `{k}`"));
+        let timing = |k: &str| -> Result<Timing, BenchError> {
+            Ok(Timing {
+                wall_us: json_f64(&v, &[k, "wall_us"]).ok_or_else(|| missing(k))?,
+                cpu_us: json_f64(&v, &[k, "cpu_us"]).ok_or_else(|| missing(k))?,
+                samples: json_f64(&v, &[k, "samples"]).unwrap_or(0.0) as usize,
+                calls_per_sample: json_f64(&v, &[k, "calls_per_sample"]).unwrap_or(0.0) as usize,
+            })
+        };
+        let accuracy = |k: &str| -> Result<Accuracy, BenchError> {
+            let p = ["accuracy", k];
+            Ok(Accuracy::new(
+                json_axes(&v, &[p[0], p[1], "max_abs_x"]).ok_or_else(|| missing(k))?,
+                json_axes(&v, &[p[0], p[1], "max_abs_xd"]).ok_or_else(|| missing(k))?,
+                json_f64(&v, &[p[0], p[1], "max_closure_error"]),
+            ))
+        };
+        Ok(MujocoResult {
+            version: v
+                .get("mujoco")
+                .and_then(|s| s.as_str())
+                .unwrap_or("?")
+                .to_string(),
+            mj_inverse: timing("mj_inverse")?,
+            mj_step_rk4: timing("mj_step_rk4")?,
+            mj_step_implicitfast: timing("mj_step_implicitfast")?,
+            rollout_rk4_wall_us: json_f64(&v, &["mj_step_rk4", "rollout_wall_us"]),
+            rollout_implicitfast_wall_us: json_f64(
+                &v,
+                &["mj_step_implicitfast", "rollout_wall_us"],
+            ),
+            accuracy_rk4: accuracy("rk4")?,
+            accuracy_implicitfast: accuracy("implicitfast")?,
+        })
+    }
+}
+
+/// One whole closed-loop run of a plant and controller.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunTiming {
+    pub plant: String,
+    pub controller: String,
+    pub duration_s: f64,
+    /// Median wall and CPU time of the run (ms); None when unavailable or failed.
+    pub wall_ms: Option<f64>,
+    pub cpu_ms: Option<f64>,
+    /// Simulated time / wall time, and / CPU time.
+    pub real_time_factor: Option<f64>,
+    pub real_time_factor_cpu: Option<f64>,
+    /// Why there is no figure.
+    pub unavailable: Option<String>,
+}
+
+/// The machine and its load.
+#[derive(Debug, Clone, Serialize)]
+pub struct Machine {
+    pub cpu_model: String,
+    pub cpus: usize,
+    /// 1-minute load average at the start and the end of the bench.
+    pub load_start: Option<f64>,
+    pub load_end: Option<f64>,
+}
+
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn load_average() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// A target of issues 2, 3, 5, 8 and whether this run meets it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Target {
+    pub issue: u32,
+    pub target: String,
+    /// The measured figure, in words.
+    pub measured: String,
+    /// None when the figure is unavailable.
+    pub met: Option<bool>,
+}
+
+/// Everything one `bench` invocation measured. The flat `*_us` keys are medians in
+/// microseconds (wall clock); `*_cpu_us` the same in CPU time; null = unavailable.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub model_eval_us: f64,
+    pub mj_inverse_us: f64,
+    pub analytic_period_us: f64,
+    pub mj_step_rk4_us: f64,
+    pub mj_step_implicitfast_us: f64,
+    pub rapier_period_us: Option<f64>,
+    pub ctc_step_us: f64,
+    pub ga_ctc_period_us: Option<f64>,
+    pub model_eval_cpu_us: f64,
+    pub mj_inverse_cpu_us: f64,
+    pub analytic_period_cpu_us: f64,
+    pub mj_step_rk4_cpu_us: f64,
+    pub mj_step_implicitfast_cpu_us: f64,
+    pub rapier_period_cpu_us: Option<f64>,
+    pub ctc_step_cpu_us: f64,
+    pub ga_ctc_period_cpu_us: Option<f64>,
+    /// Max |x - x_exact| over 0.5 s (largest axis) per plant setting.
+    pub analytic_rk4_max_error: f64,
+    pub rapier_max_error: Option<f64>,
+    pub mj_rk4_max_error: f64,
+    pub mj_implicitfast_max_error: f64,
+    /// Full figures.
+    pub timings: BTreeMap<String, Option<Timing>>,
+    pub accuracy: BTreeMap<String, Option<Accuracy>>,
+    pub runs: Vec<RunTiming>,
+    pub unavailable: BTreeMap<String, String>,
+    pub targets: Vec<Target>,
+    pub mujoco: MujocoResult,
+    pub machine: Machine,
+    pub config: BenchConfig,
+    /// Wall time of the whole bench (s).
+    pub elapsed_s: f64,
+}
+
+/// The state and forces every plant timing starts from: the trajectory's start pose at rest,
+/// held by the exact static forces (the same state as validation/mj_bench.py's).
+fn holding(scenario: &Scenario, robot: &RobotParams) -> Result<(State, Vector4<f64>), BenchError> {
+    let model = RobotModel::new(robot, Variant::Exact);
+    let mut data = ModelData::new();
+    let x = scenario.septic().eval(0.0).x;
+    let zero = Vector4::zeros();
+    evaluate(&model, &mut data, &x, &zero);
+    let tau = inverse_dynamics(&data, &zero, &zero).map_err(|e| run_err("holding forces", e))?;
+    Ok((State { x, xd: zero }, tau))
+}
+
+/// The scenario of the plant-period timings: the paper's, from rest at the start pose, without
+/// friction and disturbance (the MJCF has neither), so that the plants do MuJoCo's work.
+fn period_scenario(kind: PlantKind) -> Scenario {
+    let mut s = Scenario::default();
+    s.plant.kind = kind;
+    s.initial.error = [0.0; 4];
+    s.initial.velocity = [0.0; 4];
+    s.friction.enabled = false;
+    s.disturbance.enabled = false;
+    s
+}
+
+fn time_plant(
+    h: &Harness,
+    kind: PlantKind,
+    robot: &RobotParams,
+) -> Result<Result<Timing, String>, BenchError> {
+    let s = period_scenario(kind);
+    let (_, tau) = holding(&s, robot)?;
+    if let Err(e) = build_plant(&s, robot) {
+        return Ok(Err(e.to_string()));
+    }
+    let what = format!("{} plant period", kind.as_str());
+    let t = h.time(
+        || build_plant(&s, robot).map_err(|e| run_err(&what, e)),
+        |p: &mut Box<dyn Plant>, _| p.step(black_box(&tau)).map_err(|e| run_err(&what, e)),
+        Batch::Auto(1000), // 1 s from the start pose: the platform stays put
+    )?;
+    Ok(Ok(t))
+}
+
+/// The measured states a controller saw in its own closed loop on the analytic plant (default
+/// scenario), to replay into a fresh controller for timing.
+fn closed_loop_states(
+    kind: ControllerKind,
+    robot: &RobotParams,
+    duration: f64,
+) -> Result<Result<Vec<(f64, Reference, State)>, String>, BenchError> {
+    let mut s = Scenario::default();
+    s.controller.kind = kind;
+    s.duration = duration;
+    if let Err(e) = build_controller(&s, robot) {
+        return Ok(Err(e.to_string()));
+    }
+    let mut log = Log::default();
+    let r = run_scenario(&s, robot, &mut log).map_err(|e| run_err("closed-loop run", e))?;
+    if let Some(e) = r.error {
+        return Err(run_err(&format!("{} closed-loop run", kind.as_str()), e));
+    }
+    log.rows.pop(); // the final state is not acted on
+    Ok(Ok(log
+        .rows
+        .into_iter()
+        .map(|(t, r, x, _)| (t, r, x))
+        .collect()))
+}
+
+fn time_controller(
+    h: &Harness,
+    kind: ControllerKind,
+    robot: &RobotParams,
+    cfg: &BenchConfig,
+) -> Result<Result<Timing, String>, BenchError> {
+    let seq = match closed_loop_states(kind, robot, cfg.run_duration_s)? {
+        Ok(v) => v,
+        Err(e) => return Ok(Err(e)),
+    };
+    let mut s = Scenario::default();
+    s.controller.kind = kind;
+    let what = format!("{} step", kind.as_str());
+    // A stateless law is timed per call over a batch of states; a tuning controller over the
+    // whole replayed run from a fresh start, so the time is amortised over its tuning events.
+    let (batch, harness) = match kind {
+        ControllerKind::Ctc | ControllerKind::Feedforward => (Batch::Auto(seq.len()), *h),
+        ControllerKind::GaCtc => (
+            Batch::Fixed(seq.len()),
+            Harness {
+                samples: cfg.runs,
+                ..*h
+            },
+        ),
+    };
+    let t = harness.time(
+        || build_controller(&s, robot).map_err(|e| run_err(&what, e)),
+        |c: &mut Box<dyn Controller>, i| {
+            let (t, r, x) = &seq[i % seq.len()];
+            black_box(c.compute(*t, black_box(r), black_box(x)))
+                .map(|_| ())
+                .map_err(|e| run_err(&what, e))
+        },
+        batch,
+    )?;
+    Ok(Ok(t))
+}
+
+fn time_run(
+    plant: PlantKind,
+    controller: ControllerKind,
+    robot: &RobotParams,
+    cfg: &BenchConfig,
+) -> RunTiming {
+    let mut s = Scenario::default();
+    s.plant.kind = plant;
+    s.controller.kind = controller;
+    s.duration = cfg.run_duration_s;
+    let mut out = RunTiming {
+        plant: plant.as_str().into(),
+        controller: controller.as_str().into(),
+        duration_s: s.duration,
+        wall_ms: None,
+        cpu_ms: None,
+        real_time_factor: None,
+        real_time_factor_cpu: None,
+        unavailable: None,
+    };
+    let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+    for k in 0..=cfg.runs {
+        let (t0, c0) = (Instant::now(), thread_cpu_seconds());
+        let r = run_scenario(&s, robot, &mut NullRecorder);
+        let (w, c) = (t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0);
+        match r {
+            Err(e) => {
+                out.unavailable = Some(e.to_string());
+                return out;
+            }
+            Ok(r) if r.error.is_some() => {
+                out.unavailable = Some(format!("run failed: {}", r.error.unwrap_or_default()));
+                return out;
+            }
+            Ok(_) if k > 0 => {
+                wall.push(w);
+                cpu.push(c);
+            }
+            Ok(_) => {} // the first run warms up
+        }
+    }
+    let (w, c) = (median(&mut wall), median(&mut cpu));
+    out.wall_ms = Some(w * 1e3);
+    out.cpu_ms = Some(c * 1e3);
+    out.real_time_factor = Some(s.duration / w);
+    out.real_time_factor_cpu = Some(s.duration / c);
+    out
+}
+
+fn ok_or_note<T>(
+    r: Result<T, String>,
+    key: &str,
+    unavailable: &mut BTreeMap<String, String>,
+) -> Option<T> {
+    match r {
+        Ok(v) => Some(v),
+        Err(e) => {
+            unavailable.insert(key.to_string(), e);
+            None
+        }
+    }
+}
+
+/// Runs the whole bench: accuracy, MuJoCo, Rust timings, whole runs, targets.
+/// `workdir` receives the exact trace.
+pub fn run(
+    robot: &RobotParams,
+    cfg: &BenchConfig,
+    mujoco: &MujocoSide,
+    workdir: &Path,
+    mut progress: impl FnMut(&str),
+) -> Result<BenchReport, BenchError> {
+    let start = Instant::now();
+    let machine_start = load_average();
+    let mut unavailable = BTreeMap::new();
+
+    progress("accuracy: exact solution, analytic and rapier plants");
+    let exact_trace = workdir.join("exact.csv");
+    let acc = twin_accuracy(robot, &exact_trace)?;
+    let rapier_acc = ok_or_note(acc.rapier, "rapier_accuracy", &mut unavailable);
+
+    progress("MuJoCo: mj_inverse, mj_step (RK4, implicitfast), replay accuracy");
+    let mj = mujoco.run(&exact_trace, cfg)?;
+
+    let h = cfg.harness();
+    progress("model evaluation (M, C, G, J)");
+    let model = RobotModel::new(robot, Variant::Exact);
+    let (x0, _) = holding(&Scenario::default(), robot)?;
+    let model_eval = h.time(
+        || Ok(ModelData::new()),
+        |d, _| {
+            evaluate(&model, d, black_box(&x0.x), black_box(&x0.xd));
+            black_box(d.mass[(0, 0)] + d.coriolis[0] + d.gravity[0] + d.jac[(1, 1)]);
+            Ok(())
+        },
+        Batch::Auto(usize::MAX),
+    )?;
+
+    progress("plant periods (analytic, rapier)");
+    let analytic =
+        time_plant(&h, PlantKind::Analytic, robot)?.map_err(|e| run_err("analytic plant", e))?;
+    let rapier = ok_or_note(
+        time_plant(&h, PlantKind::Rapier, robot)?,
+        "rapier_period_us",
+        &mut unavailable,
+    );
+
+    progress("controller steps (CTC, GA-CTC)");
+    let ctc = time_controller(&h, ControllerKind::Ctc, robot, cfg)?
+        .map_err(|e| run_err("ctc controller", e))?;
+    let ga = ok_or_note(
+        time_controller(&h, ControllerKind::GaCtc, robot, cfg)?,
+        "ga_ctc_period_us",
+        &mut unavailable,
+    );
+
+    progress("whole closed-loop runs");
+    let mut runs = Vec::new();
+    for plant in [PlantKind::Analytic, PlantKind::Rapier] {
+        for controller in [ControllerKind::Ctc, ControllerKind::GaCtc] {
+            let r = time_run(plant, controller, robot, cfg);
+            if let Some(e) = &r.unavailable {
+                unavailable.insert(
+                    format!("run_{}_{}", r.plant, r.controller.replace('-', "_")),
+                    e.clone(),
+                );
+            }
+            runs.push(r);
+        }
+    }
+
+    let timings: BTreeMap<String, Option<Timing>> = [
+        ("model_eval", Some(model_eval)),
+        ("analytic_period", Some(analytic)),
+        ("rapier_period", rapier),
+        ("ctc_step", Some(ctc)),
+        ("ga_ctc_period", ga),
+        ("mj_inverse", Some(mj.mj_inverse)),
+        ("mj_step_rk4", Some(mj.mj_step_rk4)),
+        ("mj_step_implicitfast", Some(mj.mj_step_implicitfast)),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    let accuracy: BTreeMap<String, Option<Accuracy>> = [
+        ("analytic_rk4", Some(acc.analytic.clone())),
+        ("rapier", rapier_acc.clone()),
+        ("mj_rk4", Some(mj.accuracy_rk4.clone())),
+        ("mj_implicitfast", Some(mj.accuracy_implicitfast.clone())),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+
+    let mut report = BenchReport {
+        model_eval_us: model_eval.wall_us,
+        mj_inverse_us: mj.mj_inverse.wall_us,
+        analytic_period_us: analytic.wall_us,
+        mj_step_rk4_us: mj.mj_step_rk4.wall_us,
+        mj_step_implicitfast_us: mj.mj_step_implicitfast.wall_us,
+        rapier_period_us: rapier.map(|t| t.wall_us),
+        ctc_step_us: ctc.wall_us,
+        ga_ctc_period_us: ga.map(|t| t.wall_us),
+        model_eval_cpu_us: model_eval.cpu_us,
+        mj_inverse_cpu_us: mj.mj_inverse.cpu_us,
+        analytic_period_cpu_us: analytic.cpu_us,
+        mj_step_rk4_cpu_us: mj.mj_step_rk4.cpu_us,
+        mj_step_implicitfast_cpu_us: mj.mj_step_implicitfast.cpu_us,
+        rapier_period_cpu_us: rapier.map(|t| t.cpu_us),
+        ctc_step_cpu_us: ctc.cpu_us,
+        ga_ctc_period_cpu_us: ga.map(|t| t.cpu_us),
+        analytic_rk4_max_error: acc.analytic.max_x,
+        rapier_max_error: rapier_acc.as_ref().map(|a| a.max_x),
+        mj_rk4_max_error: mj.accuracy_rk4.max_x,
+        mj_implicitfast_max_error: mj.accuracy_implicitfast.max_x,
+        timings,
+        accuracy,
+        runs,
+        unavailable,
+        targets: Vec::new(),
+        mujoco: mj,
+        machine: Machine {
+            cpu_model: cpu_model(),
+            cpus: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1),
+            load_start: machine_start,
+            load_end: load_average(),
+        },
+        config: *cfg,
+        elapsed_s: 0.0,
+    };
+    report.elapsed_s = start.elapsed().as_secs_f64();
+    report.targets = targets(&report);
+    Ok(report)
+}
+
+fn run_of<'a>(r: &'a BenchReport, plant: &str, controller: &str) -> Option<&'a RunTiming> {
+    r.runs
+        .iter()
+        .find(|x| x.plant == plant && x.controller == controller)
+}
+
+/// The speed targets of issues 2, 3, 5 and 8, judged on CPU time (see the module doc).
+pub fn targets(r: &BenchReport) -> Vec<Target> {
+    let mut t = Vec::new();
+    let mut add = |issue, target: &str, measured: String, met: Option<bool>| {
+        t.push(Target {
+            issue,
+            target: target.into(),
+            measured,
+            met,
+        })
+    };
+    add(
+        2,
+        "M, C, G, J evaluation <= 1 us",
+        format!("{:.3} us CPU", r.model_eval_cpu_us),
+        Some(r.model_eval_cpu_us <= 1.0),
+    );
+    let scale = 10.0 / r.config.run_duration_s; // quick runs are shorter: scale to 10 s
+    match run_of(r, "analytic", "ctc").and_then(|x| x.cpu_ms.zip(x.real_time_factor_cpu)) {
+        Some((ms, rtf)) => add(
+            2,
+            "10-s CTC run on the analytic plant <= 60 ms and >= 150x real time",
+            format!("{:.1} ms CPU per 10 s, {rtf:.0}x real time", ms * scale),
+            Some(ms * scale <= 60.0 && rtf >= 150.0),
+        ),
+        None => add(
+            2,
+            "10-s CTC run on the analytic plant",
+            "failed".into(),
+            None,
+        ),
+    }
+    let rapier_run = run_of(r, "rapier", "ctc").and_then(|x| x.real_time_factor_cpu);
+    add(
+        3,
+        "10-s CTC run on the rapier plant >= 30x real time",
+        rapier_run.map_or("unavailable".into(), |f| format!("{f:.0}x real time (CPU)")),
+        rapier_run.map(|f| f >= 30.0),
+    );
+    let ga_run = run_of(r, "analytic", "ga-ctc").and_then(|x| x.cpu_ms);
+    add(
+        5,
+        "10-s GA-CTC run on the analytic plant <= 1 s",
+        ga_run.map_or("unavailable".into(), |ms| {
+            format!("{:.0} ms CPU per 10 s", ms * scale)
+        }),
+        ga_run.map(|ms| ms * scale <= 1000.0),
+    );
+    let speedup = r.mj_inverse_cpu_us / r.model_eval_cpu_us;
+    add(
+        8,
+        "model evaluation >= 2x faster than mj_inverse",
+        format!("{speedup:.1}x"),
+        Some(speedup >= 2.0),
+    );
+    let speedup = r.mj_step_rk4_cpu_us / r.analytic_period_cpu_us;
+    let acc_ok = r.analytic_rk4_max_error <= r.mj_rk4_max_error;
+    add(
+        8,
+        "analytic period >= 3x faster than mj_step RK4, at equal or better accuracy",
+        format!(
+            "{speedup:.1}x; error {:.1e} vs {:.1e}",
+            r.analytic_rk4_max_error, r.mj_rk4_max_error
+        ),
+        Some(speedup >= 3.0 && acc_ok),
+    );
+    let slowdown = r
+        .rapier_period_cpu_us
+        .map(|p| p / r.mj_step_implicitfast_cpu_us);
+    add(
+        8,
+        "rapier period <= 5x slower than mj_step implicitfast",
+        slowdown.map_or("unavailable".into(), |s| format!("{s:.1}x slower")),
+        slowdown.map(|s| s <= 5.0),
+    );
+    add(
+        8,
+        "the bench runs in under 2 minutes",
+        format!("{:.0} s", r.elapsed_s),
+        Some(r.elapsed_s < 120.0),
+    );
+    t
+}
+
+fn us(t: Option<&Timing>) -> String {
+    match t {
+        Some(t) => format!("{:.3} / {:.3} us", t.wall_us, t.cpu_us),
+        None => "unavailable".into(),
+    }
+}
+
+fn ratio(twin: Option<&Timing>, mj: Option<&Timing>) -> String {
+    match (twin, mj) {
+        (Some(a), Some(b)) => {
+            let (c, w) = (b.cpu_us / a.cpu_us, b.wall_us / a.wall_us);
+            let word = |r: f64| {
+                if r >= 1.0 {
+                    format!("{r:.1}x faster")
+                } else {
+                    format!("{:.1}x slower", 1.0 / r)
+                }
+            };
+            format!("{} ({} wall)", word(c), word(w))
+        }
+        _ => String::new(),
+    }
+}
+
+fn err(a: Option<&Accuracy>) -> String {
+    a.map_or(String::new(), |a| format!("{:.1e}", a.max_x))
+}
+
+/// The one table: each figure, MuJoCo's beside it, the ratio (CPU time; wall in brackets) and
+/// the accuracy of each plant setting.
+pub fn format_table(r: &BenchReport) -> String {
+    let t = |k: &str| r.timings.get(k).and_then(|v| v.as_ref());
+    let a = |k: &str| r.accuracy.get(k).and_then(|v| v.as_ref());
+    let mut rows: Vec<[String; 6]> = vec![[
+        "figure".into(),
+        "twin (wall / CPU)".into(),
+        "MuJoCo (wall / CPU)".into(),
+        "twin vs MuJoCo (CPU)".into(),
+        "twin error".into(),
+        "MuJoCo error".into(),
+    ]];
+    let mut row = |f: &str, tw: Option<&Timing>, mj: Option<&Timing>, ea: String, em: String| {
+        rows.push([
+            f.into(),
+            us(tw),
+            mj.map_or(String::new(), |m| us(Some(m))),
+            ratio(tw, mj),
+            ea,
+            em,
+        ])
+    };
+    row(
+        "1 model M,C,G,J vs mj_inverse",
+        t("model_eval"),
+        t("mj_inverse"),
+        String::new(),
+        String::new(),
+    );
+    row(
+        "2 analytic period (RK4) vs mj_step RK4",
+        t("analytic_period"),
+        t("mj_step_rk4"),
+        err(a("analytic_rk4")),
+        err(a("mj_rk4")),
+    );
+    row(
+        "  analytic period vs mj_step implicitfast",
+        t("analytic_period"),
+        t("mj_step_implicitfast"),
+        err(a("analytic_rk4")),
+        err(a("mj_implicitfast")),
+    );
+    row(
+        "3 rapier period vs mj_step implicitfast",
+        t("rapier_period"),
+        t("mj_step_implicitfast"),
+        if a("rapier").is_some() {
+            err(a("rapier"))
+        } else {
+            "unavailable".into()
+        },
+        err(a("mj_implicitfast")),
+    );
+    row(
+        "4 CTC step",
+        t("ctc_step"),
+        None,
+        String::new(),
+        String::new(),
+    );
+    row(
+        "  GA-CTC per period (amortised)",
+        t("ga_ctc_period"),
+        None,
+        String::new(),
+        String::new(),
+    );
+    let mj_run = r.mujoco.mj_step_implicitfast;
+    for run in &r.runs {
+        let steps = (run.duration_s * 1e3).round();
+        let twin = match (run.wall_ms, run.cpu_ms) {
+            (Some(w), Some(c)) => format!(
+                "{w:.1} / {c:.1} ms = {:.0}x RT",
+                run.real_time_factor_cpu.unwrap_or(f64::NAN)
+            ),
+            _ => "unavailable".into(),
+        };
+        let mj = format!(
+            "{:.1} / {:.1} ms (mj_step only)",
+            mj_run.wall_us * steps * 1e-3,
+            mj_run.cpu_us * steps * 1e-3
+        );
+        let ratio = run.cpu_ms.map_or(String::new(), |c| {
+            let q = mj_run.cpu_us * steps * 1e-3 / c;
+            if q >= 1.0 {
+                format!("{q:.1}x faster")
+            } else {
+                format!("{:.1}x slower", 1.0 / q)
+            }
+        });
+        rows.push([
+            format!(
+                "5 {}-s run {} + {}",
+                run.duration_s, run.plant, run.controller
+            ),
+            twin,
+            mj,
+            ratio,
+            String::new(),
+            String::new(),
+        ]);
+    }
+    let widths: Vec<usize> = (0..6)
+        .map(|c| rows.iter().map(|r| r[c].len()).max().unwrap_or(0))
+        .collect();
+    let mut out = String::new();
+    for (k, r) in rows.iter().enumerate() {
+        let line: Vec<String> = r
+            .iter()
+            .zip(&widths)
+            .map(|(s, w)| format!("{s:<w$}"))
+            .collect();
+        out += line.join("  ").trim_end();
+        out += "\n";
+        if k == 0 {
+            out += &"-".repeat(widths.iter().sum::<usize>() + 10);
+            out += "\n";
+        }
+    }
+    out
+}
+
+/// The targets as lines "issue N: target: measured -> met".
+pub fn format_targets(r: &BenchReport) -> String {
+    r.targets
+        .iter()
+        .map(|t| {
+            let met = match t.met {
+                Some(true) => "met",
+                Some(false) => "NOT met",
+                None => "unavailable",
+            };
+            format!(
+                "issue {}: {} -- {} -> {met}\n",
+                t.issue, t.target, t.measured
+            )
+        })
+        .collect()
+}
