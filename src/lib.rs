@@ -11,12 +11,15 @@
 //! - [`plant::analytic`] and [`plant::rapier`]: the plants; [`plant::imperfections`]: friction,
 //!   disturbance, mismatch.
 //! - [`sim`]: the closed loop; [`record`]: MCAP; [`scenario`]: scenario files; [`metrics`].
+//! - [`compare`]: CTC vs GA-CTC (paper Section 4) and its figures ([`plot`]).
 
+pub mod compare;
 pub mod control;
 pub mod error;
 pub mod export;
 pub mod metrics;
 pub mod plant;
+pub mod plot;
 pub mod record;
 pub mod robot;
 pub mod runner;

@@ -11,6 +11,7 @@ use upsps_twin::robot::{RobotParams, Variant};
 use upsps_twin::runner::run_scenario;
 use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
 
+mod cli_compare;
 mod cli_inverse;
 
 #[derive(Parser)]
@@ -31,6 +32,8 @@ struct Cli {
 enum Command {
     /// Run one closed-loop simulation and print its per-axis table.
     Simulate(SimulateArgs),
+    /// Traditional CTC vs GA-CTC (paper Section 4): table, JSON, figures.
+    Compare(cli_compare::CompareArgs),
     /// Actuator forces for a CSV of states (no friction, no disturbance).
     InverseDynamics(cli_inverse::InverseDynamicsArgs),
     /// Regenerate the URDF and MJCF from the robot parameters.
@@ -109,6 +112,7 @@ fn main() {
         let robot = load_robot(&cli.robot)?;
         match &cli.command {
             Command::Simulate(a) => simulate(&robot, a),
+            Command::Compare(a) => cli_compare::run(&robot, a),
             Command::InverseDynamics(a) => cli_inverse::run(&robot, a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)

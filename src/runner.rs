@@ -4,6 +4,7 @@
 use nalgebra::Vector4;
 
 use crate::control::ctc::Ctc;
+use crate::control::ga::GaCtc;
 use crate::control::Controller;
 use crate::plant::analytic::AnalyticPlant;
 use crate::plant::imperfections::Disturbance;
@@ -31,7 +32,13 @@ pub fn build_controller(
     let limit = scenario.controller.force_limit.map(Vector4::from);
     match scenario.controller.kind {
         ControllerKind::Ctc => Ok(Box::new(Ctc::new(model, scenario.gains(), limit))),
-        ControllerKind::GaCtc => Err(BuildError::Controller("ga-ctc")),
+        ControllerKind::GaCtc => Ok(Box::new(GaCtc::new(
+            model,
+            scenario.controller.ga.clone(),
+            scenario.control_period,
+            scenario.seed,
+            limit,
+        ))),
     }
 }
 

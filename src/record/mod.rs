@@ -1,6 +1,8 @@
 //! Run recording. Every run is stored as MCAP (see [`mcap_writer`]); the simulation loop only
 //! sees the [`Recorder`] trait.
 
+pub mod trace;
+
 use nalgebra::{Isometry3, Vector4};
 
 use crate::control::ControlOutput;

@@ -1,0 +1,58 @@
+//! `upsps-twin compare`: traditional CTC vs GA-CTC (paper Section 4) on one plant or both.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+
+use upsps_twin::compare::{json, markdown, run_compare, text_table, write_plots, PlantChoice};
+use upsps_twin::robot::RobotParams;
+use upsps_twin::scenario::Scenario;
+
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    /// Scenario file (default: the paper's Section 4 setup, embedded). Its controller gains are
+    /// the CTC's, its [controller.ga] section the GA-CTC's.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Plant(s) to run on.
+    #[arg(long, value_enum, default_value = "both")]
+    plant: PlantChoice,
+    /// Directory for the table (compare.md, compare.json), the figures and the runs' MCAP.
+    #[arg(long, default_value = "out/compare")]
+    out: PathBuf,
+    /// Also write the rows as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Skip the figures.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
+    let scenario = match &args.scenario {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default(),
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create the directory", args.out.display()))?;
+    let report = run_compare(&scenario, robot, args.plant.plants(), &args.out)?;
+    print!("{}", text_table(&report));
+    let write = |path: &PathBuf, text: String| {
+        std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
+    };
+    let md = args.out.join("compare.md");
+    write(&md, markdown(&report))?;
+    let js = args.out.join("compare.json");
+    write(&js, json(&report))?;
+    println!("wrote {}\nwrote {}", md.display(), js.display());
+    if let Some(p) = &args.json {
+        write(p, json(&report))?;
+        println!("wrote {}", p.display());
+    }
+    if !args.no_plots {
+        for p in write_plots(&report, &args.out)? {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,302 @@
+//! The paper's Section 4 comparison: traditional CTC (Table III gains) against GA-CTC on the
+//! scenario's trajectory, initial error and disturbance, on one plant or both.
+//!
+//! "After convergence" means t >= [`CONVERGED_AFTER`] (1 s), as in [`crate::metrics`]; the
+//! settle time is the time after which |e| stays under [`SETTLE_BOUND`] (1e-4) to the end.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::AXIS_NAMES;
+use crate::metrics::{Summary, CONVERGED_AFTER, SETTLE_BOUND};
+use crate::plant::PlantError;
+use crate::plot::{axis_figure, Curve, PlotError, CTC_COLOR, GA_COLOR};
+use crate::record::trace::{Tee, TraceRecorder, TraceSample};
+use crate::record::{NullRecorder, RecordError, Recorder};
+use crate::robot::RobotParams;
+use crate::runner::{run_scenario, BuildError};
+use crate::scenario::{ControllerKind, PlantKind, Scenario};
+
+/// Which plants `compare` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlantChoice {
+    Analytic,
+    Rapier,
+    Both,
+}
+
+impl PlantChoice {
+    pub fn plants(self) -> &'static [PlantKind] {
+        match self {
+            PlantChoice::Analytic => &[PlantKind::Analytic],
+            PlantChoice::Rapier => &[PlantKind::Rapier],
+            PlantChoice::Both => &[PlantKind::Analytic, PlantKind::Rapier],
+        }
+    }
+}
+
+/// One row of the comparison table (the JSON schema of `--json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompareRow {
+    pub plant: String,
+    /// `ctc` or `ga-ctc`.
+    pub controller: String,
+    pub axis: String,
+    /// RMS of e over the whole run (m or rad).
+    pub rms_error: f64,
+    /// max |e| for t >= 1 s.
+    pub max_abs_error_after_convergence: f64,
+    /// Time after which |e| stays under 1e-4 (s); null if it never does.
+    pub settle_time_1e4: Option<f64>,
+    /// Standard deviation of e for t >= 1 s (the error fluctuation).
+    pub std_after_convergence: f64,
+    /// Peak |tau_i| over all limbs and the whole run (N): one figure per run, on each axis row.
+    pub max_abs_tau: f64,
+    pub kp_min: f64,
+    pub kp_max: f64,
+    pub kd_min: f64,
+    pub kd_max: f64,
+}
+
+/// One finished run: its summary and trace.
+#[derive(Debug, Clone)]
+pub struct CompareRun {
+    pub plant: PlantKind,
+    pub controller: ControllerKind,
+    pub summary: Summary,
+    pub trace: Vec<TraceSample>,
+    pub mcap: PathBuf,
+}
+
+/// Everything `compare` produced.
+#[derive(Debug, Clone, Default)]
+pub struct CompareReport {
+    pub rows: Vec<CompareRow>,
+    pub runs: Vec<CompareRun>,
+    /// Plants that could not be run, and runs that stopped early, one line each.
+    pub notes: Vec<String>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    #[error("plant `{plant}` is not available: {msg}")]
+    PlantUnavailable { plant: &'static str, msg: String },
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
+
+/// The per-run MCAP recorder. The MCAP writer (`McapRecorder`, src/record/) is plugged in
+/// here; until then runs are not written.
+pub fn mcap_recorder(_path: &Path, _scenario: &Scenario) -> Result<Box<dyn Recorder>, RecordError> {
+    Ok(Box::new(NullRecorder))
+}
+
+/// The two controllers of the comparison, in table order.
+pub const CONTROLLERS: [ControllerKind; 2] = [ControllerKind::Ctc, ControllerKind::GaCtc];
+
+/// Runs CTC and GA-CTC on each plant of `plants`. A plant that cannot be built is skipped with
+/// a note when others remain, and is an error when it is the only one asked for.
+pub fn run_compare(
+    scenario: &Scenario,
+    robot: &RobotParams,
+    plants: &[PlantKind],
+    out_dir: &Path,
+) -> Result<CompareReport, CompareError> {
+    let mut report = CompareReport::default();
+    for &plant in plants {
+        for controller in CONTROLLERS {
+            let mut s = scenario.clone();
+            s.plant.kind = plant;
+            s.controller.kind = controller;
+            let mcap = out_dir.join(format!("{}-{}.mcap", plant.as_str(), controller.as_str()));
+            let mut writer = mcap_recorder(&mcap, &s)?;
+            let mut trace = TraceRecorder::with_capacity(s.steps() / s.record.decimation + 2);
+            let mut tee = Tee {
+                first: &mut trace,
+                second: writer.as_mut(),
+            };
+            let result = match run_scenario(&s, robot, &mut tee) {
+                Ok(r) => r,
+                Err(BuildError::Plant(PlantError::Build(msg))) => {
+                    if plants.len() == 1 {
+                        return Err(CompareError::PlantUnavailable {
+                            plant: plant.as_str(),
+                            msg,
+                        });
+                    }
+                    report.notes.push(format!(
+                        "{} plant not run: it is not available ({msg}); no rows for it",
+                        plant.as_str()
+                    ));
+                    break;
+                }
+                Err(e) => return Err(e.into()),
+            };
+            if let Some(e) = &result.error {
+                report.notes.push(format!(
+                    "{} / {} stopped early at {:.3} s: {e}; its rows cover the part that ran",
+                    plant.as_str(),
+                    controller.as_str(),
+                    result.summary.simulated_time
+                ));
+            }
+            report
+                .rows
+                .extend(rows_of(&result.summary, plant, controller));
+            report.runs.push(CompareRun {
+                plant,
+                controller,
+                summary: result.summary,
+                trace: trace.samples,
+                mcap,
+            });
+        }
+    }
+    Ok(report)
+}
+
+/// The four table rows of one run.
+pub fn rows_of(s: &Summary, plant: PlantKind, controller: ControllerKind) -> Vec<CompareRow> {
+    (0..4)
+        .map(|i| {
+            let a = s.axes.get(i);
+            CompareRow {
+                plant: plant.as_str().into(),
+                controller: controller.as_str().into(),
+                axis: AXIS_NAMES[i].into(),
+                rms_error: a.rms_error,
+                max_abs_error_after_convergence: a.max_abs_error_after_1s,
+                settle_time_1e4: a.settle_time_1e4,
+                std_after_convergence: a.std_after_1s,
+                max_abs_tau: s.max_abs_tau,
+                kp_min: a.kp_min,
+                kp_max: a.kp_max,
+                kd_min: a.kd_min,
+                kd_max: a.kd_max,
+            }
+        })
+        .collect()
+}
+
+fn settle_text(t: Option<f64>) -> String {
+    t.map(|t| format!("{t:.3} s"))
+        .unwrap_or_else(|| "never".into())
+}
+
+/// The table as Markdown, one block per plant, with the definitions and the notes.
+pub fn markdown(report: &CompareReport) -> String {
+    let mut out = format!(
+        "Errors in m (z) and rad (phi_x, phi_y, phi_z). \"After convergence\": t >= {CONVERGED_AFTER} s. \
+         Settle: the time after which |e| stays under {SETTLE_BOUND:e}. \
+         Peak |tau|: largest actuator force of the run (N).\n"
+    );
+    let mut plants: Vec<&str> = report.rows.iter().map(|r| r.plant.as_str()).collect();
+    plants.dedup();
+    for plant in plants {
+        out += &format!(
+            "\n### {plant} plant\n\n\
+             | controller | axis | RMS e | max abs e (t >= 1 s) | settle < 1e-4 | std e (t >= 1 s) | peak abs tau (N) | Kp range | Kd range |\n\
+             |---|---|---|---|---|---|---|---|---|\n"
+        );
+        for r in report.rows.iter().filter(|r| r.plant == plant) {
+            out += &format!(
+                "| {} | {} | {:.3e} | {:.3e} | {} | {:.3e} | {:.1} | {:.0} .. {:.0} | {:.1} .. {:.1} |\n",
+                r.controller,
+                r.axis,
+                r.rms_error,
+                r.max_abs_error_after_convergence,
+                settle_text(r.settle_time_1e4),
+                r.std_after_convergence,
+                r.max_abs_tau,
+                r.kp_min,
+                r.kp_max,
+                r.kd_min,
+                r.kd_max
+            );
+        }
+    }
+    for n in &report.notes {
+        out += &format!("\nNote: {n}\n");
+    }
+    out
+}
+
+/// The table as plain text for the terminal.
+pub fn text_table(report: &CompareReport) -> String {
+    let mut out = format!(
+        "{:<9} {:<7} {:<6} {:>10} {:>12} {:>10} {:>10} {:>10} {:>15} {:>13}\n",
+        "plant",
+        "ctrl",
+        "axis",
+        "rms e",
+        "max|e|>=1s",
+        "settle",
+        "std>=1s",
+        "peak|tau|",
+        "Kp",
+        "Kd"
+    );
+    for r in &report.rows {
+        out += &format!(
+            "{:<9} {:<7} {:<6} {:>10.3e} {:>12.3e} {:>10} {:>10.3e} {:>10.1} {:>15} {:>13}\n",
+            r.plant,
+            r.controller,
+            r.axis,
+            r.rms_error,
+            r.max_abs_error_after_convergence,
+            settle_text(r.settle_time_1e4),
+            r.std_after_convergence,
+            r.max_abs_tau,
+            format!("{:.0}..{:.0}", r.kp_min, r.kp_max),
+            format!("{:.0}..{:.0}", r.kd_min, r.kd_max),
+        );
+    }
+    for n in &report.notes {
+        out += &format!("note: {n}\n");
+    }
+    out
+}
+
+/// The rows as pretty JSON (a list), newline-terminated.
+pub fn json(report: &CompareReport) -> String {
+    serde_json::to_string_pretty(&report.rows).expect("rows serialise") + "\n"
+}
+
+/// Writes the per-axis figures of every plant that ran (`<plant>_<axis>.png/.svg`).
+pub fn write_plots(report: &CompareReport, out_dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    let mut written = Vec::new();
+    let mut plants: Vec<PlantKind> = report.runs.iter().map(|r| r.plant).collect();
+    plants.dedup();
+    for plant in plants {
+        let run = |c: ControllerKind| {
+            report
+                .runs
+                .iter()
+                .find(|r| r.plant == plant && r.controller == c)
+        };
+        let mut curves = Vec::new();
+        if let Some(r) = run(ControllerKind::Ctc) {
+            curves.push(Curve {
+                label: "CTC",
+                color: CTC_COLOR,
+                samples: &r.trace,
+            });
+        }
+        if let Some(r) = run(ControllerKind::GaCtc) {
+            curves.push(Curve {
+                label: "GA-CTC",
+                color: GA_COLOR,
+                samples: &r.trace,
+            });
+        }
+        for (axis, name) in AXIS_NAMES.iter().enumerate() {
+            let title = format!("{name}: CTC vs GA-CTC, {} plant", plant.as_str());
+            let base = out_dir.join(format!("{}_{name}", plant.as_str()));
+            written.extend(axis_figure(&base, &title, axis, &curves)?);
+        }
+    }
+    Ok(written)
+}
