@@ -1,5 +1,6 @@
 //! `upsps-twin compare`: traditional CTC vs GA-CTC (paper Section 4) on one plant or both.
 
+use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
@@ -36,7 +37,9 @@ pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the directory", args.out.display()))?;
     let report = run_compare(&scenario, robot, args.plant.plants(), &args.out)?;
-    print!("{}", text_table(&report));
+    // Written, not printed: a closed pipe (`| head`) is an error, not a panic.
+    let mut out = std::io::stdout().lock();
+    write!(out, "{}", text_table(&report))?;
     let write = |path: &PathBuf, text: String| {
         std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
     };
@@ -44,15 +47,17 @@ pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
     write(&md, markdown(&report))?;
     let js = args.out.join("compare.json");
     write(&js, json(&report))?;
-    println!("wrote {}\nwrote {}", md.display(), js.display());
+    let mut written = vec![md, js];
     if let Some(p) = &args.json {
         write(p, json(&report))?;
-        println!("wrote {}", p.display());
+        written.push(p.clone());
     }
+    written.extend(report.runs.iter().filter_map(|r| r.mcap.clone()));
     if !args.no_plots {
-        for p in write_plots(&report, &args.out)? {
-            println!("wrote {}", p.display());
-        }
+        written.extend(write_plots(&report, &args.out)?);
+    }
+    for p in written {
+        writeln!(out, "wrote {}", p.display())?;
     }
     Ok(())
 }

@@ -66,7 +66,8 @@ pub struct CompareRun {
     pub controller: ControllerKind,
     pub summary: Summary,
     pub trace: Vec<TraceSample>,
-    pub mcap: PathBuf,
+    /// The run's MCAP, when the recorder wrote one.
+    pub mcap: Option<PathBuf>,
 }
 
 /// Everything `compare` produced.
@@ -88,8 +89,8 @@ pub enum CompareError {
     Record(#[from] RecordError),
 }
 
-/// The per-run MCAP recorder. The MCAP writer (`McapRecorder`, src/record/) is plugged in
-/// here; until then runs are not written.
+/// The per-run MCAP recorder (`<out>/<plant>-<controller>.mcap`). The MCAP writer
+/// (`McapRecorder`, src/record/) is plugged in here; until then runs are not written.
 pub fn mcap_recorder(_path: &Path, _scenario: &Scenario) -> Result<Box<dyn Recorder>, RecordError> {
     Ok(Box::new(NullRecorder))
 }
@@ -151,7 +152,7 @@ pub fn run_compare(
                 controller,
                 summary: result.summary,
                 trace: trace.samples,
-                mcap,
+                mcap: mcap.exists().then_some(mcap),
             });
         }
     }

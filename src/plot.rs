@@ -7,7 +7,7 @@
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::Once;
+use std::sync::OnceLock;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -26,13 +26,15 @@ pub struct PlotError {
     pub msg: String,
 }
 
-/// Registers the embedded font (once per process).
-pub fn register_font() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        // The embedded file is a valid font (the plot test renders text with it).
-        let _ = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT);
-    });
+/// Registers the embedded font (once per process); fails if it cannot be parsed.
+pub fn register_font() -> Result<(), PlotError> {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE
+        .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
+    ok.then_some(()).ok_or_else(|| PlotError {
+        file: "assets/fonts/DejaVuSans-subset.ttf".into(),
+        msg: "the embedded font cannot be parsed".into(),
+    })
 }
 
 /// One controller's trace on a figure.
@@ -47,7 +49,7 @@ pub const GA_COLOR: RGBColor = RGBColor(214, 39, 40);
 
 /// Points per curve after decimation (the min and max of each bucket, in time order, so that
 /// spikes survive).
-const BUCKETS: usize = 1200;
+const BUCKETS: usize = 600;
 
 fn envelope(
     samples: &[TraceSample],
@@ -152,7 +154,7 @@ fn draw<DB: DrawingBackend>(
         .x_desc("t (s)")
         .y_desc(format!("{name} ({unit})"))
         .label_style(font(15))
-        .light_line_style(RGBColor(240, 240, 240))
+        .light_line_style(TRANSPARENT)
         .draw()
         .map_err(e)?;
     ch.draw_series(LineSeries::new(desired, BLACK.stroke_width(3)))
@@ -196,7 +198,7 @@ fn draw<DB: DrawingBackend>(
         .y_desc(format!("|e| ({e_unit})"))
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .label_style(font(15))
-        .light_line_style(RGBColor(240, 240, 240))
+        .light_line_style(TRANSPARENT)
         .draw()
         .map_err(e)?;
     for (c, pts) in curves.iter().zip(errs) {
@@ -245,7 +247,7 @@ fn draw<DB: DrawingBackend>(
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, 0.0..range_of(&pts).end.max(1.0))
+            .build_cartesian_2d(0.0..t_end, 0.0..1.3 * range_of(&pts).end.max(1.0))
             .map_err(e)?;
         let unit = if pick == 0 { "1/s" } else { "1/s^2" };
         ch.configure_mesh()
@@ -254,7 +256,7 @@ fn draw<DB: DrawingBackend>(
             .y_label_formatter(&|v| format!("{v:.0}"))
             .y_labels(8)
             .label_style(font(15))
-            .light_line_style(RGBColor(240, 240, 240))
+            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(e)?;
         for (c, p) in curves.iter().zip(pts) {
@@ -267,7 +269,7 @@ fn draw<DB: DrawingBackend>(
                 });
         }
         ch.configure_series_labels()
-            .position(SeriesLabelPosition::MiddleRight)
+            .position(SeriesLabelPosition::UpperRight)
             .label_font(font(15))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
@@ -288,7 +290,7 @@ pub fn axis_figure(
     axis: usize,
     curves: &[Curve],
 ) -> Result<[PathBuf; 2], PlotError> {
-    register_font();
+    register_font()?;
     let png = base.with_extension("png");
     let svg = base.with_extension("svg");
     let fail = |p: &Path| {

@@ -4,32 +4,35 @@
 //! Per axis j an individual is (Kp_j, Kd_j). Its fitness is the tracking error that the closed-loop
 //! error equation (44), e_dd + Kd e_dot + Kp e = N, predicts over a short horizon from the error
 //! measured now (Eq. 46: min |e|). The choices the paper leaves open, each a `[controller.ga]`
-//! option (see [`GaSettings`]):
+//! option (see [`GaSettings`]; docs/ga.md explains the defaults):
 //!
 //! - **Error equation under zero-order hold.** The controller acts every dt with held forces, so
-//!   the feedback acceleration u = Kp e_k + Kd e_dot_k is constant over a period. The prediction
-//!   uses the exact solution of (44) under that hold (constant e_dd over each period), not the
-//!   continuous one. By Jury's test the sampled loop is stable iff 0 < Kp dt^2 / 2 < Kd dt < 2,
-//!   a limit the continuous equation never shows (at 1 ms the paper's CTC Kd = 2000 sits exactly
-//!   on it: one pole at z = -1).
-//!   Candidates whose sampled error dynamics have a spectral radius above `max_spectral_radius`
-//!   are infeasible.
+//!   the feedback acceleration u = Kp e_k + Kd e_dot_k is constant over a period and e_dd is
+//!   constant too: the prediction steps (44) exactly under that hold ([`error_step`]), which is
+//!   cheap and shows what the continuous equation hides. By Jury's test the sampled loop is
+//!   stable iff 0 < Kp dt^2 / 2 < Kd dt < 2; at 1 ms the paper's CTC (Kd = 2000) sits on that
+//!   limit, with one error mode at z = -1.
 //! - **N estimated online** as the model residual in acceleration units: over the last period
 //!   e_dd was constant, so N_hat = (e_dot_k - e_dot_{k-1}) / dt + Kd e_dot_{k-1} + Kp e_{k-1}
 //!   (gains then in force), low-pass filtered, and held constant over the horizon.
-//! - **Fitness** = mean |e| (or RMS e) over `horizon_steps` periods, plus
-//!   `gain_penalty` ((Kp/Kp_max)^2 + (Kd/Kd_max)^2) so that gains leave their upper bounds
-//!   when the disturbance does not need them (at steady state |e| ~ N / Kp: the penalty trades
-//!   stiffness against error). Candidates damped less than `min_damping` are infeasible too.
-//! - **Encoding and operators.** Genes are ln Kp and ln Kd, so Kp, Kd > 0 (the paper's stability
-//!   condition) holds by construction and mutation is scale-free; tournament selection, blend
-//!   crossover, Gaussian mutation, clamping to the bounds, elitism.
+//! - **Fitness** = mean |e| (or RMS e) over `horizon_steps` periods, plus a gain-size penalty
+//!   (at steady state |e| ~ N / Kp, so without it Kp would always sit on its bound) and a
+//!   gain-change penalty (the landscape is flat near the optimum; without it the gains jitter).
+//! - **Constraints** (Deb's rule: any feasible individual beats any infeasible one, infeasible
+//!   ones rank by violation): damping ratio >= `min_damping` (the prediction holds N constant
+//!   and cannot see a lightly damped loop ring when N changes), spectral radius of the sampled
+//!   error dynamics <= `max_spectral_radius`, and predicted |Kp e + Kd e_dot| within
+//!   `max_feedback_acceleration` (a large error is not met with a stiff kick).
+//! - **Encoding and operators.** Genes are ln Kp and ln Kd within the bounds, so Kp, Kd > 0 (the
+//!   paper's stability condition) holds by construction and mutation is scale-free; tournament
+//!   selection, blend crossover (BLX-0.5), Gaussian mutation, clamping, elitism.
 //! - **Stopping rule**: `max_generations`, or earlier when the best individual's predicted
-//!   tracking error is under `accuracy` (the paper's "accuracy requirement").
+//!   tracking error is under `accuracy` (the paper's "accuracy requirement"; off by default).
 //! - **Carry-over**: the population survives between tuning events (re-evaluated with the new
 //!   error and N) with `immigrants` of its worst replaced by random individuals, or restarts.
 //!
 //! No heap allocation in [`Controller::compute`]: every array is sized in [`GaCtc::new`].
+//! Every draw comes from one ChaCha8 stream seeded from the scenario seed.
 
 use nalgebra::Vector4;
 use rand::{Rng, RngCore, SeedableRng};
@@ -67,52 +70,59 @@ pub enum CarryOver {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GaSettings {
-    /// Individuals per axis (paper: 50).
+    /// Individuals per axis (paper: 50). Default 50.
     pub population: usize,
-    /// Generations per tuning event at most.
+    /// Generations per tuning event at most. Default 5 (the population carries over, so the
+    /// search continues from event to event).
     pub max_generations: usize,
     /// Stop a tuning event early once the best predicted tracking error (in the units of
     /// `error_norm`, m or rad) is at most this; 0 always runs `max_generations`.
     pub accuracy: f64,
-    /// Control periods between tuning events (the first is at t = 0).
+    /// Control periods between tuning events (the first is at t = 0). Default 10 (10 ms).
     pub tuning_period_steps: usize,
-    /// Prediction horizon of the error equation, in control periods.
+    /// Prediction horizon of the error equation, in control periods. Default 20 (20 ms, about
+    /// three time constants of the stiffest admissible loop).
     pub horizon_steps: usize,
-    /// [min, max] of Kp (1/s^2); min > 0. Paper's optimum lies in (0, 18000).
+    /// [min, max] of Kp (1/s^2); min > 0. Default [100, 1e5]: the tilt axes' friction makes
+    /// N ~ 5 rad/s^2, so |e| < 1e-4 needs Kp > 5e4 (the paper's optimum lies in (0, 18000)).
     pub kp_bounds: [f64; 2],
-    /// [min, max] of Kd (1/s); min > 0. Paper's optimum lies in (0, 300).
+    /// [min, max] of Kd (1/s); min > 0. Default [10, 600] (Kd dt <= 0.6 at 1 ms; the paper's
+    /// optimum lies in (0, 300)).
     pub kd_bounds: [f64; 2],
-    /// Tracking part of the fitness.
+    /// Tracking part of the fitness: `mean-abs` (default) or `rms`.
     pub error_norm: ErrorNorm,
-    /// Weight (m or rad) of the gain penalty (Kp/Kp_max)^2 + (Kd/Kd_max)^2.
+    /// Weight (m or rad) of the gain penalty (Kp/Kp_max)^2 + (Kd/Kd_max)^2. Default 1e-6.
     pub gain_penalty: f64,
     /// Weight (m or rad) of the change penalty ((Kp - Kp_now)/(Kp + Kp_now))^2 + (same for Kd):
-    /// gains move only when the predicted gain is worth it.
+    /// gains move only when the predicted gain is worth it. Default 1e-5.
     pub change_penalty: f64,
-    /// Largest spectral radius of the sampled error dynamics a candidate may have (< 1).
+    /// Largest spectral radius of the sampled error dynamics a candidate may have, < 1.
+    /// Default 0.99 (the slowest error mode's time constant at most 0.1 s at 1 ms).
     pub max_spectral_radius: f64,
-    /// Smallest damping ratio Kd / (2 sqrt(Kp)) a candidate may have: the prediction holds N
-    /// constant, so it cannot see how a lightly damped loop rings when N changes.
+    /// Smallest damping ratio Kd / (2 sqrt(Kp)) a candidate may have. Default 0.7.
     pub min_damping: f64,
-    /// Budget of the feedback acceleration |Kp e + Kd e_dot| over the horizon (m/s^2 or
-    /// rad/s^2): keeps a large error from being met with a stiff kick.
+    /// Budget of the predicted feedback acceleration |Kp e + Kd e_dot| over the horizon
+    /// (m/s^2 or rad/s^2). Default 20 (the first tuning event meets e0 = 1e-3 with Kp <= 2e4).
     pub max_feedback_acceleration: f64,
     /// Time constant of the first-order low-pass on the N estimate (s); 0 = unfiltered.
+    /// Default 0.005.
     pub n_filter_time: f64,
-    /// Use the N estimate in the prediction (false: predict with N = 0).
+    /// Use the N estimate in the prediction (false: predict with N = 0). Default true.
     pub estimate_n: bool,
-    /// Individuals copied unchanged into the next generation.
+    /// Individuals copied unchanged into the next generation. Default 2.
     pub elite: usize,
-    /// Tournament size of the parent selection.
+    /// Tournament size of the parent selection. Default 2.
     pub tournament: usize,
-    /// Probability that two parents are blended (else the first is copied).
+    /// Probability that two parents are blended (else the first is copied). Default 0.9.
     pub crossover_rate: f64,
-    /// Probability that each gene of a child is mutated.
+    /// Probability that each gene of a child is mutated. Default 0.3.
     pub mutation_rate: f64,
-    /// Standard deviation of a mutation, as a fraction of the gene's log range.
+    /// Standard deviation of a mutation, as a fraction of the gene's log range. Default 0.1.
     pub mutation_scale: f64,
-    /// Worst individuals replaced by random ones at each tuning event (carry_over = population).
+    /// Worst individuals replaced by random ones at each tuning event (carry_over =
+    /// population). Default 5.
     pub immigrants: usize,
+    /// `population` (default) or `restart`.
     pub carry_over: CarryOver,
 }
 
@@ -192,7 +202,7 @@ impl GaSettings {
         real("mutation_scale", self.mutation_scale, 1e-6, 1.0)?;
         real("min_damping", self.min_damping, 0.0, 10.0)?;
         let u = self.max_feedback_acceleration;
-        if !(u > 0.0) {
+        if u.is_nan() || u <= 0.0 {
             return Err(bad(
                 "max_feedback_acceleration",
                 format!("is {u}; allowed range (0, inf]"),
@@ -226,6 +236,13 @@ impl GaSettings {
             ));
         }
         Ok(())
+    }
+
+    /// The gains of genes [ln Kp, ln Kd], exactly within the bounds (exp may round past them).
+    #[inline]
+    pub fn gains_of(&self, g: [f64; 2]) -> (f64, f64) {
+        let [p, d] = [self.kp_bounds, self.kd_bounds];
+        (g[0].exp().clamp(p[0], p[1]), g[1].exp().clamp(d[0], d[1]))
     }
 
     /// How far gains (kp, kd), whose predicted peak feedback acceleration over the horizon is
@@ -441,8 +458,7 @@ impl GaTuner {
         let (s, ax, l) = (&self.settings, &mut self.axes[j], &mut self.lanes);
         let n = ax.genes.len();
         for i in from..n {
-            let g = ax.genes[i];
-            (l.kp[i], l.kd[i]) = (g[0].exp(), g[1].exp());
+            (l.kp[i], l.kd[i]) = s.gains_of(ax.genes[i]);
             (l.e[i], l.ed[i], l.acc[i], l.peak_u[i]) = (p.e, p.ed, 0.0, 0.0);
         }
         let square = s.error_norm == ErrorNorm::Rms;
@@ -537,8 +553,7 @@ impl GaTuner {
         self.rank(j, n);
         self.last_generations[j] = gens;
         let best = self.axes[j].order[0];
-        let g = self.axes[j].genes[best];
-        let (kp, kd) = (g[0].exp(), g[1].exp());
+        let (kp, kd) = self.settings.gains_of(self.axes[j].genes[best]);
         (self.axes[j].fit[best].is_finite() && sampled_spectral_radius(kp, kd, p.dt) < 1.0)
             .then_some((kp, kd))
     }
@@ -590,6 +605,21 @@ impl GaTuner {
         for k in 0..elite {
             (ax.fit[k], ax.track[k]) = (ax.next_fit[k], ax.next_track[k]);
         }
+    }
+
+    /// The best individual of axis j after the last event: (Kp, Kd, fitness).
+    pub fn best(&self, j: usize) -> (f64, f64, f64) {
+        let ax = &self.axes[j];
+        let (kp, kd) = self.settings.gains_of(ax.genes[ax.order[0]]);
+        (kp, kd, ax.fit[ax.order[0]])
+    }
+
+    /// Every individual's gains of axis j (for checks).
+    pub fn population(&self, j: usize) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.axes[j]
+            .genes
+            .iter()
+            .map(|g| self.settings.gains_of(*g))
     }
 
     /// One tuning event of every axis: updates `kp`, `kd` with the best gains (an axis whose
