@@ -314,8 +314,8 @@ fn bad_settings_name_the_field_and_the_range() {
             "[1, 10000]",
         ),
         (
-            "max_feedback_acceleration = -1.0",
-            "controller.ga.max_feedback_acceleration",
+            "max_error_acceleration = -1.0",
+            "controller.ga.max_error_acceleration",
             "(0, inf]",
         ),
         (

@@ -21,8 +21,8 @@
 //! - **Constraints** (Deb's rule: any feasible individual beats any infeasible one, infeasible
 //!   ones rank by violation): damping ratio >= `min_damping` (the prediction holds N constant
 //!   and cannot see a lightly damped loop ring when N changes), spectral radius of the sampled
-//!   error dynamics <= `max_spectral_radius`, and predicted |Kp e + Kd e_dot| within
-//!   `max_feedback_acceleration` (a large error is not met with a stiff kick).
+//!   error dynamics <= `max_spectral_radius`, and predicted |e_dd| within
+//!   `max_error_acceleration` (a large error is not met with a stiff kick).
 //! - **Encoding and operators.** Genes are ln Kp and ln Kd within the bounds, so Kp, Kd > 0 (the
 //!   paper's stability condition) holds by construction and mutation is scale-free; tournament
 //!   selection, blend crossover (BLX-0.5), Gaussian mutation, clamping, elitism.
@@ -101,9 +101,10 @@ pub struct GaSettings {
     pub max_spectral_radius: f64,
     /// Smallest damping ratio Kd / (2 sqrt(Kp)) a candidate may have. Default 0.7.
     pub min_damping: f64,
-    /// Budget of the predicted feedback acceleration |Kp e + Kd e_dot| over the horizon
-    /// (m/s^2 or rad/s^2). Default 20 (the first tuning event meets e0 = 1e-3 with Kp <= 2e4).
-    pub max_feedback_acceleration: f64,
+    /// Budget of the predicted error acceleration |e_dd| = |N - (Kp e + Kd e_dot)| over the
+    /// horizon (m/s^2 or rad/s^2): the feedback beyond what rejecting N needs. Default 20 (the
+    /// first tuning event meets e0 = 1e-3 with Kp <= 2e4).
+    pub max_error_acceleration: f64,
     /// Time constant of the first-order low-pass on the N estimate (s); 0 = unfiltered.
     /// Default 0.005.
     pub n_filter_time: f64,
@@ -141,7 +142,7 @@ impl Default for GaSettings {
             change_penalty: 1e-5,
             max_spectral_radius: 0.99,
             min_damping: 0.7,
-            max_feedback_acceleration: 20.0,
+            max_error_acceleration: 20.0,
             n_filter_time: 0.005,
             estimate_n: true,
             elite: 2,
@@ -201,10 +202,10 @@ impl GaSettings {
         real("mutation_rate", self.mutation_rate, 0.0, 1.0)?;
         real("mutation_scale", self.mutation_scale, 1e-6, 1.0)?;
         real("min_damping", self.min_damping, 0.0, 10.0)?;
-        let u = self.max_feedback_acceleration;
+        let u = self.max_error_acceleration;
         if u.is_nan() || u <= 0.0 {
             return Err(bad(
-                "max_feedback_acceleration",
+                "max_error_acceleration",
                 format!("is {u}; allowed range (0, inf]"),
             ));
         }
@@ -245,10 +246,10 @@ impl GaSettings {
         (g[0].exp().clamp(p[0], p[1]), g[1].exp().clamp(d[0], d[1]))
     }
 
-    /// How far gains (kp, kd), whose predicted peak feedback acceleration over the horizon is
-    /// `peak_u`, violate the constraints (0 = feasible): damping under `min_damping`, spectral
-    /// radius over `max_spectral_radius`, acceleration over `max_feedback_acceleration`.
-    pub fn violation(&self, kp: f64, kd: f64, dt: f64, peak_u: f64) -> f64 {
+    /// How far gains (kp, kd), whose predicted peak error acceleration over the horizon is
+    /// `peak_a`, violate the constraints (0 = feasible): damping under `min_damping`, spectral
+    /// radius over `max_spectral_radius`, acceleration over `max_error_acceleration`.
+    pub fn violation(&self, kp: f64, kd: f64, dt: f64, peak_a: f64) -> f64 {
         let zeta = kd / (2.0 * kp.sqrt());
         let v_damp = if self.min_damping > 0.0 {
             (1.0 - zeta / self.min_damping).max(0.0)
@@ -256,7 +257,7 @@ impl GaSettings {
             0.0
         };
         let v_rho = (sampled_spectral_radius(kp, kd, dt) - self.max_spectral_radius).max(0.0);
-        let v_acc = (peak_u / self.max_feedback_acceleration - 1.0).max(0.0);
+        let v_acc = (peak_a / self.max_error_acceleration - 1.0).max(0.0);
         v_damp + v_rho + v_acc
     }
 
@@ -314,14 +315,15 @@ pub struct Prediction {
 pub const INFEASIBLE: f64 = 1.0e6;
 
 /// The error equation (44) solved over the horizon for gains (kp, kd): the predicted tracking
-/// error (in the units of `error_norm`) and the peak feedback acceleration |Kp e + Kd e_dot|.
+/// error (in the units of `error_norm`) and the peak error acceleration |e_dd| =
+/// |N - (Kp e + Kd e_dot)|.
 pub fn predict(s: &GaSettings, p: &Prediction, kp: f64, kd: f64) -> (f64, f64) {
     let (mut e, mut ed) = (p.e, p.ed);
-    let (mut acc, mut peak_u) = (0.0, 0.0f64);
+    let (mut acc, mut peak_a) = (0.0, 0.0f64);
     for _ in 0..s.horizon_steps {
-        let u = kp * e + kd * ed;
-        if u.abs() > peak_u {
-            peak_u = u.abs();
+        let a = p.n - (kp * e + kd * ed);
+        if a.abs() > peak_a {
+            peak_a = a.abs();
         }
         (e, ed) = error_step(e, ed, kp, kd, p.n, p.dt);
         acc += match s.error_norm {
@@ -329,7 +331,7 @@ pub fn predict(s: &GaSettings, p: &Prediction, kp: f64, kd: f64) -> (f64, f64) {
             ErrorNorm::Rms => e * e,
         };
     }
-    (finish_norm(s, acc), peak_u)
+    (finish_norm(s, acc), peak_a)
 }
 
 #[inline]
@@ -344,8 +346,8 @@ fn finish_norm(s: &GaSettings, acc: f64) -> f64 {
 /// Fitness (lower is better): Eq. 46 over the horizon plus the gain penalty when the gains are
 /// feasible, else [`INFEASIBLE`] plus the violation; +inf when the prediction is not finite.
 pub fn fitness(s: &GaSettings, p: &Prediction, kp: f64, kd: f64) -> f64 {
-    let (track, peak_u) = predict(s, p, kp, kd);
-    finish_fitness(s, p, kp, kd, track, peak_u)
+    let (track, peak_a) = predict(s, p, kp, kd);
+    finish_fitness(s, p, kp, kd, track, peak_a)
 }
 
 #[inline]
@@ -355,9 +357,9 @@ fn finish_fitness(
     kp: f64,
     kd: f64,
     track: f64,
-    peak_u: f64,
+    peak_a: f64,
 ) -> f64 {
-    let v = s.violation(kp, kd, p.dt, peak_u);
+    let v = s.violation(kp, kd, p.dt, peak_a);
     let z = if v > 0.0 {
         INFEASIBLE + v
     } else {
@@ -390,7 +392,7 @@ struct Lanes {
     e: Vec<f64>,
     ed: Vec<f64>,
     acc: Vec<f64>,
-    peak_u: Vec<f64>,
+    peak_a: Vec<f64>,
 }
 
 /// The GA tuner of all four axes (no controller law; see [`GaCtc`]).
@@ -430,7 +432,7 @@ impl GaTuner {
                 e: vec![0.0; n],
                 ed: vec![0.0; n],
                 acc: vec![0.0; n],
-                peak_u: vec![0.0; n],
+                peak_a: vec![0.0; n],
             },
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6A5E_1F7C_u64),
             lo,
@@ -459,26 +461,24 @@ impl GaTuner {
         let n = ax.genes.len();
         for i in from..n {
             (l.kp[i], l.kd[i]) = s.gains_of(ax.genes[i]);
-            (l.e[i], l.ed[i], l.acc[i], l.peak_u[i]) = (p.e, p.ed, 0.0, 0.0);
+            (l.e[i], l.ed[i], l.acc[i], l.peak_a[i]) = (p.e, p.ed, 0.0, 0.0);
         }
         let square = s.error_norm == ErrorNorm::Rms;
         // Equal-length slices: the loop below has no bounds checks and vectorises.
         let m = n - from;
         let (kp, kd) = (&l.kp[from..n], &l.kd[from..n]);
         let (e, ed) = (&mut l.e[from..n], &mut l.ed[from..n]);
-        let (acc, peak) = (&mut l.acc[from..n], &mut l.peak_u[from..n]);
+        let (acc, peak) = (&mut l.acc[from..n], &mut l.peak_a[from..n]);
         let (kp, kd, e, ed) = (&kp[..m], &kd[..m], &mut e[..m], &mut ed[..m]);
         let (acc, peak) = (&mut acc[..m], &mut peak[..m]);
         let (h, hh) = (p.dt, 0.5 * p.dt * p.dt);
         for _ in 0..s.horizon_steps {
             for i in 0..m {
-                // error_step, written out to share u = Kp e + Kd e_dot with the peak.
-                let u = kp[i] * e[i] + kd[i] * ed[i];
-                let u_abs = u.abs();
-                if u_abs > peak[i] {
-                    peak[i] = u_abs;
+                // error_step, written out to share e_dd with the peak.
+                let a = p.n - (kp[i] * e[i] + kd[i] * ed[i]);
+                if a.abs() > peak[i] {
+                    peak[i] = a.abs();
                 }
-                let a = p.n - u;
                 e[i] += h * ed[i] + hh * a;
                 ed[i] += h * a;
                 acc[i] += if square { e[i] * e[i] } else { e[i].abs() };
@@ -486,7 +486,7 @@ impl GaTuner {
         }
         for i in from..n {
             ax.track[i] = finish_norm(s, l.acc[i]);
-            ax.fit[i] = finish_fitness(s, p, l.kp[i], l.kd[i], ax.track[i], l.peak_u[i]);
+            ax.fit[i] = finish_fitness(s, p, l.kp[i], l.kd[i], ax.track[i], l.peak_a[i]);
         }
     }
 
