@@ -6,12 +6,14 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 use upsps_twin::metrics::format_table;
-use upsps_twin::record::trace::{Tee, TraceRecorder};
+use upsps_twin::record::trace::TraceRecorder;
+use upsps_twin::record::Tee;
 use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::{RobotParams, Variant};
 use upsps_twin::runner::run_scenario;
 use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
 
+mod cli_compare;
 mod cli_inspect;
 mod cli_inverse;
 mod cli_study;
@@ -35,6 +37,8 @@ struct Cli {
 enum Command {
     /// Run one closed-loop simulation and print its per-axis table.
     Simulate(SimulateArgs),
+    /// Traditional CTC vs GA-CTC (paper Section 4): table, JSON, figures.
+    Compare(cli_compare::CompareArgs),
     /// Actuator forces for a CSV of states (no friction, no disturbance).
     InverseDynamics(cli_inverse::InverseDynamicsArgs),
     /// Robustness studies: sweeps and Monte Carlo (also `study merge`, `study report`).
@@ -144,6 +148,7 @@ fn main() {
         let robot = load_robot(&cli.robot)?;
         match &cli.command {
             Command::Simulate(a) => simulate(&robot, &cli.robot, a),
+            Command::Compare(a) => cli_compare::run(&robot, a),
             Command::InverseDynamics(a) => cli_inverse::run(&robot, a),
             Command::Study(a) => cli_study::run(&robot, a),
             Command::Inspect(a) => cli_inspect::run(a),

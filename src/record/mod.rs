@@ -37,6 +37,11 @@ pub mod scene;
 
 pub use mcap_writer::{McapRecorder, RunInfo, SourceFile};
 
+/// In-memory time series of a run (plots, comparisons).
+pub mod series;
+/// CSV trace of a run (`upsps-twin simulate --trace`).
+pub mod trace;
+
 use nalgebra::{Isometry3, Vector4};
 
 use crate::control::ControlOutput;
@@ -97,5 +102,23 @@ impl Recorder for NullRecorder {
     }
 }
 
-/// CSV trace of a run (`upsps-twin simulate --trace`).
-pub mod trace;
+/// Sends every sample to two recorders (e.g. the MCAP and a trace).
+pub struct Tee<'a>(pub &'a mut dyn Recorder, pub &'a mut dyn Recorder);
+
+impl Recorder for Tee<'_> {
+    fn wants_link_poses(&self) -> bool {
+        self.0.wants_link_poses() || self.1.wants_link_poses()
+    }
+
+    fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
+        self.0.record(s)?;
+        self.1.record(s)
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<(), RecordError> {
+        // Both are finished even when the first fails.
+        let a = self.0.finish(summary);
+        let b = self.1.finish(summary);
+        a.and(b)
+    }
+}

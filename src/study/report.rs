@@ -82,6 +82,7 @@ fn metric(row: &RunRow, name: &str) -> Option<f64> {
 pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
     let rows = read_dir_rows(dir)?;
     let study = Study::load(&dir.join("study.toml"))?;
+    crate::plot::register_font().map_err(|e| StudyError::Refused(e.to_string()))?;
     let out = dir.join("report");
     std::fs::create_dir_all(&out).map_err(|e| io_err(&out, e))?;
     let mut groups: BTreeMap<(String, String), Vec<&RunRow>> = BTreeMap::new();
