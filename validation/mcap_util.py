@@ -51,7 +51,12 @@ CHANNELS = {
     "/diagnostics": ("upsps.Diagnostics", "protobuf", "protobuf"),
     "/plant/disturbance": ("upsps.Wrench", "protobuf", "protobuf"),
     "/plant/friction": ("upsps.LimbForces", "protobuf", "protobuf"),
+    "/plots/tracking_error": ("sensor_msgs/msg/JointState", "ros2msg", "cdr"),
+    "/plots/gains": ("sensor_msgs/msg/JointState", "ros2msg", "cdr"),
 }
+# Copies for Rerun's automatic plots, every 5 ms of simulated time (periods with control only).
+PLOTS = ["/plots/tracking_error", "/plots/gains"]
+PLOT_PERIOD_NS = 5_000_000
 # Channels with one message per recorded period; the control ones lack the final sample.
 PER_PERIOD = ["/tf", "/joint_states", "/state/desired", "/state/actual", "/control/error",
               "/plant/disturbance", "/plant/friction"]

@@ -53,6 +53,8 @@ def test_message_counts_and_timestamps(default_run):
         assert len(d.messages[topic]) == n, topic
     for topic in u.CONTROL:
         assert len(d.messages[topic]) == n - 1, topic
+    for topic in u.PLOTS:
+        assert len(d.messages[topic]) == steps // 5, topic  # every 5th period, 0..9995
     assert len(d.messages["/robot_description"]) == 1
     assert len(d.messages["/scene"]) == 11  # t = 0, 1, ..., 10 s
     assert d.statistics.message_count == sum(len(m) for m in d.messages.values())
@@ -140,6 +142,29 @@ def test_channels_agree_with_each_other_and_the_summary(default_run):
     assert np.abs(fr).max() > 0.1
 
 
+def test_rerun_plot_channels_copy_the_typed_ones(default_run):
+    _, d = default_run
+    err = u.fields(d.messages["/control/error"], u.AXES)
+    rate = u.fields(d.messages["/control/error"], [f"{a}_dot" for a in u.AXES])
+    gains = u.fields(d.messages["/control/gains"], [f"k{k}_{a}" for k in "pd" for a in u.AXES])
+    t_err = np.array(d.log_times["/control/error"])
+    for topic in u.PLOTS:
+        lt = np.array(d.log_times[topic])
+        np.testing.assert_array_equal(np.diff(lt), u.PLOT_PERIOD_NS)
+        assert all(m.name == u.AXES for m in d.messages[topic])
+    idx = np.searchsorted(t_err, d.log_times["/plots/tracking_error"])
+    te = d.messages["/plots/tracking_error"]
+    np.testing.assert_array_equal([m.position for m in te], err[idx])
+    np.testing.assert_array_equal([m.velocity for m in te], rate[idx])
+    kp, kd = gains[idx, :4], gains[idx, 4:]
+    np.testing.assert_allclose([m.effort for m in te], kp * err[idx] + kd * rate[idx],
+                               rtol=1e-12, atol=1e-12)
+    g = d.messages["/plots/gains"]
+    np.testing.assert_array_equal([m.position for m in g], kp)
+    np.testing.assert_array_equal([m.velocity for m in g], kd)
+    np.testing.assert_allclose([m.effort for m in g], kd / (2 * np.sqrt(kp)), rtol=1e-15)
+
+
 def test_metadata_and_attachments_describe_the_run(default_run):
     run, d = default_run
     md = d.metadata
@@ -208,6 +233,8 @@ def test_decimation_and_same_inputs_same_bytes(tmp_path):
     np.testing.assert_array_equal(lt[:-1], np.arange(0, 1000, 7) * 1_000_000)
     assert lt[-1] == 1_000_000_000
     assert d.metadata["status"]["recorded_periods"] == str(n)
+    # Every 7 ms is more than 5 ms apart: each period with control has its plot copy.
+    assert len(d.messages["/plots/tracking_error"]) == n - 1
 
 
 def test_failed_run_exits_nonzero_and_its_file_says_why(tmp_path):
@@ -291,3 +318,31 @@ def test_unwritable_output_is_a_one_line_error(tmp_path):
     assert proc.returncode != 0
     err = proc.stderr.strip()
     assert len(err.splitlines()) == 1 and "r.mcap" in err and "panicked" not in err, err
+
+
+def test_foxglove_layout_plots_fields_that_exist(default_run):
+    _, d = default_run
+    layout = json.loads((u.ROOT / "models" / "foxglove_layout.json").read_text())
+    configs = layout["configById"]
+
+    def panels(node):
+        if isinstance(node, str):
+            yield node
+        else:
+            yield from panels(node["first"])
+            yield from panels(node["second"])
+
+    placed = list(panels(layout["layout"]))
+    assert sorted(placed) == sorted(configs), "every configured panel is placed once"
+    three_d = configs["3D!robot"]
+    assert three_d["followTf"] == u.ROOT_FRAME and three_d["topics"]["/scene"]["visible"]
+    n_paths = 0
+    for pid, cfg in configs.items():
+        if not pid.startswith("Plot!"):
+            continue
+        for p in cfg["paths"]:
+            topic, _, fld = p["value"].partition(".")
+            assert topic in d.messages, p["value"]
+            assert hasattr(d.messages[topic][0], fld), p["value"]
+            n_paths += 1
+    assert n_paths >= 20

@@ -121,6 +121,17 @@ def test_joint_states_become_named_scalar_series(converted):
         np.testing.assert_array_equal(got, values)
 
 
+def test_tracking_error_and_gains_become_named_scalar_series(converted):
+    _, d, r = converted
+    for topic in u.PLOTS:
+        for part in ["position", "velocity", "effort"]:
+            series = [row for row in r[f"{topic}/{part}"] if "Scalars:scalars" in row]
+            assert len(series) == len(d.messages[topic]), (topic, part)
+            assert all(len(row["Scalars:scalars"]) == 4 for row in series), (topic, part)
+            assert all(row["SeriesLines:names"] == u.AXES
+                       for row in series if row.get("SeriesLines:names"))
+
+
 def test_typed_channels_decode_with_their_field_names(converted):
     _, d, r = converted
     for topic, schema in [("/control/error", "upsps.TrackingError"),

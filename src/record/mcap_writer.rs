@@ -45,6 +45,10 @@ const SCENE_PERIOD_NS: u64 = 1_000_000_000;
 
 /// Names of the limbs, in q order, on `/joint_states`.
 pub const JOINT_NAMES: [&str; 4] = ["central", "leg1", "leg2", "leg3"];
+/// Series names on the `/plots/*` channels: one per axis.
+pub const PLOT_NAMES: [&str; 4] = ["z", "phi_x", "phi_y", "phi_z"];
+/// The `/plots/*` channels are written at most this often (simulated ns): plots need no more.
+const PLOT_PERIOD_NS: u64 = 5_000_000;
 
 /// A text file stored with the run.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,6 +117,8 @@ struct Channels {
     scene: u16,
     tf: u16,
     joint_states: u16,
+    plot_error: u16,
+    plot_gains: u16,
     desired: u16,
     actual: u16,
     error: u16,
@@ -222,6 +228,7 @@ pub struct McapRecorder {
     start_ns: u64,
     last_ns: u64,
     next_scene_ns: u64,
+    next_plot_ns: u64,
     scene: foxglove::messages::SceneUpdate,
     tf: TfMessage,
     buf: Vec<u8>,
@@ -325,6 +332,30 @@ impl McapRecorder {
                 ),
             )
             .map_err(e)?;
+        // Rerun plots JointState series by name but not protobuf fields: the tracking error and
+        // the gains are also written in that form (decimated) so Rerun shows them with no setup.
+        let plot_error = w
+            .add_channel(
+                joint_schema,
+                "/plots/tracking_error",
+                "cdr",
+                &described(
+                    "for Rerun's automatic plots, per axis: position = e, velocity = e_dot, \
+                     effort = the PD feedback Kp e + Kd e_dot (Eq. 43); decimated",
+                ),
+            )
+            .map_err(e)?;
+        let plot_gains = w
+            .add_channel(
+                joint_schema,
+                "/plots/gains",
+                "cdr",
+                &described(
+                    "for Rerun's automatic plots, per axis: position = Kp, velocity = Kd, \
+                     effort = the damping ratio Kd / (2 sqrt Kp) of Eq. 44; decimated",
+                ),
+            )
+            .map_err(e)?;
         let mut flat = [0u16; 8];
         for (id, (topic, msg, desc)) in flat.iter_mut().zip(FLAT_CHANNELS.iter()) {
             let schema = w
@@ -339,6 +370,8 @@ impl McapRecorder {
             scene: scene_ch,
             tf,
             joint_states,
+            plot_error,
+            plot_gains,
             desired: flat[0],
             actual: flat[1],
             error: flat[2],
@@ -425,7 +458,14 @@ impl McapRecorder {
             .map_err(e)?;
         }
 
-        let max_channel = [robot_description, scene_ch, tf, joint_states]
+        let max_channel = [
+            robot_description,
+            scene_ch,
+            tf,
+            joint_states,
+            plot_error,
+            plot_gains,
+        ]
             .into_iter()
             .chain(flat)
             .max()
@@ -447,6 +487,7 @@ impl McapRecorder {
             start_ns: start,
             last_ns: start,
             next_scene_ns: start,
+            next_plot_ns: start,
             scene: scene::scene_update(&info.robot, start),
             tf: TfMessage::new(),
             buf: Vec::with_capacity(4096),
@@ -648,6 +689,32 @@ impl Recorder for McapRecorder {
             &mut buf,
         );
         self.write(self.ch.joint_states, stamp, &buf)?;
+        if control && stamp >= self.next_plot_ns {
+            self.next_plot_ns = stamp + PLOT_PERIOD_NS;
+            let c = &s.control;
+            let feedback = c.kp.component_mul(&s.error) + c.kd.component_mul(&s.error_rate);
+            cdr::encode_joint_state(
+                stamp,
+                scene::ROOT_FRAME,
+                &PLOT_NAMES,
+                s.error.as_slice(),
+                s.error_rate.as_slice(),
+                feedback.as_slice(),
+                &mut buf,
+            );
+            self.write(self.ch.plot_error, stamp, &buf)?;
+            let zeta = c.kd.zip_map(&c.kp, |kd, kp| kd / (2.0 * kp.sqrt()));
+            cdr::encode_joint_state(
+                stamp,
+                scene::ROOT_FRAME,
+                &PLOT_NAMES,
+                c.kp.as_slice(),
+                c.kd.as_slice(),
+                zeta.as_slice(),
+                &mut buf,
+            );
+            self.write(self.ch.plot_gains, stamp, &buf)?;
+        }
         self.buf = buf;
 
         let r = &s.reference;
