@@ -278,8 +278,8 @@ mod tests {
         let stamp = 1_717_200_000_123_456_789u64;
         ACTUATOR_FORCES.encode(stamp, &[1.5, -2.0, 0.0, 1e-300, 1.0], &mut buf);
         let m = Forces::decode(buf.as_slice()).unwrap();
-        assert_eq!(m.timestamp.unwrap().seconds, 1_717_200_000);
-        assert_eq!(m.timestamp.unwrap().nanos, 123_456_789);
+        let ts = m.timestamp.clone().unwrap();
+        assert_eq!((ts.seconds, ts.nanos), (1_717_200_000, 123_456_789));
         assert_eq!((m.tau0, m.tau1, m.tau2, m.tau3), (1.5, -2.0, 0.0, 1e-300));
         assert!(m.saturated);
     }
