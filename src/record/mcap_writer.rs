@@ -466,10 +466,10 @@ impl McapRecorder {
             plot_error,
             plot_gains,
         ]
-            .into_iter()
-            .chain(flat)
-            .max()
-            .unwrap_or(0);
+        .into_iter()
+        .chain(flat)
+        .max()
+        .unwrap_or(0);
         let (tx, rx) = sync_channel(BATCHES_IN_FLIGHT);
         let (back_tx, back) = channel();
         let thread = std::thread::Builder::new()
