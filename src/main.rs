@@ -6,6 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
 use upsps_twin::metrics::format_table;
+use upsps_twin::record::trace::{Tee, TraceRecorder};
 use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::{RobotParams, Variant};
 use upsps_twin::runner::run_scenario;
@@ -13,6 +14,8 @@ use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
 
 mod cli_inspect;
 mod cli_inverse;
+mod cli_study;
+mod cli_validate;
 
 #[derive(Parser)]
 #[command(
@@ -34,6 +37,8 @@ enum Command {
     Simulate(SimulateArgs),
     /// Actuator forces for a CSV of states (no friction, no disturbance).
     InverseDynamics(cli_inverse::InverseDynamicsArgs),
+    /// Robustness studies: sweeps and Monte Carlo (also `study merge`, `study report`).
+    Study(cli_study::StudyArgs),
     /// Print a run's MCAP: channels, message counts, duration, metadata, summary metrics.
     Inspect(cli_inspect::InspectArgs),
     /// Regenerate the URDF and MJCF from the robot parameters.
@@ -42,6 +47,8 @@ enum Command {
         #[arg(long, default_value = "models")]
         out_dir: PathBuf,
     },
+    /// Re-prove a robot file: regenerate its URDF/MJCF and run the MuJoCo cross-check on them.
+    Validate(cli_validate::ValidateArgs),
 }
 
 #[derive(clap::Args)]
@@ -64,6 +71,9 @@ struct SimulateArgs {
     /// Where to write the summary JSON.
     #[arg(long)]
     summary: Option<PathBuf>,
+    /// Also write a CSV trace (t, x, x_dot, tau per control period).
+    #[arg(long)]
+    trace: Option<PathBuf>,
 }
 
 fn load_robot(path: &Option<PathBuf>) -> Result<RobotParams> {
@@ -97,7 +107,14 @@ fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateAr
         info = info.with_robot_file(&p.display().to_string(), text);
     }
     let mut recorder = McapRecorder::create(&args.out, info)?;
-    let result = match run_scenario(&scenario, robot, &mut recorder) {
+    let outcome = match &args.trace {
+        Some(path) => {
+            let mut trace = TraceRecorder::create(path)?;
+            run_scenario(&scenario, robot, &mut Tee(&mut recorder, &mut trace))
+        }
+        None => run_scenario(&scenario, robot, &mut recorder),
+    };
+    let result = match outcome {
         Ok(r) => r,
         Err(e) => {
             // The file still says why the run never started.
@@ -128,7 +145,9 @@ fn main() {
         match &cli.command {
             Command::Simulate(a) => simulate(&robot, &cli.robot, a),
             Command::InverseDynamics(a) => cli_inverse::run(&robot, a),
+            Command::Study(a) => cli_study::run(&robot, a),
             Command::Inspect(a) => cli_inspect::run(a),
+            Command::Validate(a) => cli_validate::run(&robot, cli.robot.as_deref(), a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?

@@ -666,11 +666,14 @@ impl Recorder for McapRecorder {
             self.next_scene_ns = stamp + SCENE_PERIOD_NS;
         }
 
-        self.tf.update(stamp, &s.link_poses);
         let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        prost::Message::encode(&self.tf.msg, &mut buf).map_err(|e| werr(&self.file, e))?;
-        self.write(self.ch.tf, stamp, &buf)?;
+        // Always present: this recorder keeps the default `wants_link_poses() == true`.
+        if let Some(poses) = &s.link_poses {
+            self.tf.update(stamp, poses);
+            buf.clear();
+            prost::Message::encode(&self.tf.msg, &mut buf).map_err(|e| werr(&self.file, e))?;
+            self.write(self.ch.tf, stamp, &buf)?;
+        }
 
         let control = acted(&s.control);
         // Effort: the force commanded for this period, or (final sample) the one last applied.
