@@ -623,7 +623,9 @@ impl McapRecorder {
             ("recorded_periods", self.recorded.to_string()),
             (
                 "simulated_time_s",
-                ((end - self.start_ns) as f64 * 1e-9).to_string(),
+                summary
+                    .map_or((end - self.start_ns) as f64 * 1e-9, |s| s.simulated_time)
+                    .to_string(),
             ),
         ];
         if let Some(msg) = error {

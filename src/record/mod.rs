@@ -20,8 +20,10 @@
 //! | `/diagnostics` | `upsps.Diagnostics` | `jacobian_condition`, `loop_closure_error` (m) |
 //! | `/plant/disturbance` | `upsps.Wrench` | `f_z` (N), `n_x, n_y, n_z` (N m) at A0 over the period that ended |
 //! | `/plant/friction` | `upsps.LimbForces` | friction along `central, leg1, leg2, leg3` (N) over the period that ended |
+//! | `/plots/tracking_error` | `sensor_msgs/msg/JointState` (cdr) | for Rerun's plots: e, e_dot, Kp e + Kd e_dot per axis, every 5 ms |
+//! | `/plots/gains` | `sensor_msgs/msg/JointState` (cdr) | for Rerun's plots: Kp, Kd, Kd / (2 sqrt Kp) per axis, every 5 ms |
 //!
-//! The `/control/*` and `/diagnostics` channels have no message for the final sample (the loop
+//! The `/control/*`, `/diagnostics` and `/plots/*` channels have no message for the final sample (the loop
 //! measures the final state but does not act on it), so they hold one message fewer.
 //!
 //! Metadata records: `run` (plant, controller, variants, seed, timing), `scenario` (source and
