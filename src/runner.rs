@@ -7,6 +7,7 @@ use crate::control::ctc::Ctc;
 use crate::control::Controller;
 use crate::plant::analytic::AnalyticPlant;
 use crate::plant::imperfections::Disturbance;
+use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantError};
 use crate::record::Recorder;
 use crate::robot::{RobotModel, RobotParams};
@@ -65,9 +66,24 @@ pub fn build_plant(
                 scenario.plant.substeps,
             )?))
         }
-        PlantKind::Rapier => Err(BuildError::Plant(PlantError::Build(
-            "the rapier plant is not available yet".into(),
-        ))),
+        PlantKind::Rapier => {
+            if scenario.rapier.urdf.is_some() && !scenario.mismatch.is_identity() {
+                return Err(BuildError::Plant(PlantError::Build(
+                    "[rapier] urdf names a file, which cannot take the scenario's [mismatch]; \
+                     leave rapier.urdf out to build from the (mismatched) parameters"
+                        .into(),
+                )));
+            }
+            Ok(Box::new(RapierPlant::new(RapierConfig {
+                params: &params,
+                settings: &scenario.rapier,
+                friction: scenario.friction,
+                disturbance: build_disturbance(scenario),
+                initial: x0,
+                dt: scenario.control_period,
+                closure_bound: scenario.limits.max_closure_error,
+            })?))
+        }
     }
 }
 
