@@ -19,16 +19,17 @@
 //! are constraints. The tree is then exact by construction. Rapier's default multibody damping
 //! (0.1 on angular dofs) is cleared.
 //!
-//! In both, `<loop_joint type="spherical">` becomes a spherical impulse joint, and each
-//! prismatic joint carries an implicit viscous term (`prismatic_damping`): a force-based
-//! velocity motor for impulse joints, the dof damping of the multibody. Joint limits are not
-//! handed to rapier: the plant reports a stroke violation as an error instead of stopping the
-//! limb (MODEL.md 3).
+//! In both, `<loop_joint type="spherical">` becomes a spherical impulse joint, and, when asked,
+//! each prismatic joint gets an implicit viscous term whose coefficient the plant sets every
+//! step ([`SliderDamping`]): a force-based velocity motor of an impulse joint, the dof damping of
+//! a multibody. Joint limits are not handed to rapier: the plant reports a stroke violation as an
+//! error instead of stopping the limb (MODEL.md 3).
 
 use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
-    DVector, GenericJointBuilder, JointAxesMask, JointAxis, MassProperties, Matrix, MotorModel,
-    PhysicsWorld, Pose, RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
+    DVector, GenericJointBuilder, ImpulseJointHandle, JointAxesMask, JointAxis, MassProperties,
+    Matrix, MotorModel, MultibodyJointHandle, PhysicsWorld, Pose, RigidBodyBuilder,
+    RigidBodyHandle, Rotation, Vector,
 };
 use serde::{Deserialize, Serialize};
 
@@ -86,8 +87,45 @@ pub struct Start<'a> {
     pub qd: &'a [f64],
 }
 
+/// Where the implicit viscous coefficient of a prismatic joint lives.
+#[derive(Debug, Clone, Copy)]
+pub enum SliderDamping {
+    /// The force-based velocity motor (target 0) on the joint's free axis.
+    Impulse(ImpulseJointHandle),
+    /// The multibody's damping of the joint's dof.
+    Multibody(MultibodyJointHandle),
+}
+
+impl SliderDamping {
+    /// Sets the viscous coefficient (N s/m, >= 0). A motor with zero damping would be a rigid
+    /// velocity lock in rapier, so zero switches the motor off instead.
+    pub fn set(&self, world: &mut PhysicsWorld, damping: f64) {
+        match *self {
+            SliderDamping::Impulse(h) => {
+                if let Some(j) = world.impulse_joints.get_mut(h, false) {
+                    if damping > 0.0 {
+                        j.data.set_motor_velocity(JointAxis::LinX, 0.0, damping);
+                    } else {
+                        j.data.motor_axes.remove(JointAxesMask::LIN_X);
+                    }
+                }
+            }
+            SliderDamping::Multibody(h) => {
+                if let Some((mb, link)) = world.multibody_joints.get_mut(h) {
+                    let dof = mb.link(link).map(|l| l.assembly_id());
+                    if let Some(dof) = dof {
+                        mb.damping_mut()[dof] = damping;
+                    }
+                }
+            }
+        }
+    }
+}
+
 pub struct Built {
     pub world: PhysicsWorld,
+    /// Per URDF joint: the damping handle of each prismatic joint (when asked for).
+    pub slider_damping: Vec<Option<SliderDamping>>,
     /// Body of each URDF link (None for merged massless links).
     pub link_body: Vec<Option<RigidBodyHandle>>,
     pub dampers: Vec<Damper>,
@@ -133,13 +171,13 @@ fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
     })
 }
 
-/// Builds the rapier world at joint coordinates `start`, with the tree as `articulation` and
-/// `prismatic_damping` (N s/m) of implicit viscous friction on every prismatic joint.
+/// Builds the rapier world at joint coordinates `start`, with the tree as `articulation`;
+/// with `slider_motors`, every prismatic joint gets a [`SliderDamping`] (initially off).
 pub fn build(
     m: &UrdfModel,
     start: &Start,
     articulation: Articulation,
-    prismatic_damping: f64,
+    slider_motors: bool,
 ) -> Result<Built, String> {
     let roles = classify(m, articulation);
     let poses = m.forward_kinematics(start.q);
@@ -172,13 +210,24 @@ pub fn build(
         link_body[i] = Some(world.insert_body(builder.pose(to_pose(&poses[i])).build()));
     }
 
+    let mut slider_damping = vec![None; m.joints.len()];
     match articulation {
-        Articulation::Impulse => {
-            impulse_tree(m, &roles, &link_body, &mut world, prismatic_damping)?
-        }
-        Articulation::Multibody => {
-            multibody_tree(m, start, &link_body, &mut world, prismatic_damping)?
-        }
+        Articulation::Impulse => impulse_tree(
+            m,
+            &roles,
+            &link_body,
+            &mut world,
+            slider_motors,
+            &mut slider_damping,
+        )?,
+        Articulation::Multibody => multibody_tree(
+            m,
+            start,
+            &link_body,
+            &mut world,
+            slider_motors,
+            &mut slider_damping,
+        )?,
     }
 
     let mut loops = Vec::new();
@@ -208,6 +257,7 @@ pub fn build(
     let dampers = dampers(m, &link_body)?;
     Ok(Built {
         world,
+        slider_damping,
         link_body,
         dampers,
         loops,
@@ -271,7 +321,8 @@ fn impulse_tree(
     roles: &[Option<BodyRole>],
     link_body: &[Option<RigidBodyHandle>],
     world: &mut PhysicsWorld,
-    prismatic_damping: f64,
+    slider_motors: bool,
+    slider_damping: &mut [Option<SliderDamping>],
 ) -> Result<(), String> {
     for (c, role) in roles.iter().enumerate() {
         if matches!(role, None | Some(BodyRole::Fixed)) {
@@ -296,7 +347,7 @@ fn impulse_tree(
             [JointKind::Fixed] => GenericJointBuilder::new(JointAxesMask::LOCKED_FIXED_AXES)
                 .local_frame1(to_pose(&first.origin)),
             [k @ (JointKind::Revolute | JointKind::Prismatic)] => {
-                single_joint(first, *k, prismatic_damping)
+                single_joint(first, *k, slider_motors)
             }
             [JointKind::Revolute, JointKind::Revolute, JointKind::Revolute]
                 if spherical_chain(m, &chain) =>
@@ -316,17 +367,21 @@ fn impulse_tree(
             }
         };
         let (p, cb) = (link_body[l].unwrap(), link_body[c].unwrap());
-        world.insert_impulse_joint(p, cb, joint.contacts_enabled(false).build());
+        let handle = world.insert_impulse_joint(p, cb, joint.contacts_enabled(false).build());
+        if slider_motors && kinds == [JointKind::Prismatic] {
+            slider_damping[chain[0]] = Some(SliderDamping::Impulse(handle));
+        }
     }
     Ok(())
 }
 
-/// A revolute or prismatic joint: rapier frees (or motorises) the local x axis of the joint
-/// frames, which coincide at joint coordinate 0 and differ by the free motion otherwise.
+/// A revolute or prismatic joint: rapier frees the local x axis of the joint frames, which
+/// coincide at joint coordinate 0 and differ by the free motion otherwise. A prismatic joint
+/// with `motor` gets a force-based velocity motor model, off until [`SliderDamping::set`].
 fn single_joint(
     joint: &super::urdf_model::Joint,
     kind: JointKind,
-    prismatic_damping: f64,
+    motor: bool,
 ) -> GenericJointBuilder {
     let r = x_to(&joint.axis);
     let mask = match kind {
@@ -337,9 +392,8 @@ fn single_joint(
     let b = GenericJointBuilder::new(mask)
         .local_frame1(to_pose(&(joint.origin * r)))
         .local_frame2(to_pose(&Isometry3::from_parts(Default::default(), r)));
-    if kind == JointKind::Prismatic && prismatic_damping > 0.0 {
+    if kind == JointKind::Prismatic && motor {
         b.motor_model(JointAxis::LinX, MotorModel::ForceBased)
-            .motor_velocity(JointAxis::LinX, 0.0, prismatic_damping)
     } else {
         b
     }
@@ -352,7 +406,8 @@ fn multibody_tree(
     start: &Start,
     link_body: &[Option<RigidBodyHandle>],
     world: &mut PhysicsWorld,
-    prismatic_damping: f64,
+    slider_motors: bool,
+    slider_damping: &mut [Option<SliderDamping>],
 ) -> Result<(), String> {
     let mut inserted = Vec::new();
     for &j in &m.order {
@@ -363,7 +418,7 @@ fn multibody_tree(
         if world.bodies[c].is_fixed() {
             continue;
         }
-        let data = single_joint(joint, joint.kind, 0.0)
+        let data = single_joint(joint, joint.kind, false)
             .contacts_enabled(false)
             .build();
         let handle = world
@@ -388,15 +443,11 @@ fn multibody_tree(
         mb.apply_displacements(disp.as_slice());
         mb.generalized_velocity_mut()[dof] = start.qd[j];
     }
-    // Damping last: every insertion appends a link with rapier's default damping.
-    for &(j, handle, _) in &inserted {
-        let (mb, link_id) = world
-            .multibody_joints
-            .get_mut(handle)
-            .expect("just inserted");
-        let dof = mb.link(link_id).expect("the joint's link").assembly_id();
-        if m.joints[j].kind == JointKind::Prismatic {
-            mb.damping_mut()[dof] = prismatic_damping;
+    if slider_motors {
+        for &(j, handle, _) in &inserted {
+            if m.joints[j].kind == JointKind::Prismatic {
+                slider_damping[j] = Some(SliderDamping::Multibody(handle));
+            }
         }
     }
     let mut roots: Vec<_> = inserted

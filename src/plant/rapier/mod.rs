@@ -11,10 +11,11 @@
 //!   coordinates of the initial state ([`crate::export::urdf::joint_positions`], from the
 //!   analytic inverse kinematics); the loop-closure error at t = 0 shows whether file and
 //!   parameters agree.
-//! - **Forces.** Each period (zero-order hold) and each rapier step: actuator force plus limb
-//!   friction (the smoothed Coulomb + viscous law of MODEL.md 8, as in the analytic plant) along
-//!   each prismatic joint, equal and opposite on piston and cylinder; viscous torques
-//!   -b omega_rel across every U and S joint; the disturbance wrench of Eq. (34) at A0; gravity.
+//! - **Forces.** Each period (zero-order hold) and each rapier step: the actuator force along
+//!   each prismatic joint, equal and opposite on piston and cylinder; the limb friction of
+//!   MODEL.md 8 (the analytic plant's smoothed law, applied implicitly by default, see
+//!   [`RapierSettings::friction_theta`]); viscous torques -b omega_rel across every U and S
+//!   joint; the disturbance wrench of Eq. (34) at A0; gravity from the parameters.
 //! - **Measurement.** x from the platform body (z of A0, ZYX Euler angles of its rotation, Eq. 1);
 //!   x_dot from the velocity of A0 and phi_dot = E^-1 omega (MODEL.md 5).
 //! - **Integrity.** Every period the loop-closure error (piston tip to platform point) and the
@@ -25,8 +26,8 @@ pub mod settings;
 pub mod urdf_model;
 
 pub use self::build::Articulation;
-use self::build::{from_pose, from_vec, to_vec, Damper, LoopProbe};
-pub use self::settings::{LimbFriction, RapierSettings};
+use self::build::{from_pose, from_vec, to_vec, Damper, LoopProbe, SliderDamping};
+pub use self::settings::RapierSettings;
 use self::urdf_model::{JointKind, UrdfModel};
 use super::imperfections::{Disturbance, Friction};
 use super::{Plant, PlantError, Telemetry};
@@ -49,6 +50,8 @@ struct Slider {
     axis_parent: Vector3<f64>,
     /// Limb length stroke [min, max] (m), from the URDF limits.
     stroke: [f64; 2],
+    /// Where the implicit part of the limb friction goes.
+    damping: Option<SliderDamping>,
 }
 
 /// The links whose parent prismatic joints are the actuators q0..q3.
@@ -83,9 +86,11 @@ pub struct RapierPlant {
     loops: Vec<LoopProbe>,
     /// Bodies in the order of [`LINK_NAMES`].
     link_bodies: [RigidBodyHandle; 10],
+    /// Every body with its URDF link name, for messages.
+    body_names: Vec<(RigidBodyHandle, String)>,
     friction: Friction,
-    /// Viscous coefficient of the implicit slider motors (0 with [`LimbFriction::Forces`]).
-    implicit_damping: f64,
+    /// Implicitness of the limb friction ([`RapierSettings::friction_theta`]).
+    theta: f64,
     disturbance: Disturbance,
     closure_bound: f64,
     state: State,
@@ -140,14 +145,10 @@ impl RapierPlant {
             }
         }
 
-        let f = &cfg.friction;
-        let implicit_damping = match (cfg.settings.limb_friction, f.enabled) {
-            (LimbFriction::Split, true) => f.viscous + f.coulomb / f.coulomb_velocity,
-            _ => 0.0,
-        };
+        let theta = cfg.settings.friction_theta;
+        let implicit = cfg.friction.enabled && theta > 0.0;
         let start = build::Start { q: &q, qd: &qd };
-        let built =
-            build::build(&m, &start, cfg.settings.articulation, implicit_damping).map_err(fail)?;
+        let built = build::build(&m, &start, cfg.settings.articulation, implicit).map_err(fail)?;
         let body_of = |name: &str| -> Result<RigidBodyHandle, PlantError> {
             m.link_index(name)
                 .and_then(|l| built.link_body[l])
@@ -177,6 +178,7 @@ impl RapierPlant {
                 child: built.link_body[l].unwrap(),
                 axis_parent: axis,
                 stroke: [offset + lo, offset + hi],
+                damping: built.slider_damping[m.links[l].parent_joint.unwrap()],
             });
         }
         let mut link_bodies = [body_of(LINK_NAMES[0])?; 10];
@@ -190,6 +192,12 @@ impl RapierPlant {
             )));
         }
 
+        let body_names = m
+            .links
+            .iter()
+            .zip(&built.link_body)
+            .filter_map(|(l, b)| b.map(|b| (b, l.name.clone())))
+            .collect();
         let mut world = built.world;
         world.gravity = to_vec(&cfg.params.gravity());
         let s = cfg.settings;
@@ -207,8 +215,9 @@ impl RapierPlant {
             dampers: built.dampers,
             loops: built.loops,
             link_bodies,
+            body_names,
             friction: cfg.friction,
-            implicit_damping,
+            theta,
             disturbance: cfg.disturbance,
             closure_bound: cfg.closure_bound,
             state: cfg.initial,
@@ -252,8 +261,21 @@ impl RapierPlant {
             let s = self.sliders[i];
             let (_, qd) = self.slide(&s);
             friction[i] = self.friction.limb_force(qd);
-            // The implicit motor applies -implicit_damping * v; add the rest of the law.
-            let explicit = friction[i] + self.implicit_damping * qd;
+            // The theta method on the law's secant d = -f(v) / v at this step's rate: rapier
+            // applies -theta d v_end implicitly, the rest is an explicit force.
+            let explicit = match s.damping {
+                Some(h) if self.theta > 0.0 => {
+                    let secant = if qd.abs() > 1e-12 {
+                        -friction[i] / qd
+                    } else {
+                        self.friction.coulomb / self.friction.coulomb_velocity
+                            + self.friction.viscous
+                    };
+                    h.set(&mut self.world, self.theta * secant);
+                    (1.0 - self.theta) * friction[i]
+                }
+                _ => friction[i],
+            };
             let axis = self.world.bodies[s.parent].rotation() * to_vec(&s.axis_parent);
             let f = axis * (tau[i] + explicit);
             self.world.bodies[s.child].add_force(f, false);
@@ -372,6 +394,12 @@ impl Plant for RapierPlant {
     }
 
     fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
+        if let Some(i) = (0..4).find(|&i| !tau[i].is_finite()) {
+            return Err(PlantError::Diverged {
+                what: format!("actuator force tau{i} = {}", tau[i]),
+                t: self.t,
+            });
+        }
         let h = self.dt / self.substeps as f64;
         let mut fr = Vector4::zeros();
         self.telemetry.disturbance = self.disturbance.wrench(self.t);
@@ -381,6 +409,18 @@ impl Plant for RapierPlant {
                 self.telemetry.friction = fr;
             }
             self.world.step();
+            // Rapier disables (and rolls back) a body whose state went non-finite.
+            if let Some(&b) = self.world.quarantine().bodies().first() {
+                let name = self
+                    .body_names
+                    .iter()
+                    .find(|(h, _)| *h == b)
+                    .map_or("?", |(_, n)| n.as_str());
+                return Err(PlantError::Diverged {
+                    what: format!("the state of link `{name}` (rapier quarantined it)"),
+                    t: self.t + (k + 1) as f64 * h,
+                });
+            }
         }
         self.t += self.dt;
         self.telemetry.tau = *tau;

@@ -27,27 +27,20 @@ pub struct RapierSettings {
     pub stabilization_iterations: usize,
     /// Impulse joints everywhere, or the tree as a multibody (see [`Articulation`]).
     pub articulation: Articulation,
-    /// How the limb friction law enters rapier (see [`LimbFriction`]).
-    pub limb_friction: LimbFriction,
+    /// Implicitness theta in [0, 1] of the limb friction f(v) = -(F_c tanh(v / v_c) + c v) of
+    /// MODEL.md 8. Each rapier step the law's secant d = -f(v) / v at the starting rate v is
+    /// split: theta d becomes the damping of a force-based velocity motor on the prismatic
+    /// joint, which rapier's solver applies to the end-of-step rate (implicitly), and
+    /// (1 - theta) f(v) is an explicit force; both equal the law while the rate holds.
+    /// Measured (tests/rapier_plant.rs, 1 x 6 x 2): 0, the analytic plant's explicit form, follows
+    /// the analytic plant in open loop to 2e-6, but in closed loop under the paper's gains
+    /// (Kd dt = 2, marginally stable) the law's stiffness at rest (F_c / v_c = 1000 N s/m) pumps
+    /// the period-2 mode until a limb leaves its stroke (2-5 s, also at 0.25 and 0.5); 0.75 and
+    /// 1 stay stable, at an open-loop yaw divergence of 5e-4 and 6.5e-4 rad over 0.5 s
+    /// (first order: a quarter with 4x the sub-steps). Default 1 (backward Euler).
+    pub friction_theta: f64,
     /// A URDF file to build from instead of the one generated from the robot parameters.
     pub urdf: Option<PathBuf>,
-}
-
-/// How the smoothed Coulomb + viscous limb friction of MODEL.md 8,
-/// f(v) = -(F_c tanh(v / v_c) + c v), is applied.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum LimbFriction {
-    /// Its linearisation at v = 0, -(F_c / v_c + c) v, as an implicit velocity motor on each
-    /// prismatic joint (solved inside rapier's constraint solver), plus the rest,
-    /// F_c (v / v_c - tanh(v / v_c)), as an explicit force. Exact at constant velocity, and
-    /// stable: the law's slope at rest (1000 N s/m by default) is too stiff for explicit forces
-    /// at the 1 ms period under the paper's CTC gains.
-    #[default]
-    Split,
-    /// The whole law as explicit forces at the start of each rapier step (the analytic plant's
-    /// form); unstable in closed loop with the default friction and the paper's gains.
-    Forces,
 }
 
 impl Default for RapierSettings {
@@ -58,7 +51,7 @@ impl Default for RapierSettings {
             pgs_iterations: 2,
             stabilization_iterations: 1,
             articulation: Articulation::Impulse,
-            limb_friction: LimbFriction::Split,
+            friction_theta: 1.0,
             urdf: None,
         }
     }
@@ -78,6 +71,13 @@ impl RapierSettings {
                     msg: format!("is {v}; allowed range [1, {max}]"),
                 });
             }
+        }
+        if !(0.0..=1.0).contains(&self.friction_theta) {
+            return Err(ConfigError::Invalid {
+                file: origin.to_string(),
+                field: "rapier.friction_theta".into(),
+                msg: format!("is {}; allowed range [0, 1]", self.friction_theta),
+            });
         }
         if self.stabilization_iterations > 1000 {
             return Err(ConfigError::Invalid {
