@@ -1,10 +1,23 @@
 //! Solver settings of the rapier plant: scenario section `[rapier]`.
 //!
-//! The defaults (1 rapier step of 6 solver sub-steps x 2 PGS sweeps per 1 ms period) are the
-//! measured compromise of issue 3: loop-closure errors of 1e-8 m, open-loop divergence from the
-//! analytic plant of a few 1e-5 (m, rad) over 0.5 s, and a frictionless closed loop under the
-//! paper's gains that stays bounded (Kd dt = 2 makes it marginally stable; fewer total
-//! sub-steps let rapier's symplectic Euler tip it over). See the bench `benches/rapier.rs`.
+//! The defaults (1 rapier step of 6 solver sub-steps x 2 PGS sweeps per 1 ms period, impulse
+//! joints, implicit friction) are the compromise measured for issue 3 (paper scenario, CTC;
+//! open loop: 0.5 s of the same forces as the analytic plant, max |dx| over the axes):
+//!
+//! | settings        | open loop, no friction / friction | no friction: max e > 1 s, peak tau | friction + disturbance: max e > 1 s, closure | CPU us/period |
+//! |-----------------|-------------|------------------------|--------------------|-----|
+//! | 1 x 4 x 4       | 3e-5 / 6e-4 | 8.2e-5, 6.7 kN         | 9.2e-4, 4e-8 m     | 56  |
+//! | **1 x 6 x 2**   | 2e-5 / 7e-4 | 8.2e-5, 0.24 kN        | 9.0e-4, 5e-8 m     | 68  |
+//! | 1 x 8 x 1       | 2e-5 / 4e-3 | 8.2e-5, 0.15 kN        | 1.1e-3, 1e-7 m     | 72  |
+//! | 1 x 8 x 2       | 2e-5 / 4e-4 | 8.2e-5, 0.57 kN        | 8.9e-4, 3e-8 m     | 98  |
+//! | multibody 1x6x2 | 2e-5 / 1e-6 | 8.2e-5, 0.15 kN        | 8.8e-4, 7e-9 m     | 219 |
+//!
+//! The paper's gains put the discrete closed loop on its stability boundary (Kd dt = 2: a
+//! period-2 mode neither grows nor decays on an exact plant); rapier's first-order integration
+//! pumps it slowly, so without friction the peak force depends on the sub-step count, and
+//! fewer than 4 sub-steps (or 1 PGS sweep with 6) lose the loop within a second. With friction
+//! the implicit friction damps that mode. The analytic plant for comparison: max e > 1 s
+//! 8.7e-4 with friction and disturbance.
 
 use std::path::PathBuf;
 
