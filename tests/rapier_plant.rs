@@ -400,7 +400,7 @@ fn bad_builds_are_clear_errors() {
     let x0 = Scenario::default().initial_state();
     // A URDF of another robot does not close its loops for these parameters.
     let other = Mismatch {
-        platform_point_offset: [[0.01, 0.0, 0.0], [0.0; 3], [0.0; 3]],
+        platform_point_offset: [[0.05, 0.0, 0.0], [0.0; 3], [0.0; 3]],
         ..Default::default()
     }
     .apply(&p);

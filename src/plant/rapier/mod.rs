@@ -93,6 +93,8 @@ pub struct RapierPlant {
     theta: f64,
     disturbance: Disturbance,
     closure_bound: f64,
+    /// Leg (1..3) of the largest closure error of the last measurement.
+    worst_leg: usize,
     state: State,
     t: f64,
     dt: f64,
@@ -220,6 +222,7 @@ impl RapierPlant {
             theta,
             disturbance: cfg.disturbance,
             closure_bound: cfg.closure_bound,
+            worst_leg: 1,
             state: cfg.initial,
             t: 0.0,
             dt: cfg.dt,
@@ -233,6 +236,7 @@ impl RapierPlant {
                 plant.telemetry.closure_error
             )));
         }
+        plant.check()?;
         Ok(plant)
     }
 
@@ -304,7 +308,7 @@ impl RapierPlant {
         pl.add_torque(to_vec(&Vector3::new(w[1], w[2], w[3])), false);
     }
 
-    /// State, limb lengths and closure error from the bodies.
+    /// State, limb lengths and closure error from the bodies (fails only on non-finite values).
     fn measure(&mut self) -> Result<(), PlantError> {
         let pl = &self.world.bodies[self.platform];
         let pose = from_pose(pl.position());
@@ -353,10 +357,16 @@ impl RapierPlant {
             }
         }
         self.telemetry.closure_error = worst.0;
-        if worst.0 > self.closure_bound {
+        self.worst_leg = worst.1 + 1;
+        Ok(())
+    }
+
+    /// Integrity of the last measurement: loop closure within its bound, limbs within strokes.
+    fn check(&self) -> Result<(), PlantError> {
+        if self.telemetry.closure_error > self.closure_bound {
             return Err(PlantError::Closure {
-                leg: worst.1 + 1,
-                error: worst.0,
+                leg: self.worst_leg,
+                error: self.telemetry.closure_error,
                 bound: self.closure_bound,
             });
         }
@@ -424,7 +434,8 @@ impl Plant for RapierPlant {
         }
         self.t += self.dt;
         self.telemetry.tau = *tau;
-        self.measure()
+        self.measure()?;
+        self.check()
     }
 
     fn telemetry(&self) -> Telemetry {
