@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::record::{NullRecorder, Recorder};
+use upsps_twin::record::{McapRecorder, NullRecorder, Recorder, RunInfo};
 use upsps_twin::robot::RobotParams;
 use upsps_twin::study::spec::RunSpec;
 use upsps_twin::study::{report::report, run_study, table::merge, Shard, Study, StudyOptions};
@@ -58,9 +58,21 @@ enum StudyAction {
     Report { dir: PathBuf },
 }
 
-/// The recorder of one study run. MCAP writing plugs in here.
-fn recorder_for(_run: &RunSpec, _mcap: Option<&Path>) -> Box<dyn Recorder> {
-    Box::new(NullRecorder)
+/// The recorder of one study run: its MCAP, or nothing with --no-mcap. A file that cannot be
+/// created makes the run record nothing rather than stop the study; the row still lands.
+fn recorder_for(
+    robot: &RobotParams,
+) -> impl Fn(&RunSpec, Option<&Path>) -> Box<dyn Recorder> + Sync + '_ {
+    move |run, mcap| match mcap {
+        Some(path) => match McapRecorder::create(path, RunInfo::new(&run.scenario, robot)) {
+            Ok(r) => Box::new(r),
+            Err(e) => {
+                eprintln!("run {}: no MCAP: {e}", run.run_id);
+                Box::new(NullRecorder)
+            }
+        },
+        None => Box::new(NullRecorder),
+    }
 }
 
 pub fn run(robot: &RobotParams, args: &StudyArgs) -> Result<()> {
@@ -119,7 +131,7 @@ pub fn run(robot: &RobotParams, args: &StudyArgs) -> Result<()> {
                 shard.count
             );
             let t0 = std::time::Instant::now();
-            let o = run_study(&study, robot, &opts, &recorder_for)
+            let o = run_study(&study, robot, &opts, &recorder_for(robot))
                 .with_context(|| format!("study {}", config.display()))?;
             let dt = t0.elapsed().as_secs_f64();
             println!(

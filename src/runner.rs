@@ -5,9 +5,11 @@ use nalgebra::Vector4;
 
 use crate::control::ctc::Ctc;
 use crate::control::feedforward::Feedforward;
+use crate::control::ga::GaCtc;
 use crate::control::Controller;
 use crate::plant::analytic::AnalyticPlant;
 use crate::plant::imperfections::Disturbance;
+use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantError};
 use crate::record::Recorder;
 use crate::robot::{RobotModel, RobotParams};
@@ -32,7 +34,13 @@ pub fn build_controller(
     let limit = scenario.controller.force_limit.map(Vector4::from);
     match scenario.controller.kind {
         ControllerKind::Ctc => Ok(Box::new(Ctc::new(model, scenario.gains(), limit))),
-        ControllerKind::GaCtc => Err(BuildError::Controller("ga-ctc")),
+        ControllerKind::GaCtc => Ok(Box::new(GaCtc::new(
+            model,
+            scenario.controller.ga.clone(),
+            scenario.control_period,
+            scenario.seed,
+            limit,
+        ))),
         ControllerKind::Feedforward => Ok(Box::new(Feedforward::new(model))),
     }
 }
@@ -67,9 +75,24 @@ pub fn build_plant(
                 scenario.plant.substeps,
             )?))
         }
-        PlantKind::Rapier => Err(BuildError::Plant(PlantError::Build(
-            "the rapier plant is not available yet".into(),
-        ))),
+        PlantKind::Rapier => {
+            if scenario.rapier.urdf.is_some() && !scenario.mismatch.is_identity() {
+                return Err(BuildError::Plant(PlantError::Build(
+                    "[rapier] urdf names a file, which cannot take the scenario's [mismatch]; \
+                     leave rapier.urdf out to build from the (mismatched) parameters"
+                        .into(),
+                )));
+            }
+            Ok(Box::new(RapierPlant::new(RapierConfig {
+                params: &params,
+                settings: &scenario.rapier,
+                friction: scenario.friction,
+                disturbance: build_disturbance(scenario),
+                initial: x0,
+                dt: scenario.control_period,
+                closure_bound: scenario.limits.max_closure_error,
+            })?))
+        }
     }
 }
 

@@ -20,8 +20,10 @@
 //! | `/diagnostics` | `upsps.Diagnostics` | `jacobian_condition`, `loop_closure_error` (m) |
 //! | `/plant/disturbance` | `upsps.Wrench` | `f_z` (N), `n_x, n_y, n_z` (N m) at A0 over the period that ended |
 //! | `/plant/friction` | `upsps.LimbForces` | friction along `central, leg1, leg2, leg3` (N) over the period that ended |
+//! | `/plots/tracking_error` | `sensor_msgs/msg/JointState` (cdr) | for Rerun's plots: e, e_dot, Kp e + Kd e_dot per axis, every 5 ms |
+//! | `/plots/gains` | `sensor_msgs/msg/JointState` (cdr) | for Rerun's plots: Kp, Kd, Kd / (2 sqrt Kp) per axis, every 5 ms |
 //!
-//! The `/control/*` and `/diagnostics` channels have no message for the final sample (the loop
+//! The `/control/*`, `/diagnostics` and `/plots/*` channels have no message for the final sample (the loop
 //! measures the final state but does not act on it), so they hold one message fewer.
 //!
 //! Metadata records: `run` (plant, controller, variants, seed, timing), `scenario` (source and
@@ -36,6 +38,11 @@ pub mod proto;
 pub mod scene;
 
 pub use mcap_writer::{McapRecorder, RunInfo, SourceFile};
+
+/// In-memory time series of a run (plots, comparisons).
+pub mod series;
+/// CSV trace of a run (`upsps-twin simulate --trace`).
+pub mod trace;
 
 use nalgebra::{Isometry3, Vector4};
 
@@ -97,5 +104,23 @@ impl Recorder for NullRecorder {
     }
 }
 
-/// CSV trace of a run (`upsps-twin simulate --trace`).
-pub mod trace;
+/// Sends every sample to two recorders (e.g. the MCAP and a trace).
+pub struct Tee<'a>(pub &'a mut dyn Recorder, pub &'a mut dyn Recorder);
+
+impl Recorder for Tee<'_> {
+    fn wants_link_poses(&self) -> bool {
+        self.0.wants_link_poses() || self.1.wants_link_poses()
+    }
+
+    fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
+        self.0.record(s)?;
+        self.1.record(s)
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<(), RecordError> {
+        // Both are finished even when the first fails.
+        let a = self.0.finish(summary);
+        let b = self.1.finish(summary);
+        a.and(b)
+    }
+}

@@ -61,23 +61,6 @@ impl Recorder for TraceRecorder {
     }
 }
 
-/// Sends every sample to two recorders (e.g. the MCAP and a trace).
-pub struct Tee<'a>(pub &'a mut dyn Recorder, pub &'a mut dyn Recorder);
-
-impl Recorder for Tee<'_> {
-    fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
-        self.0.record(s)?;
-        self.1.record(s)
-    }
-
-    fn finish(&mut self, summary: &Summary) -> Result<(), RecordError> {
-        // Both are finished even when the first fails.
-        let a = self.0.finish(summary);
-        let b = self.1.finish(summary);
-        a.and(b)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
