@@ -16,18 +16,27 @@
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector4;
 use serde::Serialize;
 
+mod harness;
+mod mujoco;
+mod table;
+mod targets;
+
+pub use harness::{median, thread_cpu_seconds, Batch, Harness, Timing};
+pub use mujoco::{MujocoResult, MujocoSide};
+pub use table::{format_table, format_targets};
+pub use targets::targets;
+
 use crate::control::Controller;
 use crate::metrics::Summary;
 use crate::plant::Plant;
-use crate::record::trace::{Tee, TraceRecorder};
-use crate::record::{NullRecorder, RecordError, Recorder, StepSample};
+use crate::record::trace::TraceRecorder;
+use crate::record::{NullRecorder, RecordError, Recorder, StepSample, Tee};
 use crate::robot::dynamics::{evaluate, inverse_dynamics};
 use crate::robot::{ModelData, RobotModel, RobotParams, State, Variant};
 use crate::runner::{build_controller, build_plant, run_scenario};
@@ -111,110 +120,6 @@ impl BenchConfig {
             batch: Duration::from_secs_f64(self.batch_s),
             samples: self.samples,
         }
-    }
-}
-
-/// CPU time of the calling thread (s), from CLOCK_THREAD_CPUTIME_ID.
-pub fn thread_cpu_seconds() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid pointer.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return f64::NAN;
-    }
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
-
-/// Median wall and CPU time per call (microseconds) over the timed batches.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Timing {
-    pub wall_us: f64,
-    pub cpu_us: f64,
-    pub samples: usize,
-    pub calls_per_sample: usize,
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
-/// Batch size of a [`Harness`] measurement.
-#[derive(Debug, Clone, Copy)]
-pub enum Batch {
-    /// As many calls as fill the harness's batch time, at most this many (e.g. how far a plant
-    /// may run from its setup).
-    Auto(usize),
-    /// Exactly this many calls (e.g. one whole replayed run).
-    Fixed(usize),
-}
-
-/// Warm-up, then `samples` batches, each after an untimed `setup`; medians per call.
-#[derive(Debug, Clone, Copy)]
-pub struct Harness {
-    pub warmup: Duration,
-    pub batch: Duration,
-    pub samples: usize,
-}
-
-impl Harness {
-    /// `routine(state, i)` is call `i` of a batch on the state `setup` made.
-    pub fn time<S>(
-        &self,
-        mut setup: impl FnMut() -> Result<S, BenchError>,
-        mut routine: impl FnMut(&mut S, usize) -> Result<(), BenchError>,
-        batch: Batch,
-    ) -> Result<Timing, BenchError> {
-        let cap = match batch {
-            Batch::Auto(m) | Batch::Fixed(m) => m.max(1),
-        };
-        // Warm-up: whole batches until the warm-up time has passed; estimates the call time.
-        let (start, mut calls) = (Instant::now(), 0usize);
-        let mut probe = 1usize;
-        while start.elapsed() < self.warmup || calls == 0 {
-            let mut s = setup()?;
-            let n = match batch {
-                Batch::Auto(_) => probe.min(cap),
-                Batch::Fixed(_) => cap,
-            };
-            for i in 0..n {
-                routine(&mut s, i)?;
-            }
-            calls += n;
-            probe = (probe * 2).min(cap);
-        }
-        let per_call = start.elapsed().as_secs_f64() / calls as f64;
-        let n = match batch {
-            Batch::Auto(_) => ((self.batch.as_secs_f64() / per_call) as usize).clamp(1, cap),
-            Batch::Fixed(_) => cap,
-        };
-        let (mut wall, mut cpu) = (Vec::new(), Vec::new());
-        for _ in 0..self.samples.max(1) {
-            let mut s = setup()?;
-            let (t0, c0) = (Instant::now(), thread_cpu_seconds());
-            for i in 0..n {
-                routine(&mut s, i)?;
-            }
-            let (w, c) = (t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0);
-            wall.push(w / n as f64 * 1e6);
-            cpu.push(c / n as f64 * 1e6);
-        }
-        Ok(Timing {
-            wall_us: median(&mut wall),
-            cpu_us: median(&mut cpu),
-            samples: wall.len(),
-            calls_per_sample: n,
-        })
     }
 }
 
@@ -335,114 +240,6 @@ fn twin_accuracy(robot: &RobotParams, exact_trace: &Path) -> Result<TwinAccuracy
     })
 }
 
-/// Where the MuJoCo side runs.
-#[derive(Debug, Clone)]
-pub struct MujocoSide {
-    /// The tests' virtual environment's python.
-    pub python: PathBuf,
-    /// validation/bench_mujoco.py
-    pub script: PathBuf,
-    /// The MJCF generated from the benchmarked robot.
-    pub mjcf: PathBuf,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct MujocoResult {
-    pub version: String,
-    pub mj_inverse: Timing,
-    pub mj_step_rk4: Timing,
-    pub mj_step_implicitfast: Timing,
-    /// mj_step through mujoco.rollout (wall), for reference.
-    pub rollout_rk4_wall_us: Option<f64>,
-    pub rollout_implicitfast_wall_us: Option<f64>,
-    pub accuracy_rk4: Accuracy,
-    pub accuracy_implicitfast: Accuracy,
-}
-
-fn json_f64(v: &serde_json::Value, path: &[&str]) -> Option<f64> {
-    let mut cur = v;
-    for k in path {
-        cur = cur.get(k)?;
-    }
-    cur.as_f64()
-}
-
-fn json_axes(v: &serde_json::Value, path: &[&str]) -> Option<[f64; 4]> {
-    let mut cur = v;
-    for k in path {
-        cur = cur.get(k)?;
-    }
-    let a = cur.as_array()?;
-    if a.len() != 4 {
-        return None;
-    }
-    Some(std::array::from_fn(|j| a[j].as_f64().unwrap_or(f64::NAN)))
-}
-
-impl MujocoSide {
-    fn run(&self, exact_trace: &Path, cfg: &BenchConfig) -> Result<MujocoResult, BenchError> {
-        let mut cmd = Command::new(&self.python);
-        cmd.arg(&self.script)
-            .arg("--model")
-            .arg(&self.mjcf)
-            .arg("--exact")
-            .arg(exact_trace)
-            .arg("--repeats")
-            .arg(cfg.mj_repeats.to_string())
-            .arg("--calls")
-            .arg(cfg.mj_calls.to_string());
-        let text = format!("{} {}", self.python.display(), self.script.display());
-        let err = |msg: String| BenchError::Mujoco {
-            cmd: text.clone(),
-            msg,
-        };
-        let out = cmd
-            .output()
-            .map_err(|e| err(format!("cannot start: {e}")))?;
-        if !out.status.success() {
-            let stderr = String::from_utf8_lossy(&out.stderr);
-            let last = stderr.trim().lines().last().unwrap_or("").to_string();
-            return Err(err(format!("exited with {}: {last}", out.status)));
-        }
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout)
-            .map_err(|e| err(format!("output is not JSON: {e}")))?;
-        let missing = |k: &str| err(format!("output lacks `{k}`"));
-        let timing = |k: &str| -> Result<Timing, BenchError> {
-            Ok(Timing {
-                wall_us: json_f64(&v, &[k, "wall_us"]).ok_or_else(|| missing(k))?,
-                cpu_us: json_f64(&v, &[k, "cpu_us"]).ok_or_else(|| missing(k))?,
-                samples: json_f64(&v, &[k, "samples"]).unwrap_or(0.0) as usize,
-                calls_per_sample: json_f64(&v, &[k, "calls_per_sample"]).unwrap_or(0.0) as usize,
-            })
-        };
-        let accuracy = |k: &str| -> Result<Accuracy, BenchError> {
-            let p = ["accuracy", k];
-            Ok(Accuracy::new(
-                json_axes(&v, &[p[0], p[1], "max_abs_x"]).ok_or_else(|| missing(k))?,
-                json_axes(&v, &[p[0], p[1], "max_abs_xd"]).ok_or_else(|| missing(k))?,
-                json_f64(&v, &[p[0], p[1], "max_closure_error"]),
-            ))
-        };
-        Ok(MujocoResult {
-            version: v
-                .get("mujoco")
-                .and_then(|s| s.as_str())
-                .unwrap_or("?")
-                .to_string(),
-            mj_inverse: timing("mj_inverse")?,
-            mj_step_rk4: timing("mj_step_rk4")?,
-            mj_step_implicitfast: timing("mj_step_implicitfast")?,
-            rollout_rk4_wall_us: json_f64(&v, &["mj_step_rk4", "rollout_wall_us"]),
-            rollout_implicitfast_wall_us: json_f64(
-                &v,
-                &["mj_step_implicitfast", "rollout_wall_us"],
-            ),
-            accuracy_rk4: accuracy("rk4")?,
-            accuracy_implicitfast: accuracy("implicitfast")?,
-        })
-    }
-}
-
 /// One whole closed-loop run of a plant and controller.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunTiming {
@@ -513,6 +310,7 @@ pub struct BenchReport {
     pub rapier_period_us: Option<f64>,
     pub ctc_step_us: f64,
     pub ga_ctc_period_us: Option<f64>,
+    pub ga_tuning_event_us: Option<f64>,
     pub model_eval_cpu_us: f64,
     pub mj_inverse_cpu_us: f64,
     pub analytic_period_cpu_us: f64,
@@ -521,6 +319,7 @@ pub struct BenchReport {
     pub rapier_period_cpu_us: Option<f64>,
     pub ctc_step_cpu_us: f64,
     pub ga_ctc_period_cpu_us: Option<f64>,
+    pub ga_tuning_event_cpu_us: Option<f64>,
     /// Max |x - x_exact| over 0.5 s (largest axis) per plant setting.
     pub analytic_rk4_max_error: f64,
     pub rapier_max_error: Option<f64>,
@@ -529,6 +328,7 @@ pub struct BenchReport {
     /// Full figures.
     pub timings: BTreeMap<String, Option<Timing>>,
     pub accuracy: BTreeMap<String, Option<Accuracy>>,
+    pub ga_tuning_event: Option<TuningEvent>,
     pub runs: Vec<RunTiming>,
     pub unavailable: BTreeMap<String, String>,
     pub targets: Vec<Target>,
@@ -553,22 +353,27 @@ fn holding(scenario: &Scenario, robot: &RobotParams) -> Result<(State, Vector4<f
 
 /// The scenario of the plant-period timings: the paper's, from rest at the start pose, without
 /// friction and disturbance (the MJCF has neither), so that the plants do MuJoCo's work.
-fn period_scenario(kind: PlantKind) -> Scenario {
+/// With `imperfect`, the scenario's default friction and disturbance stay on (what a closed-loop
+/// run pays).
+fn period_scenario(kind: PlantKind, imperfect: bool) -> Scenario {
     let mut s = Scenario::default();
     s.plant.kind = kind;
     s.initial.error = [0.0; 4];
     s.initial.velocity = [0.0; 4];
-    s.friction.enabled = false;
-    s.disturbance.enabled = false;
+    if !imperfect {
+        s.friction.enabled = false;
+        s.disturbance.enabled = false;
+    }
     s
 }
 
 fn time_plant(
     h: &Harness,
     kind: PlantKind,
+    imperfect: bool,
     robot: &RobotParams,
 ) -> Result<Result<Timing, String>, BenchError> {
-    let s = period_scenario(kind);
+    let s = period_scenario(kind, imperfect);
     let (_, tau) = holding(&s, robot)?;
     if let Err(e) = build_plant(&s, robot) {
         return Ok(Err(e.to_string()));
@@ -582,13 +387,16 @@ fn time_plant(
     Ok(Ok(t))
 }
 
+/// (t, reference, measured state) of each control period of a closed-loop run.
+type Replay = Vec<(f64, Reference, State)>;
+
 /// The measured states a controller saw in its own closed loop on the analytic plant (default
 /// scenario), to replay into a fresh controller for timing.
 fn closed_loop_states(
     kind: ControllerKind,
     robot: &RobotParams,
     duration: f64,
-) -> Result<Result<Vec<(f64, Reference, State)>, String>, BenchError> {
+) -> Result<Result<Replay, String>, BenchError> {
     let mut s = Scenario::default();
     s.controller.kind = kind;
     s.duration = duration;
@@ -644,6 +452,60 @@ fn time_controller(
         batch,
     )?;
     Ok(Ok(t))
+}
+
+/// One GA tuning event (all four axes) inside the replayed GA-CTC run: the median time of the
+/// calls that tune minus the median of those that do not (the CTC law both share), with its
+/// share of the tuning period. Each call is timed on its own, so this pass is separate from the
+/// amortised one.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TuningEvent {
+    pub wall_us: f64,
+    pub cpu_us: f64,
+    pub events: usize,
+    pub tuning_period_ms: f64,
+    /// cpu_us as a fraction of the tuning period.
+    pub period_fraction_cpu: f64,
+}
+
+fn time_tuning_event(
+    robot: &RobotParams,
+    cfg: &BenchConfig,
+) -> Result<Result<TuningEvent, String>, BenchError> {
+    let seq = match closed_loop_states(ControllerKind::GaCtc, robot, cfg.run_duration_s)? {
+        Ok(v) => v,
+        Err(e) => return Ok(Err(e)),
+    };
+    let mut s = Scenario::default();
+    s.controller.kind = ControllerKind::GaCtc;
+    let period = s.controller.ga.tuning_period_steps.max(1);
+    let mut c = build_controller(&s, robot).map_err(|e| run_err("ga-ctc", e))?;
+    let (mut tw, mut tc, mut pw, mut pc) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (i, (t, r, x)) in seq.iter().enumerate() {
+        let (t0, c0) = (Instant::now(), thread_cpu_seconds());
+        black_box(c.compute(*t, black_box(r), black_box(x))).map_err(|e| run_err("ga-ctc", e))?;
+        let (w, cpu) = (
+            t0.elapsed().as_secs_f64() * 1e6,
+            (thread_cpu_seconds() - c0) * 1e6,
+        );
+        if i % period == 0 {
+            tw.push(w);
+            tc.push(cpu);
+        } else {
+            pw.push(w);
+            pc.push(cpu);
+        }
+    }
+    let events = tw.len();
+    let cpu_us = median(&mut tc) - median(&mut pc);
+    let tuning_period_ms = period as f64 * s.control_period * 1e3;
+    Ok(Ok(TuningEvent {
+        wall_us: median(&mut tw) - median(&mut pw),
+        cpu_us,
+        events,
+        tuning_period_ms,
+        period_fraction_cpu: cpu_us * 1e-3 / tuning_period_ms,
+    }))
 }
 
 fn time_run(
@@ -745,11 +607,18 @@ pub fn run(
     )?;
 
     progress("plant periods (analytic, rapier)");
-    let analytic =
-        time_plant(&h, PlantKind::Analytic, robot)?.map_err(|e| run_err("analytic plant", e))?;
+    let analytic = time_plant(&h, PlantKind::Analytic, false, robot)?
+        .map_err(|e| run_err("analytic plant", e))?;
+    let analytic_imperfect = time_plant(&h, PlantKind::Analytic, true, robot)?
+        .map_err(|e| run_err("analytic plant", e))?;
     let rapier = ok_or_note(
-        time_plant(&h, PlantKind::Rapier, robot)?,
+        time_plant(&h, PlantKind::Rapier, false, robot)?,
         "rapier_period_us",
+        &mut unavailable,
+    );
+    let rapier_imperfect = ok_or_note(
+        time_plant(&h, PlantKind::Rapier, true, robot)?,
+        "rapier_period_imperfect_us",
         &mut unavailable,
     );
 
@@ -759,6 +628,12 @@ pub fn run(
     let ga = ok_or_note(
         time_controller(&h, ControllerKind::GaCtc, robot, cfg)?,
         "ga_ctc_period_us",
+        &mut unavailable,
+    );
+
+    let tuning = ok_or_note(
+        time_tuning_event(robot, cfg)?,
+        "ga_tuning_event_us",
         &mut unavailable,
     );
 
@@ -780,7 +655,9 @@ pub fn run(
     let timings: BTreeMap<String, Option<Timing>> = [
         ("model_eval", Some(model_eval)),
         ("analytic_period", Some(analytic)),
+        ("analytic_period_imperfect", Some(analytic_imperfect)),
         ("rapier_period", rapier),
+        ("rapier_period_imperfect", rapier_imperfect),
         ("ctc_step", Some(ctc)),
         ("ga_ctc_period", ga),
         ("mj_inverse", Some(mj.mj_inverse)),
@@ -809,6 +686,7 @@ pub fn run(
         rapier_period_us: rapier.map(|t| t.wall_us),
         ctc_step_us: ctc.wall_us,
         ga_ctc_period_us: ga.map(|t| t.wall_us),
+        ga_tuning_event_us: tuning.map(|t| t.wall_us),
         model_eval_cpu_us: model_eval.cpu_us,
         mj_inverse_cpu_us: mj.mj_inverse.cpu_us,
         analytic_period_cpu_us: analytic.cpu_us,
@@ -817,12 +695,14 @@ pub fn run(
         rapier_period_cpu_us: rapier.map(|t| t.cpu_us),
         ctc_step_cpu_us: ctc.cpu_us,
         ga_ctc_period_cpu_us: ga.map(|t| t.cpu_us),
+        ga_tuning_event_cpu_us: tuning.map(|t| t.cpu_us),
         analytic_rk4_max_error: acc.analytic.max_x,
         rapier_max_error: rapier_acc.as_ref().map(|a| a.max_x),
         mj_rk4_max_error: mj.accuracy_rk4.max_x,
         mj_implicitfast_max_error: mj.accuracy_implicitfast.max_x,
         timings,
         accuracy,
+        ga_tuning_event: tuning,
         runs,
         unavailable,
         targets: Vec::new(),
@@ -843,262 +723,55 @@ pub fn run(
     Ok(report)
 }
 
-fn run_of<'a>(r: &'a BenchReport, plant: &str, controller: &str) -> Option<&'a RunTiming> {
-    r.runs
-        .iter()
-        .find(|x| x.plant == plant && x.controller == controller)
-}
 
-/// The speed targets of issues 2, 3, 5 and 8, judged on CPU time (see the module doc).
-pub fn targets(r: &BenchReport) -> Vec<Target> {
-    let mut t = Vec::new();
-    let mut add = |issue, target: &str, measured: String, met: Option<bool>| {
-        t.push(Target {
-            issue,
-            target: target.into(),
-            measured,
-            met,
-        })
-    };
-    add(
-        2,
-        "M, C, G, J evaluation <= 1 us",
-        format!("{:.3} us CPU", r.model_eval_cpu_us),
-        Some(r.model_eval_cpu_us <= 1.0),
-    );
-    let scale = 10.0 / r.config.run_duration_s; // quick runs are shorter: scale to 10 s
-    match run_of(r, "analytic", "ctc").and_then(|x| x.cpu_ms.zip(x.real_time_factor_cpu)) {
-        Some((ms, rtf)) => add(
-            2,
-            "10-s CTC run on the analytic plant <= 60 ms and >= 150x real time",
-            format!("{:.1} ms CPU per 10 s, {rtf:.0}x real time", ms * scale),
-            Some(ms * scale <= 60.0 && rtf >= 150.0),
-        ),
-        None => add(
-            2,
-            "10-s CTC run on the analytic plant",
-            "failed".into(),
-            None,
-        ),
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert!(median(&mut []).is_nan());
     }
-    let rapier_run = run_of(r, "rapier", "ctc").and_then(|x| x.real_time_factor_cpu);
-    add(
-        3,
-        "10-s CTC run on the rapier plant >= 30x real time",
-        rapier_run.map_or("unavailable".into(), |f| format!("{f:.0}x real time (CPU)")),
-        rapier_run.map(|f| f >= 30.0),
-    );
-    let ga_run = run_of(r, "analytic", "ga-ctc").and_then(|x| x.cpu_ms);
-    add(
-        5,
-        "10-s GA-CTC run on the analytic plant <= 1 s",
-        ga_run.map_or("unavailable".into(), |ms| {
-            format!("{:.0} ms CPU per 10 s", ms * scale)
-        }),
-        ga_run.map(|ms| ms * scale <= 1000.0),
-    );
-    let speedup = r.mj_inverse_cpu_us / r.model_eval_cpu_us;
-    add(
-        8,
-        "model evaluation >= 2x faster than mj_inverse",
-        format!("{speedup:.1}x"),
-        Some(speedup >= 2.0),
-    );
-    let speedup = r.mj_step_rk4_cpu_us / r.analytic_period_cpu_us;
-    let acc_ok = r.analytic_rk4_max_error <= r.mj_rk4_max_error;
-    add(
-        8,
-        "analytic period >= 3x faster than mj_step RK4, at equal or better accuracy",
-        format!(
-            "{speedup:.1}x; error {:.1e} vs {:.1e}",
-            r.analytic_rk4_max_error, r.mj_rk4_max_error
-        ),
-        Some(speedup >= 3.0 && acc_ok),
-    );
-    let slowdown = r
-        .rapier_period_cpu_us
-        .map(|p| p / r.mj_step_implicitfast_cpu_us);
-    add(
-        8,
-        "rapier period <= 5x slower than mj_step implicitfast",
-        slowdown.map_or("unavailable".into(), |s| format!("{s:.1}x slower")),
-        slowdown.map(|s| s <= 5.0),
-    );
-    add(
-        8,
-        "the bench runs in under 2 minutes",
-        format!("{:.0} s", r.elapsed_s),
-        Some(r.elapsed_s < 120.0),
-    );
-    t
-}
 
-fn us(t: Option<&Timing>) -> String {
-    match t {
-        Some(t) => format!("{:.3} / {:.3} us", t.wall_us, t.cpu_us),
-        None => "unavailable".into(),
-    }
-}
-
-fn ratio(twin: Option<&Timing>, mj: Option<&Timing>) -> String {
-    match (twin, mj) {
-        (Some(a), Some(b)) => {
-            let (c, w) = (b.cpu_us / a.cpu_us, b.wall_us / a.wall_us);
-            let word = |r: f64| {
-                if r >= 1.0 {
-                    format!("{r:.1}x faster")
-                } else {
-                    format!("{:.1}x slower", 1.0 / r)
-                }
-            };
-            format!("{} ({} wall)", word(c), word(w))
-        }
-        _ => String::new(),
-    }
-}
-
-fn err(a: Option<&Accuracy>) -> String {
-    a.map_or(String::new(), |a| format!("{:.1e}", a.max_x))
-}
-
-/// The one table: each figure, MuJoCo's beside it, the ratio (CPU time; wall in brackets) and
-/// the accuracy of each plant setting.
-pub fn format_table(r: &BenchReport) -> String {
-    let t = |k: &str| r.timings.get(k).and_then(|v| v.as_ref());
-    let a = |k: &str| r.accuracy.get(k).and_then(|v| v.as_ref());
-    let mut rows: Vec<[String; 6]> = vec![[
-        "figure".into(),
-        "twin (wall / CPU)".into(),
-        "MuJoCo (wall / CPU)".into(),
-        "twin vs MuJoCo (CPU)".into(),
-        "twin error".into(),
-        "MuJoCo error".into(),
-    ]];
-    let mut row = |f: &str, tw: Option<&Timing>, mj: Option<&Timing>, ea: String, em: String| {
-        rows.push([
-            f.into(),
-            us(tw),
-            mj.map_or(String::new(), |m| us(Some(m))),
-            ratio(tw, mj),
-            ea,
-            em,
-        ])
-    };
-    row(
-        "1 model M,C,G,J vs mj_inverse",
-        t("model_eval"),
-        t("mj_inverse"),
-        String::new(),
-        String::new(),
-    );
-    row(
-        "2 analytic period (RK4) vs mj_step RK4",
-        t("analytic_period"),
-        t("mj_step_rk4"),
-        err(a("analytic_rk4")),
-        err(a("mj_rk4")),
-    );
-    row(
-        "  analytic period vs mj_step implicitfast",
-        t("analytic_period"),
-        t("mj_step_implicitfast"),
-        err(a("analytic_rk4")),
-        err(a("mj_implicitfast")),
-    );
-    row(
-        "3 rapier period vs mj_step implicitfast",
-        t("rapier_period"),
-        t("mj_step_implicitfast"),
-        if a("rapier").is_some() {
-            err(a("rapier"))
-        } else {
-            "unavailable".into()
-        },
-        err(a("mj_implicitfast")),
-    );
-    row(
-        "4 CTC step",
-        t("ctc_step"),
-        None,
-        String::new(),
-        String::new(),
-    );
-    row(
-        "  GA-CTC per period (amortised)",
-        t("ga_ctc_period"),
-        None,
-        String::new(),
-        String::new(),
-    );
-    let mj_run = r.mujoco.mj_step_implicitfast;
-    for run in &r.runs {
-        let steps = (run.duration_s * 1e3).round();
-        let twin = match (run.wall_ms, run.cpu_ms) {
-            (Some(w), Some(c)) => format!(
-                "{w:.1} / {c:.1} ms = {:.0}x RT",
-                run.real_time_factor_cpu.unwrap_or(f64::NAN)
-            ),
-            _ => "unavailable".into(),
+    #[test]
+    fn harness_honours_the_batch_and_measures_time() {
+        let h = Harness {
+            warmup: Duration::from_millis(1),
+            batch: Duration::from_millis(1),
+            samples: 3,
         };
-        let mj = format!(
-            "{:.1} / {:.1} ms (mj_step only)",
-            mj_run.wall_us * steps * 1e-3,
-            mj_run.cpu_us * steps * 1e-3
-        );
-        let ratio = run.cpu_ms.map_or(String::new(), |c| {
-            let q = mj_run.cpu_us * steps * 1e-3 / c;
-            if q >= 1.0 {
-                format!("{q:.1}x faster")
-            } else {
-                format!("{:.1}x slower", 1.0 / q)
-            }
-        });
-        rows.push([
-            format!(
-                "5 {}-s run {} + {}",
-                run.duration_s, run.plant, run.controller
-            ),
-            twin,
-            mj,
-            ratio,
-            String::new(),
-            String::new(),
-        ]);
+        let work = |acc: &mut f64, i: usize| {
+            *acc += black_box((i as f64).sqrt());
+            Ok(())
+        };
+        let fixed = h.time(|| Ok(0.0), work, Batch::Fixed(7)).unwrap();
+        assert_eq!((fixed.calls_per_sample, fixed.samples), (7, 3));
+        let auto = h.time(|| Ok(0.0), work, Batch::Auto(50)).unwrap();
+        assert!(auto.calls_per_sample >= 1 && auto.calls_per_sample <= 50);
+        assert!(fixed.wall_us > 0.0 && auto.wall_us > 0.0);
     }
-    let widths: Vec<usize> = (0..6)
-        .map(|c| rows.iter().map(|r| r[c].len()).max().unwrap_or(0))
-        .collect();
-    let mut out = String::new();
-    for (k, r) in rows.iter().enumerate() {
-        let line: Vec<String> = r
-            .iter()
-            .zip(&widths)
-            .map(|(s, w)| format!("{s:<w$}"))
-            .collect();
-        out += line.join("  ").trim_end();
-        out += "\n";
-        if k == 0 {
-            out += &"-".repeat(widths.iter().sum::<usize>() + 10);
-            out += "\n";
-        }
-    }
-    out
-}
 
-/// The targets as lines "issue N: target: measured -> met".
-pub fn format_targets(r: &BenchReport) -> String {
-    r.targets
-        .iter()
-        .map(|t| {
-            let met = match t.met {
-                Some(true) => "met",
-                Some(false) => "NOT met",
-                None => "unavailable",
-            };
-            format!(
-                "issue {}: {} -- {} -> {met}\n",
-                t.issue, t.target, t.measured
-            )
-        })
-        .collect()
+    #[test]
+    fn accuracy_against_the_exact_solution() {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = dir.path().join("exact.csv");
+        let acc = twin_accuracy(&RobotParams::default(), &trace).unwrap();
+        // One RK4 step per ms against 100: tiny but not zero (the two runs really differ).
+        assert!(
+            acc.analytic.max_x > 0.0 && acc.analytic.max_x < 1e-10,
+            "{:?}",
+            acc.analytic
+        );
+        // The rapier plant is an independent formulation: within issue 3's open-loop bound.
+        let rapier = acc.rapier.unwrap();
+        assert!(
+            rapier.max_x > acc.analytic.max_x && rapier.max_x < 1e-3,
+            "{rapier:?}"
+        );
+        let text = std::fs::read_to_string(&trace).unwrap();
+        let periods = (ACCURACY_HORIZON / 1e-3).round() as usize;
+        assert_eq!(text.lines().count(), 1 + periods + 1, "header + one row per period + final");
+    }
 }
