@@ -723,7 +723,6 @@ pub fn run(
     Ok(report)
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -772,6 +771,10 @@ mod tests {
         );
         let text = std::fs::read_to_string(&trace).unwrap();
         let periods = (ACCURACY_HORIZON / 1e-3).round() as usize;
-        assert_eq!(text.lines().count(), 1 + periods + 1, "header + one row per period + final");
+        assert_eq!(
+            text.lines().count(),
+            1 + periods + 1,
+            "header + one row per period + final"
+        );
     }
 }

@@ -106,4 +106,3 @@ pub fn targets(r: &BenchReport) -> Vec<Target> {
     );
     t
 }
-
