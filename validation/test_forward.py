@@ -35,6 +35,9 @@ HORIZON = 0.5  # s
 # and 1.6e-8 m. The bounds leave a margin of about 10x over the worst of them.
 BOUND_ANALYTIC_MUJOCO = np.array([1e-8, 1e-8, 1e-8, 1e-8])
 BOUND_MUJOCO_CLOSURE = 1e-7
+# rapier (impulse joints, 6 solver sub-steps) is first-order accurate; its divergence from the
+# other two is set by its integrator, not by the model.
+BOUND_RAPIER = np.array([2e-5, 2e-4, 2e-4, 2e-4])  # measured (open_loop_fast): 2.0e-6 m, <= 5.2e-5 rad
 SCENARIOS = {"open_loop": OPEN_LOOP_SCENARIO, "open_loop_fast": OPEN_LOOP_FAST_SCENARIO}
 
 
@@ -106,12 +109,28 @@ def test_analytic_and_mujoco_agree_open_loop(name, twin, mjcf_path, tmp_path):
     assert np.all(travel > 1e-7), f"the open-loop run barely moves: travel {travel}"
 
     div = mujoco_divergence(trace, mjcf_path)
-    pairs = {"analytic-mujoco": div["max_abs"]}
+    # The rapier plant, driven by the very same feedforward forces (they depend on the
+    # reference only), at its default solver settings.
+    rtrace = tmp_path / f"{name}_rapier.csv"
+    twin("simulate", "--scenario", SCENARIOS[name], "--plant", "rapier", "--trace", rtrace, "--out", tmp_path / f"{name}_rapier.mcap")
+    n = int(round(HORIZON / tr.period)) + 1
+    rx = read_trace(rtrace).x[:n]
+    pairs = {
+        "analytic-mujoco": div["max_abs"],
+        "analytic-rapier": trace_divergence(trace, rtrace),
+        "rapier-mujoco": np.max(np.abs(rx - div["x"][:n]), axis=0),
+    }
+    bounds = {"analytic-mujoco": BOUND_ANALYTIC_MUJOCO, "analytic-rapier": BOUND_RAPIER, "rapier-mujoco": BOUND_RAPIER}
     REPORT.table(
         f"forward divergence, {name}, over {HORIZON} s: max |x_a - x_b| (m, rad)",
         ["pair", *AXES, "bound"],
-        divergence_table(pairs, {"analytic-mujoco": BOUND_ANALYTIC_MUJOCO}),
+        divergence_table(pairs, bounds),
     )
+    for pair in ("analytic-rapier", "rapier-mujoco"):
+        for axis, v, b in zip(AXES, pairs[pair], BOUND_RAPIER):
+            REPORT.figure(f"forward_{name}_{pair.replace('-', '_')}_max_abs_{axis}", v, b, "rad" if axis != "z" else "m")
+        bad = [f"{a} {v:.3e} > {b:.0e}" for a, v, b in zip(AXES, pairs[pair], BOUND_RAPIER) if not v < b]
+        assert not bad, f"{name}: {pair} diverge over {HORIZON} s: " + ", ".join(bad)
     for axis, v, b in zip(AXES, div["max_abs"], BOUND_ANALYTIC_MUJOCO):
         REPORT.figure(f"forward_{name}_analytic_mujoco_max_abs_{axis}", v, b, "rad" if axis != "z" else "m")
     REPORT.figure(f"forward_{name}_travel_min", np.min(travel), None, "", "smallest per-axis travel over 0.5 s")
