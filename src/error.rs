@@ -22,6 +22,14 @@ pub enum ConfigError {
     },
 }
 
+/// Reads a configuration file; the error names it.
+pub fn read_config(path: &std::path::Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        file: path.display().to_string(),
+        source: e,
+    })
+}
+
 impl ConfigError {
     pub fn parse(file: &str, e: &toml::de::Error) -> Self {
         // toml's message spans several lines (a source excerpt); keep it on one line.

@@ -96,11 +96,10 @@ impl Default for RobotParams {
 impl RobotParams {
     /// Loads and validates a robot file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-            file: path.display().to_string(),
-            source: e,
-        })?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        Self::from_toml_str(
+            &crate::error::read_config(path)?,
+            &path.display().to_string(),
+        )
     }
 
     /// Parses and validates; `origin` names the source in error messages.

@@ -102,10 +102,7 @@ pub struct Study {
 impl Study {
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-            file: origin.clone(),
-            source: e,
-        })?;
+        let text = crate::error::read_config(path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         Self::from_toml_str(&text, &origin, dir)
     }
@@ -118,13 +115,7 @@ impl Study {
         };
         let file: StudyFile = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
         let base_text = match &file.base {
-            Some(rel) => {
-                let p = dir.join(rel);
-                std::fs::read_to_string(&p).map_err(|e| ConfigError::Io {
-                    file: p.display().to_string(),
-                    source: e,
-                })?
-            }
+            Some(rel) => crate::error::read_config(&dir.join(rel))?,
             None => crate::scenario::DEFAULT_SCENARIO_TOML.to_string(),
         };
         let base0 = Scenario::from_toml_str(
