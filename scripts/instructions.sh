@@ -2,8 +2,8 @@
 # Instructions per call (valgrind --tool=callgrind), the load-independent complement of
 # `upsps-twin bench`: the analytic model vs mj_inverse, one plant period vs mj_step (RK4 and
 # implicitfast), a CTC step. Counts only the workload loops (--toggle-collect), divided by the
-# number of calls. Needs valgrind, a C compiler and the tests' Python environment (MuJoCo).
-#     bash scripts/instructions.sh            (about a minute)
+# number of calls; the whole-run row counts the whole process, start-up included. Needs
+# valgrind, a C compiler and the tests' Python environment (MuJoCo).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${UPSPS_VENV:-target/venv}
@@ -15,7 +15,7 @@ MJ=$("$PY" -c "import mujoco, pathlib; print(pathlib.Path(mujoco.__file__).paren
 LIB=$(ls "$MJ"/libmujoco.so* | head -1)
 mkdir -p target/instructions
 cc -O2 validation/mj_instructions.c -I"$MJ/include" "$LIB" -Wl,-rpath,"$MJ" -o target/instructions/mj_instructions
-cargo build --release --quiet --example bench_instructions
+cargo build --release --quiet --example bench_instructions --example profile_step
 TAU=$(cd validation && "$PY" -c "
 import numpy as np
 from mjchain import ClosedChain
@@ -26,7 +26,9 @@ print(*c.inverse_dynamics(np.array([0.313, 0, 0, np.radians(-10.0)]), np.zeros(4
 count() {
   local pat=$1 n=$2; shift 2
   local ir
-  ir=$(valgrind --tool=callgrind --toggle-collect="$pat" --callgrind-out-file=/dev/null "$@" 2>&1 >/dev/null \
+  local toggle=(--toggle-collect="$pat")
+  [ "$pat" = all ] && toggle=()
+  ir=$(valgrind --tool=callgrind "${toggle[@]}" --callgrind-out-file=/dev/null "$@" 2>&1 >/dev/null \
        | sed -n 's/.*Collected : \([0-9]*\).*/\1/p')
   echo $(( ir / n ))
 }
@@ -39,3 +41,4 @@ row "mj_step RK4" "$(count 'workload_*' 1000 target/instructions/mj_instructions
 row "mj_step implicitfast" "$(count 'workload_*' 2000 target/instructions/mj_instructions models/upsps.xml implicitfast 2000 $TAU)"
 row "rapier period (default)" "$(count '*workload_*' 1000 target/release/examples/bench_instructions rapier 1000)"
 row "CTC step" "$(count '*workload_*' 10000 target/release/examples/bench_instructions ctc 10000)"
+row "10-s CTC run, analytic (process)" "$(count all 1 target/release/examples/profile_step run)"

@@ -252,6 +252,8 @@ pub struct RunTiming {
     /// Simulated time / wall time, and / CPU time.
     pub real_time_factor: Option<f64>,
     pub real_time_factor_cpu: Option<f64>,
+    /// Whole runs per second on one core (CPU time; issue 6 asks for it per plant and controller).
+    pub runs_per_s_per_core: Option<f64>,
     /// Why there is no figure.
     pub unavailable: Option<String>,
 }
@@ -526,6 +528,7 @@ fn time_run(
         cpu_ms: None,
         real_time_factor: None,
         real_time_factor_cpu: None,
+        runs_per_s_per_core: None,
         unavailable: None,
     };
     let (mut wall, mut cpu) = (Vec::new(), Vec::new());
@@ -554,6 +557,7 @@ fn time_run(
     out.cpu_ms = Some(c * 1e3);
     out.real_time_factor = Some(s.duration / w);
     out.real_time_factor_cpu = Some(s.duration / c);
+    out.runs_per_s_per_core = Some(1.0 / c);
     out
 }
 

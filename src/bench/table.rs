@@ -153,7 +153,10 @@ pub fn format_table(r: &BenchReport) -> String {
         let steps = (run.duration_s * 1e3).round();
         let (mj_wall, mj_cpu) = (mj.wall_us * steps * 1e-3, mj.cpu_us * steps * 1e-3);
         let twin = match (run.wall_ms, run.cpu_ms, run.real_time_factor_cpu) {
-            (Some(w), Some(c), Some(f)) => format!("{w:.1} / {c:.1} ms = {f:.0}x RT"),
+            (Some(w), Some(c), Some(f)) => format!(
+                "{w:.1} / {c:.1} ms: {f:.0}x real time, {:.1} runs/s/core",
+                run.runs_per_s_per_core.unwrap_or(f64::NAN)
+            ),
             _ => "unavailable".into(),
         };
         rows.push([
