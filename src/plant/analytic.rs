@@ -11,7 +11,9 @@ use crate::error::ModelError;
 use crate::robot::dynamics::{
     evaluate, forward_dynamics, leg_torque_to_generalised, wrench_to_generalised,
 };
-use crate::robot::kinematics::{check_finite, check_strokes, link_poses, update_kinematics};
+use crate::robot::kinematics::{
+    check_finite, check_strokes, limb_lengths_and_rates, link_poses, update_kinematics,
+};
 use crate::robot::{ModelData, RobotModel, State};
 
 pub struct AnalyticPlant {
@@ -84,19 +86,17 @@ impl AnalyticPlant {
         q
     }
 
-    /// x_dd at (t, x, x_dot) under actuator forces tau.
+    /// x_dd at (x, x_dot) under actuator forces tau and the disturbance wrench at that instant.
     fn acceleration(
         &mut self,
-        t: f64,
+        wrench: &Vector4<f64>,
         x: &Vector4<f64>,
         xd: &Vector4<f64>,
         tau: &Vector4<f64>,
         limb_friction: &mut Vector4<f64>,
     ) -> Result<Vector4<f64>, ModelError> {
         evaluate(&self.model, &mut self.data, x, xd);
-        let wrench = self.disturbance.wrench(t);
-        let q_ext =
-            wrench_to_generalised(&self.data, &wrench) + self.friction_forces(limb_friction);
+        let q_ext = wrench_to_generalised(&self.data, wrench) + self.friction_forces(limb_friction);
         forward_dynamics(&self.data, tau, &q_ext)
     }
 }
@@ -118,22 +118,28 @@ impl Plant for AnalyticPlant {
         let h = self.dt / self.substeps as f64;
         let mut fr = Vector4::zeros();
         let mut fr_first = Vector4::zeros();
-        self.telemetry.disturbance = self.disturbance.wrench(self.t);
+        // The wrench at each RK4 stage time: the two mid stages share one, and a sub-step's end
+        // is the next one's start.
+        let mut w0 = self.disturbance.wrench(self.t);
+        self.telemetry.disturbance = w0;
         for k in 0..self.substeps {
             let t0 = self.t + k as f64 * h;
+            let wm = self.disturbance.wrench(t0 + 0.5 * h);
+            let w1 = self.disturbance.wrench(t0 + h);
             let (x, v) = (self.state.x, self.state.xd);
-            let a1 = self.acceleration(t0, &x, &v, tau, &mut fr)?;
+            let a1 = self.acceleration(&w0, &x, &v, tau, &mut fr)?;
             if k == 0 {
                 fr_first = fr;
             }
             let (x2, v2) = (x + v * (0.5 * h), v + a1 * (0.5 * h));
-            let a2 = self.acceleration(t0 + 0.5 * h, &x2, &v2, tau, &mut fr)?;
+            let a2 = self.acceleration(&wm, &x2, &v2, tau, &mut fr)?;
             let (x3, v3) = (x + v2 * (0.5 * h), v + a2 * (0.5 * h));
-            let a3 = self.acceleration(t0 + 0.5 * h, &x3, &v3, tau, &mut fr)?;
+            let a3 = self.acceleration(&wm, &x3, &v3, tau, &mut fr)?;
             let (x4, v4) = (x + v3 * h, v + a3 * h);
-            let a4 = self.acceleration(t0 + h, &x4, &v4, tau, &mut fr)?;
+            let a4 = self.acceleration(&w1, &x4, &v4, tau, &mut fr)?;
             self.state.x = x + (v + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
             self.state.xd = v + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+            w0 = w1;
         }
         self.t += self.dt;
         if let Err(ModelError::NonFinite { what, axis, .. }) = check_finite(&self.state) {
@@ -142,12 +148,13 @@ impl Plant for AnalyticPlant {
                 t: self.t,
             });
         }
-        update_kinematics(&self.model, &mut self.data, &self.state.x, &self.state.xd);
-        self.telemetry.q = self.data.q;
-        self.telemetry.qd = self.data.qd;
+        // Limb lengths and rates only (the full kinematics is redone by the next step).
+        let (q, qd) = limb_lengths_and_rates(&self.model, &self.state.x, &self.state.xd);
+        self.telemetry.q = q;
+        self.telemetry.qd = qd;
         self.telemetry.tau = *tau;
         self.telemetry.friction = fr_first;
-        check_strokes(&self.model, &self.data.q)?;
+        check_strokes(&self.model, &q)?;
         Ok(())
     }
 
@@ -156,6 +163,9 @@ impl Plant for AnalyticPlant {
     }
 
     fn link_poses(&self) -> [Isometry3<f64>; 10] {
-        link_poses(&self.model, &self.data)
+        // A scratch workspace (stack, fixed size): `self.data` holds the last RK4 stage.
+        let mut d = ModelData::new();
+        update_kinematics(&self.model, &mut d, &self.state.x, &self.state.xd);
+        link_poses(&self.model, &d)
     }
 }

@@ -88,6 +88,32 @@ pub fn inverse_kinematics(model: &RobotModel, x: &Vector4<f64>) -> Vector4<f64> 
     q
 }
 
+/// Limb lengths q (Eq. 6) and rates q_dot = J x_dot (Eq. 7) only: the cheap subset of
+/// [`update_kinematics`] that a plant needs after each step.
+pub fn limb_lengths_and_rates(
+    model: &RobotModel,
+    x: &Vector4<f64>,
+    xd: &Vector4<f64>,
+) -> (Vector4<f64>, Vector4<f64>) {
+    let (tx, ty, tz) = (x[1].sin_cos(), x[2].sin_cos(), x[3].sin_cos());
+    let rot = rotation_from_trig(tx, ty, tz);
+    let (e, _) = euler_rate_map_trig(model.variant, ty, tz, &Vector4::zeros());
+    let omega = e * Vector3::new(xd[1], xd[2], xd[3]);
+    let p = Vector3::new(0.0, 0.0, x[0]);
+    let (mut q, mut qd) = (
+        Vector4::new(x[0], 0.0, 0.0, 0.0),
+        Vector4::new(xd[0], 0.0, 0.0, 0.0),
+    );
+    for i in 0..3 {
+        let r = rot * model.a[i];
+        let l = p + r - model.b[i];
+        let n = l.norm();
+        q[i + 1] = n;
+        qd[i + 1] = (l / n).dot(&(Vector3::new(0.0, 0.0, xd[0]) + omega.cross(&r)));
+    }
+    (q, qd)
+}
+
 /// Rejects NaN/inf in a state, naming the axis.
 pub fn check_finite(state: &State) -> Result<(), ModelError> {
     for i in 0..4 {
