@@ -27,7 +27,9 @@ pub struct BenchArgs {
     venv: Option<PathBuf>,
 }
 
-fn venv_python(arg: &Option<PathBuf>) -> Result<PathBuf> {
+/// The Python of the validation venv: `--venv`, else `UPSPS_VENV`, else the source tree's
+/// `target/venv` (shared by `bench` and `validate`).
+pub(crate) fn venv_python(arg: &Option<PathBuf>) -> Result<PathBuf> {
     let venv = match (arg, std::env::var_os("UPSPS_VENV")) {
         (Some(v), _) => v.clone(),
         (None, Some(v)) => PathBuf::from(v),

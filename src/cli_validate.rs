@@ -37,19 +37,7 @@ fn absolute(p: &Path) -> Result<PathBuf> {
 }
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) -> Result<()> {
-    let venv = match (&args.venv, std::env::var_os("UPSPS_VENV")) {
-        (Some(v), _) => v.clone(),
-        (None, Some(v)) => PathBuf::from(v),
-        (None, None) => Path::new(SOURCE_DIR).join("target/venv"),
-    };
-    let python = venv.join("bin/python");
-    if !python.is_file() {
-        bail!(
-            "{}: no Python environment there; run `bash scripts/test-all.sh` once (it creates \
-             target/venv), or pass --venv / set UPSPS_VENV to a venv with validation/requirements.txt",
-            venv.display()
-        );
-    }
+    let python = crate::cli_bench::venv_python(&args.venv)?;
     let tests = args
         .validation_dir
         .clone()

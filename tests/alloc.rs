@@ -2,34 +2,15 @@
 //! a global allocator wrapper over many periods of the paper's run with friction, disturbance
 //! and sensor noise on.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use upsps_twin::control::ctc::Ctc;
 use upsps_twin::control::Controller;
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
 use upsps_twin::runner::build_plant;
 use upsps_twin::scenario::Scenario;
 
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[test]
 fn ctc_and_analytic_plant_steps_do_not_allocate() {
@@ -42,13 +23,13 @@ fn ctc_and_analytic_plant_steps_do_not_allocate() {
         None,
     );
     let traj = scenario.septic();
-    let before = ALLOCS.with(|c| c.get());
+    let before = allocations();
     for k in 0..2000 {
         let t = k as f64 * 1e-3;
         let out = ctc.compute(t, &traj.eval(t), &plant.state()).unwrap();
         plant.step(&out.tau).unwrap();
         std::hint::black_box(plant.telemetry());
     }
-    let n = ALLOCS.with(|c| c.get()) - before;
+    let n = allocations() - before;
     assert_eq!(n, 0, "{n} heap allocations in 2000 control periods");
 }

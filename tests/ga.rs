@@ -1,8 +1,5 @@
 //! The GA self-gain tuner (paper Section 3.2) and the CTC vs GA-CTC comparison (Section 4).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use nalgebra::{Matrix2, Vector4};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -19,26 +16,9 @@ use upsps_twin::runner::run_scenario;
 use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
 use upsps_twin::trajectory::Septic;
 
-/// Counts heap allocations of the current thread (tests run on several threads).
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 const DT: f64 = 1e-3;
 
@@ -267,7 +247,7 @@ fn control_step_does_not_allocate() {
     let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
     let mut c = GaCtc::new(model, GaSettings::default(), DT, 1, None);
     let traj = Septic::paper();
-    let before = ALLOCS.with(|a| a.get());
+    let before = allocations();
     for k in 0..200 {
         let t = k as f64 * DT;
         let r = traj.eval(t);
@@ -277,10 +257,10 @@ fn control_step_does_not_allocate() {
         };
         c.compute(t, &r, &measured).unwrap();
     }
-    assert_eq!(ALLOCS.with(|a| a.get()) - before, 0);
+    assert_eq!(allocations() - before, 0);
     // The counter works: a Vec allocates.
     let v = std::hint::black_box(vec![0u8; 16]);
-    assert!(ALLOCS.with(|a| a.get()) > before && v.len() == 16);
+    assert!(allocations() > before && v.len() == 16);
 }
 
 #[test]
