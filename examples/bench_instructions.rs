@@ -3,12 +3,13 @@
 //! `valgrind --tool=callgrind --toggle-collect='*workload_*'` counts only the timed calls
 //! (setup, plant builds and start-up excluded). Run by scripts/instructions.sh.
 //!
-//!     bench_instructions eval|analytic|rapier|ctc N
+//!     bench_instructions eval|analytic|rapier|rapier-multibody|ctc N
 
 use std::hint::black_box;
 
 use nalgebra::Vector4;
 use upsps_twin::control::Controller;
+use upsps_twin::plant::rapier::RapierSettings;
 use upsps_twin::plant::Plant;
 use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, State, Variant};
@@ -73,9 +74,12 @@ fn main() {
     let tau = inverse_dynamics(&data, &Vector4::zeros(), &Vector4::zeros()).unwrap();
     match what.as_str() {
         "eval" => println!("{}", workload_eval(&model, &mut data, &x0, n)),
-        "analytic" | "rapier" => {
-            if what == "rapier" {
+        "analytic" | "rapier" | "rapier-multibody" => {
+            if what != "analytic" {
                 s.plant.kind = PlantKind::Rapier;
+            }
+            if what == "rapier-multibody" {
+                s.rapier = RapierSettings::multibody();
             }
             let mut plants: Vec<Box<dyn Plant>> = (0..n.div_ceil(PERIODS_PER_PLANT))
                 .map(|_| build_plant(&s, &params).expect("plant builds"))
@@ -92,7 +96,7 @@ fn main() {
             println!("{}", workload_ctc(c.as_mut(), &refs, n));
         }
         other => {
-            eprintln!("unknown workload {other}: eval|analytic|rapier|ctc");
+            eprintln!("unknown workload {other}: eval|analytic|rapier|rapier-multibody|ctc");
             std::process::exit(2);
         }
     }

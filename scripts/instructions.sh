@@ -40,5 +40,6 @@ row "analytic period (RK4 x1)" "$(count '*workload_*' 5000 target/release/exampl
 row "mj_step RK4" "$(count 'workload_*' 1000 target/instructions/mj_instructions models/upsps.xml rk4 1000 $TAU)"
 row "mj_step implicitfast" "$(count 'workload_*' 2000 target/instructions/mj_instructions models/upsps.xml implicitfast 2000 $TAU)"
 row "rapier period (default)" "$(count '*workload_*' 1000 target/release/examples/bench_instructions rapier 1000)"
+row "rapier period (multibody 1x3x2)" "$(count '*workload_*' 1000 target/release/examples/bench_instructions rapier-multibody 1000)"
 row "CTC step" "$(count '*workload_*' 10000 target/release/examples/bench_instructions ctc 10000)"
 row "10-s CTC run, analytic (process)" "$(count all 1 target/release/examples/profile_step run)"

@@ -34,6 +34,7 @@ pub use targets::targets;
 
 use crate::control::Controller;
 use crate::metrics::Summary;
+use crate::plant::rapier::RapierSettings;
 use crate::plant::Plant;
 use crate::record::trace::TraceRecorder;
 use crate::record::{NullRecorder, RecordError, Recorder, StepSample, Tee};
@@ -215,6 +216,8 @@ fn divergence(a: &Log, exact: &Log, closure: Option<f64>) -> Accuracy {
 struct TwinAccuracy {
     analytic: Accuracy,
     rapier: Result<Accuracy, String>,
+    /// The rapier plant at [`RapierSettings::multibody`].
+    rapier_multibody: Result<Accuracy, String>,
 }
 
 fn twin_accuracy(robot: &RobotParams, exact_trace: &Path) -> Result<TwinAccuracy, BenchError> {
@@ -227,16 +230,20 @@ fn twin_accuracy(robot: &RobotParams, exact_trace: &Path) -> Result<TwinAccuracy
     let (analytic, _) = open_loop(&s, robot, None)?;
     let mut s = base;
     s.plant.kind = PlantKind::Rapier;
-    let rapier = match build_plant(&s, robot) {
-        Err(e) => Err(e.to_string()),
-        Ok(_) => {
-            let (log, closure) = open_loop(&s, robot, None)?;
-            Ok(divergence(&log, &exact, Some(closure)))
-        }
+    let mut rapier_at = |settings: RapierSettings| -> Result<Result<Accuracy, String>, BenchError> {
+        s.rapier = settings;
+        Ok(match build_plant(&s, robot) {
+            Err(e) => Err(e.to_string()),
+            Ok(_) => {
+                let (log, closure) = open_loop(&s, robot, None)?;
+                Ok(divergence(&log, &exact, Some(closure)))
+            }
+        })
     };
     Ok(TwinAccuracy {
         analytic: divergence(&analytic, &exact, None),
-        rapier,
+        rapier: rapier_at(RapierSettings::default())?,
+        rapier_multibody: rapier_at(RapierSettings::multibody())?,
     })
 }
 
@@ -357,9 +364,12 @@ fn holding(scenario: &Scenario, robot: &RobotParams) -> Result<(State, Vector4<f
 /// friction and disturbance (the MJCF has neither), so that the plants do MuJoCo's work.
 /// With `imperfect`, the scenario's default friction and disturbance stay on (what a closed-loop
 /// run pays).
-fn period_scenario(kind: PlantKind, imperfect: bool) -> Scenario {
+fn period_scenario(kind: PlantKind, imperfect: bool, rapier: Option<&RapierSettings>) -> Scenario {
     let mut s = Scenario::default();
     s.plant.kind = kind;
+    if let Some(r) = rapier {
+        s.rapier = r.clone();
+    }
     s.initial.error = [0.0; 4];
     s.initial.velocity = [0.0; 4];
     if !imperfect {
@@ -373,9 +383,10 @@ fn time_plant(
     h: &Harness,
     kind: PlantKind,
     imperfect: bool,
+    rapier: Option<&RapierSettings>,
     robot: &RobotParams,
 ) -> Result<Result<Timing, String>, BenchError> {
-    let s = period_scenario(kind, imperfect);
+    let s = period_scenario(kind, imperfect, rapier);
     let (_, tau) = holding(&s, robot)?;
     if let Err(e) = build_plant(&s, robot) {
         return Ok(Err(e.to_string()));
@@ -592,6 +603,11 @@ pub fn run(
     let exact_trace = workdir.join("exact.csv");
     let acc = twin_accuracy(robot, &exact_trace)?;
     let rapier_acc = ok_or_note(acc.rapier, "rapier_accuracy", &mut unavailable);
+    let multibody_acc = ok_or_note(
+        acc.rapier_multibody,
+        "rapier_multibody_accuracy",
+        &mut unavailable,
+    );
 
     progress("MuJoCo: mj_inverse, mj_step (RK4, implicitfast), replay accuracy");
     let mj = mujoco.run(&exact_trace, cfg)?;
@@ -611,18 +627,29 @@ pub fn run(
     )?;
 
     progress("plant periods (analytic, rapier)");
-    let analytic = time_plant(&h, PlantKind::Analytic, false, robot)?
+    let analytic = time_plant(&h, PlantKind::Analytic, false, None, robot)?
         .map_err(|e| run_err("analytic plant", e))?;
-    let analytic_imperfect = time_plant(&h, PlantKind::Analytic, true, robot)?
+    let analytic_imperfect = time_plant(&h, PlantKind::Analytic, true, None, robot)?
         .map_err(|e| run_err("analytic plant", e))?;
     let rapier = ok_or_note(
-        time_plant(&h, PlantKind::Rapier, false, robot)?,
+        time_plant(&h, PlantKind::Rapier, false, None, robot)?,
         "rapier_period_us",
         &mut unavailable,
     );
     let rapier_imperfect = ok_or_note(
-        time_plant(&h, PlantKind::Rapier, true, robot)?,
+        time_plant(&h, PlantKind::Rapier, true, None, robot)?,
         "rapier_period_imperfect_us",
+        &mut unavailable,
+    );
+    let rapier_multibody = ok_or_note(
+        time_plant(
+            &h,
+            PlantKind::Rapier,
+            false,
+            Some(&RapierSettings::multibody()),
+            robot,
+        )?,
+        "rapier_multibody_period_us",
         &mut unavailable,
     );
 
@@ -662,6 +689,7 @@ pub fn run(
         ("analytic_period_imperfect", Some(analytic_imperfect)),
         ("rapier_period", rapier),
         ("rapier_period_imperfect", rapier_imperfect),
+        ("rapier_multibody_period", rapier_multibody),
         ("ctc_step", Some(ctc)),
         ("ga_ctc_period", ga),
         ("mj_inverse", Some(mj.mj_inverse)),
@@ -674,6 +702,7 @@ pub fn run(
     let accuracy: BTreeMap<String, Option<Accuracy>> = [
         ("analytic_rk4", Some(acc.analytic.clone())),
         ("rapier", rapier_acc.clone()),
+        ("rapier_multibody", multibody_acc),
         ("mj_rk4", Some(mj.accuracy_rk4.clone())),
         ("mj_implicitfast", Some(mj.accuracy_implicitfast.clone())),
     ]

@@ -1,47 +1,33 @@
 //! Heap allocations of one rapier-plant step (the project's rule: none in a plant step).
 //! The plant's own code allocates nothing; rapier 0.36's pipeline allocates a few small
 //! buffers every step (its modified-object lists, the active-interaction selection and the
-//! solver's stage-sync cursors), which a caller cannot avoid. This test pins that count, so a
-//! regression in the plant (or a rapier upgrade) shows.
+//! solver's stage-sync cursors), which a caller cannot avoid. These tests pin those counts, so
+//! a regression in the plant (or a rapier upgrade) shows.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
+use upsps_twin::plant::rapier::RapierSettings;
 use upsps_twin::robot::RobotParams;
 use upsps_twin::runner::{build_controller, build_plant};
 use upsps_twin::scenario::{PlantKind, Scenario};
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Rapier 0.36.1's own allocations per step of this mechanism (measured with a backtrace per
-/// allocation: ModifiedObjects::push_unchecked for bodies and joints, select_active_interactions,
-/// StageSync::new, flush_modified_joints).
+/// Rapier 0.36.1's own allocations per step of this mechanism with impulse joints (measured
+/// with a backtrace per allocation: ModifiedObjects::push_unchecked for bodies and joints,
+/// select_active_interactions, StageSync::new, flush_modified_joints).
 const RAPIER_ALLOCATIONS_PER_STEP: usize = 6;
 
-#[test]
-fn a_plant_step_allocates_only_what_rapier_does() {
-    // Default scenario: friction (with its per-step motor update) and disturbance on.
-    // Closed loop with CTC (which allocates nothing either), so the plant stays in its strokes.
+/// With the tree as multibodies rapier also allocates in its multibody code (per multibody
+/// and sub-step: solver-velocity vectors, Jacobian and mass-matrix workspaces).
+const RAPIER_MULTIBODY_ALLOCATIONS_PER_STEP: usize = 55;
+
+/// Allocations per closed-loop period (CTC + plant step + the recorder's queries), default
+/// scenario with friction (and its per-step motor update) and disturbance on.
+fn allocations_per_step(settings: RapierSettings) -> f64 {
     let mut s = Scenario::default();
     s.plant.kind = PlantKind::Rapier;
+    s.rapier = settings;
     let params = RobotParams::default();
     let mut plant = build_plant(&s, &params).unwrap();
     let mut ctc = build_controller(&s, &params).unwrap();
@@ -57,14 +43,33 @@ fn a_plant_step_allocates_only_what_rapier_does() {
         step(k);
     }
     let steps = 200;
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     for k in 20..20 + steps {
         step(k);
     }
-    let per_step = (ALLOCATIONS.load(Ordering::Relaxed) - before) as f64 / steps as f64;
+    (allocations() - before) as f64 / steps as f64
+}
+
+#[test]
+fn a_plant_step_allocates_only_what_rapier_does() {
+    let per_step = allocations_per_step(RapierSettings::default());
     eprintln!("heap allocations per rapier-plant step: {per_step}");
     assert!(
         per_step <= RAPIER_ALLOCATIONS_PER_STEP as f64,
         "{per_step} allocations per step (rapier itself makes {RAPIER_ALLOCATIONS_PER_STEP})"
+    );
+}
+
+#[test]
+fn the_multibody_preset_allocates_what_its_docs_say() {
+    let per_step = allocations_per_step(RapierSettings::multibody());
+    eprintln!("heap allocations per rapier-plant step, multibody: {per_step}");
+    assert!(
+        per_step <= RAPIER_MULTIBODY_ALLOCATIONS_PER_STEP as f64,
+        "{per_step} allocations per step (rapier's multibody code makes {RAPIER_MULTIBODY_ALLOCATIONS_PER_STEP})"
+    );
+    assert!(
+        per_step > RAPIER_ALLOCATIONS_PER_STEP as f64,
+        "{per_step}: the multibody no longer allocates more than the impulse joints; update RapierSettings::multibody's docs"
     );
 }

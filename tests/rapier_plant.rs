@@ -8,7 +8,7 @@ use upsps_twin::export::urdf::urdf;
 use upsps_twin::metrics::Summary;
 use upsps_twin::plant::analytic::AnalyticPlant;
 use upsps_twin::plant::imperfections::{Disturbance, Friction, Mismatch};
-use upsps_twin::plant::rapier::{Articulation, RapierConfig, RapierPlant, RapierSettings};
+use upsps_twin::plant::rapier::{RapierConfig, RapierPlant, RapierSettings};
 use upsps_twin::plant::{Plant, PlantError};
 use upsps_twin::record::NullRecorder;
 use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
@@ -93,20 +93,19 @@ fn open_loop_rapier_follows_the_analytic_plant() {
         friction_theta: 0.0,
         ..Default::default()
     };
-    let multibody = RapierSettings {
-        articulation: Articulation::Multibody,
-        ..Default::default()
-    };
+    let multibody = RapierSettings::multibody();
     let free = open_loop_divergence(&s, frictionless());
     let fr = open_loop_divergence(&s, Friction::default());
     let fr0 = open_loop_divergence(&explicit, Friction::default());
     let mb = open_loop_divergence(&multibody, frictionless());
+    let mbf = open_loop_divergence(&multibody, Friction::default());
     eprintln!("open loop, 0.5 s, max |x_analytic - x_rapier| [z m, phi_x, phi_y, phi_z rad]:");
     for (label, d) in [
         ("frictionless", free),
         ("default friction, theta = 1", fr),
         ("default friction, theta = 0", fr0),
-        ("multibody, frictionless", mb),
+        ("multibody 1x3x2, frictionless", mb),
+        ("multibody 1x3x2, friction", mbf),
     ] {
         eprintln!(
             "  {label:<28} {:.2e} {:.2e} {:.2e} {:.2e}",
@@ -124,6 +123,48 @@ fn open_loop_rapier_follows_the_analytic_plant() {
     );
     assert!(fr.amax() < 1e-3, "divergence with implicit friction {fr:?}");
     assert!(mb.amax() < 1e-4, "multibody divergence {mb:?}");
+    // The multibody's dof damping is rapier's exact implicit form of the friction's secant.
+    assert!(
+        mbf.amax() < 1e-4,
+        "multibody divergence with friction {mbf:?}"
+    );
+}
+
+#[test]
+fn the_multibody_scenario_file_is_the_multibody_preset() {
+    let s = Scenario::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/scenarios/rapier_multibody.toml"
+    )))
+    .unwrap();
+    assert_eq!(s.rapier, RapierSettings::multibody());
+    assert_eq!(s.plant.kind, PlantKind::Rapier);
+}
+
+#[test]
+fn closed_loop_on_the_multibody_preset() {
+    // Frictionless (the marginal Kd dt = 2 mode undamped) and with friction and disturbance.
+    for friction in [false, true] {
+        let mut s = Scenario::default();
+        s.plant.kind = PlantKind::Rapier;
+        s.rapier = RapierSettings::multibody();
+        s.friction.enabled = friction;
+        s.disturbance.enabled = friction;
+        let r = run(&s);
+        report(&format!("rapier multibody, CTC, friction {friction}"), &r);
+        assert!(r.completed, "{:?}", r.error);
+        let bound = if friction { 2e-3 } else { 1e-4 };
+        for i in 0..4 {
+            let e = r.axes.get(i).max_abs_error_after_1s;
+            assert!(e < bound, "axis {i}: max |e| after 1 s = {e:e}");
+        }
+        assert!(r.max_abs_tau < 500.0, "peak |tau| {}", r.max_abs_tau);
+        assert!(
+            r.max_loop_closure_error < 1e-6,
+            "{:e}",
+            r.max_loop_closure_error
+        );
+    }
 }
 
 fn run(scenario: &Scenario) -> Summary {

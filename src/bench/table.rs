@@ -111,6 +111,13 @@ pub fn format_table(r: &BenchReport) -> String {
             "",
             "",
         ),
+        (
+            "  rapier period, multibody 1x3x2",
+            "rapier_multibody_period",
+            "mj_step_implicitfast",
+            "rapier_multibody",
+            "mj_implicitfast",
+        ),
         ("4 CTC step", "ctc_step", "", "", ""),
         (
             "  GA-CTC step, amortised per period",

@@ -412,11 +412,19 @@ fn multibody_tree(
     let mut inserted = Vec::new();
     for &j in &m.order {
         let joint = &m.joints[j];
-        let (Some(p), Some(c)) = (link_body[joint.parent], link_body[joint.child]) else {
+        let (Some(mut p), Some(c)) = (link_body[joint.parent], link_body[joint.child]) else {
             continue;
         };
         if world.bodies[c].is_fixed() {
             continue;
+        }
+        // Each chain that starts at a fixed body gets a fixed root of its own, so that every
+        // limb is a small multibody (3 or 4 dofs) instead of one 13-dof tree: rapier rebuilds
+        // each multibody's dense mass matrix every sub-step, and the limbs are coupled through
+        // the loop constraints anyway. Measured: 219 -> 131 us per period at 1 x 6 x 2.
+        if world.bodies[p].is_fixed() {
+            let pose = *world.bodies[p].position();
+            p = world.insert_body(RigidBodyBuilder::fixed().pose(pose).build());
         }
         let data = single_joint(joint, joint.kind, false)
             .contacts_enabled(false)
