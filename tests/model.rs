@@ -344,3 +344,40 @@ fn condition_number_matches_model_md_along_the_paper_trajectory() {
     let err = check_pose(&m, &data).unwrap_err().to_string();
     assert!(err.contains("singular"), "{err}");
 }
+
+#[test]
+fn condition_number_agrees_with_an_svd_up_to_near_singular_matrices() {
+    use nalgebra::Matrix4;
+    use upsps_twin::robot::kinematics::condition_number;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let random = |rng: &mut ChaCha8Rng| Matrix4::<f64>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+    let mut worst: f64 = 0.0;
+    for k in 0..300 {
+        // U diag(s) V^T with random orthogonal U, V and singular values spanning 10^0..10^12.
+        let (u, v) = (random(&mut rng).qr().q(), random(&mut rng).qr().q());
+        let decades = 12.0 * (k as f64 / 299.0);
+        let s = Vector4::new(1.0, rng.random_range(0.1..1.0), 0.3, 10f64.powf(-decades));
+        let a = u * Matrix4::from_diagonal(&s) * v.transpose();
+        let exact = s.max() / s.min();
+        let c = condition_number(&a);
+        // Forming `a` perturbs its smallest singular value by ~eps |a|, i.e. cond by ~eps cond
+        // relative: measure the error in those units (J^T J methods would reach ~cond of them).
+        worst = worst.max((c - exact).abs() / exact / (f64::EPSILON * exact));
+        // Against nalgebra's SVD where it is accurate (J^T J-free both).
+        if decades < 6.0 {
+            let sv = a.singular_values();
+            assert!((c - sv.max() / sv.min()).abs() / c < 1e-9, "{c} vs svd");
+        }
+    }
+    eprintln!("condition number up to 1e12, worst relative error / (eps cond): {worst:.1}");
+    assert!(worst < 100.0, "{worst:e}");
+    // Structurally singular and non-finite matrices.
+    let mut sing = random(&mut rng);
+    let col = sing.column(0) * 2.0;
+    sing.set_column(3, &col);
+    assert!(condition_number(&sing) > 1e14);
+    assert_eq!(condition_number(&Matrix4::zeros()), f64::INFINITY);
+    let mut bad = Matrix4::identity();
+    bad[(2, 1)] = f64::NAN;
+    assert_eq!(condition_number(&bad), f64::INFINITY);
+}

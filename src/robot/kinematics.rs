@@ -272,15 +272,51 @@ pub fn limb_accelerations(data: &ModelData, xdd: &Vector4<f64>) -> Vector4<f64> 
     qdd
 }
 
-/// 2-norm condition number of the limb Jacobian J (infinite when singular), from the
-/// eigenvalues of J^T J (cheaper than an SVD; exact to ~1e-8 relative up to cond ~ 1e7).
+/// 2-norm condition number of the limb Jacobian J (infinite when singular or not finite).
+/// The singular values come from one-sided (Hestenes) Jacobi on J's columns: plane rotations
+/// until the columns are orthogonal, whose norms are then the singular values. It never forms
+/// J^T J, so even the smallest singular value keeps its relative accuracy (J^T J would square
+/// the condition number), and for 4 x 4 it takes half the instructions of nalgebra's
+/// symmetric eigenvalue solver on J^T J (it runs in every CTC step).
 pub fn condition_number(jac: &Matrix4<f64>) -> f64 {
-    let ev = (jac.transpose() * jac).symmetric_eigenvalues();
-    let (lo, hi) = (ev.min(), ev.max());
-    if lo <= 0.0 || !lo.is_finite() || !hi.is_finite() {
-        f64::INFINITY
+    if !jac.iter().all(|v| v.is_finite()) {
+        return f64::INFINITY;
+    }
+    let mut a = *jac;
+    // Converges quadratically: 4-6 sweeps for 4 x 4; the cap only guards the loop.
+    for _ in 0..40 {
+        let mut rotated = false;
+        for i in 0..3 {
+            for j in i + 1..4 {
+                let (ci, cj) = (a.column(i), a.column(j));
+                let (alpha, beta, gamma) = (ci.norm_squared(), cj.norm_squared(), ci.dot(&cj));
+                // A remaining cosine delta between two columns moves the singular values by
+                // ~delta^2 relative: 1e-8 is at the rounding level.
+                if gamma.abs() <= 1e-8 * (alpha * beta).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = c * t;
+                for r in 0..4 {
+                    let (x, y) = (a[(r, i)], a[(r, j)]);
+                    a[(r, i)] = c * x - s * y;
+                    a[(r, j)] = s * x + c * y;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let norms = Vector4::from_fn(|k, _| a.column(k).norm());
+    let (lo, hi) = (norms.min(), norms.max());
+    if lo > 0.0 && hi.is_finite() {
+        hi / lo
     } else {
-        (hi / lo).sqrt()
+        f64::INFINITY
     }
 }
 
