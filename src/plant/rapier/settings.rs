@@ -36,8 +36,9 @@
 //! rapier's 1 MHz: stable at 1 x 2 x 2, 30 us, but loops open by 4-8e-6 m and the open-loop error
 //! with friction grows to 3e-3..1e-2); `warmstart_joints` (bit-identical results: no effect
 //! here); fat LTO with one codegen unit (within noise). Rapier 0.36 solves joints in its scalar
-//! path (it packs a colour into SIMD lanes only from 64 joints; this robot has 14) and rebuilds
-//! every joint constraint each sub-step, about 80 k instructions per sub-step for this robot.
+//! path (it packs a colour into SIMD lanes only from 64 joints; this robot has 14, and a rapier
+//! patched to pack them anyway took 805 k instructions per period instead of 480 k) and
+//! rebuilds every joint constraint each sub-step, about 80 k instructions per sub-step here.
 
 use std::path::PathBuf;
 
