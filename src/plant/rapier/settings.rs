@@ -94,9 +94,10 @@ impl Default for RapierSettings {
 impl RapierSettings {
     /// The multibody alternative to the default (scenario `models/scenarios/rapier_multibody.toml`):
     /// the joint tree in reduced coordinates, each limb its own multibody, 1 x 3 x 2, no
-    /// stabilization sweep. About the default's cost per period (505 k against 519 k
-    /// instructions, callgrind), exact tree kinematics, and the friction's implicit damping exact
-    /// (open loop with friction 1e-6 rad against 6.5e-4); but rapier 0.36's multibody code
+    /// stabilization sweep. About the default's cost per period (489 k against 480 k
+    /// instructions, `scripts/instructions.sh`), exact tree kinematics, and the friction's
+    /// implicit damping exact (open loop with friction 1.7e-6 rad against 6.5e-4, closed loop
+    /// within 2 % of the analytic plant); but rapier 0.36's multibody code
     /// allocates about 55 small buffers per step (the impulse joints: 6), which is why it is not
     /// the default under the no-allocation rule.
     pub fn multibody() -> Self {
