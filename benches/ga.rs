@@ -9,10 +9,10 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector4;
 
 use upsps_twin::control::ga::{GaSettings, GaTuner, Prediction};
-use upsps_twin::record::NullRecorder;
 use upsps_twin::robot::RobotParams;
-use upsps_twin::runner::run_scenario;
-use upsps_twin::scenario::{ControllerKind, Scenario};
+use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::recorder::NullRecorder;
+use upsps_twin::run::scenario::{ControllerKind, Scenario};
 
 /// CPU time of this thread (ns) from /proc/thread-self/schedstat (Linux), so that the figures
 /// mean something on a loaded machine, where wall time also counts waiting for a core.

@@ -8,11 +8,11 @@ use nalgebra::Vector4;
 
 use upsps_twin::control::ctc::Ctc;
 use upsps_twin::control::Controller;
-use upsps_twin::record::NullRecorder;
 use upsps_twin::robot::dynamics::evaluate;
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, State, Variant};
-use upsps_twin::runner::{build_plant, run_scenario};
-use upsps_twin::scenario::Scenario;
+use upsps_twin::run::build::{build_plant, run_scenario};
+use upsps_twin::run::recorder::NullRecorder;
+use upsps_twin::run::scenario::Scenario;
 
 fn model_eval(c: &mut Criterion) {
     let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
@@ -82,8 +82,8 @@ fn whole_run(c: &mut Criterion) {
     g.bench_function("ctc on analytic plant", |b| {
         b.iter(|| {
             let r = run_scenario(&scenario, &params, &mut NullRecorder).unwrap();
-            assert!(r.error.is_none());
-            black_box(r.summary.max_abs_tau)
+            assert!(r.completed());
+            black_box(r.max_abs_tau)
         })
     });
     g.finish();

@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use upsps_twin::plant::rapier::{Articulation, RapierSettings};
-use upsps_twin::record::NullRecorder;
 use upsps_twin::robot::RobotParams;
-use upsps_twin::runner::{build_controller, build_plant, run_scenario};
-use upsps_twin::scenario::{PlantKind, Scenario};
+use upsps_twin::run::build::{build_controller, build_plant, run_scenario};
+use upsps_twin::run::recorder::NullRecorder;
+use upsps_twin::run::scenario::{PlantKind, Scenario};
 
 /// (label, substeps, solver_iterations, pgs_iterations, articulation)
 const VARIANTS: [(&str, usize, usize, usize, Articulation); 4] = [
@@ -81,22 +81,15 @@ fn closed_loop(c: &mut Criterion) {
         g.bench_function(v.0, |b| {
             b.iter(|| {
                 let r = run_scenario(&s, &params, &mut NullRecorder).unwrap();
-                assert!(r.error.is_none(), "{:?}", r.error);
-                black_box(r.summary.max_loop_closure_error)
+                assert!(r.completed(), "{:?}", r.error());
+                black_box(r.max_loop_closure_error)
             })
         });
     }
     let mut s = Scenario::default();
     s.plant.kind = PlantKind::Analytic;
     g.bench_function("analytic_reference", |b| {
-        b.iter(|| {
-            black_box(
-                run_scenario(&s, &params, &mut NullRecorder)
-                    .unwrap()
-                    .summary
-                    .steps,
-            )
-        })
+        b.iter(|| black_box(run_scenario(&s, &params, &mut NullRecorder).unwrap().steps))
     });
     g.finish();
 }

@@ -3,10 +3,11 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use upsps_twin::record::{McapRecorder, NullRecorder, RunInfo};
+use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::RobotParams;
-use upsps_twin::runner::run_scenario;
-use upsps_twin::scenario::Scenario;
+use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::recorder::NullRecorder;
+use upsps_twin::run::scenario::Scenario;
 
 fn bench(c: &mut Criterion) {
     let scenario = Scenario::default();
@@ -18,7 +19,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("null_recorder", |b| {
         b.iter(|| {
             let r = run_scenario(&scenario, &robot, &mut NullRecorder).expect("runs");
-            assert!(r.error.is_none());
+            assert!(r.completed());
         })
     });
     g.bench_function("mcap_recorder", |b| {
@@ -26,7 +27,7 @@ fn bench(c: &mut Criterion) {
             let mut rec =
                 McapRecorder::create(&path, RunInfo::new(&scenario, &robot)).expect("creates");
             let r = run_scenario(&scenario, &robot, &mut rec).expect("runs");
-            assert!(r.error.is_none());
+            assert!(r.completed());
         })
     });
     g.finish();

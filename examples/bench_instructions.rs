@@ -13,8 +13,8 @@ use upsps_twin::plant::rapier::RapierSettings;
 use upsps_twin::plant::Plant;
 use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, State, Variant};
-use upsps_twin::runner::{build_controller, build_plant};
-use upsps_twin::scenario::{PlantKind, Scenario};
+use upsps_twin::run::build::{build_controller, build_plant};
+use upsps_twin::run::scenario::{PlantKind, Scenario};
 use upsps_twin::trajectory::Reference;
 
 /// Periods a plant runs from its start pose before the next fresh plant takes over.

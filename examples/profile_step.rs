@@ -3,11 +3,11 @@
 //! `valgrind --tool=callgrind target/release/examples/profile_step eval|run`.
 
 use nalgebra::Vector4;
-use upsps_twin::record::NullRecorder;
 use upsps_twin::robot::dynamics::evaluate;
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
-use upsps_twin::runner::run_scenario;
-use upsps_twin::scenario::Scenario;
+use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::recorder::NullRecorder;
+use upsps_twin::run::scenario::Scenario;
 
 fn main() {
     let what = std::env::args().nth(1).unwrap_or_else(|| "eval".into());
@@ -31,7 +31,7 @@ fn main() {
         }
         _ => {
             let r = run_scenario(&Scenario::default(), &params, &mut NullRecorder).unwrap();
-            println!("{}", r.summary.max_abs_tau);
+            println!("{}", r.max_abs_tau);
         }
     }
 }

@@ -13,10 +13,10 @@
 use std::path::Path;
 use std::time::Instant;
 
-use upsps_twin::record::NullRecorder;
 use upsps_twin::robot::RobotParams;
-use upsps_twin::runner::run_scenario;
-use upsps_twin::scenario::{PlantKind, Scenario};
+use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::recorder::NullRecorder;
+use upsps_twin::run::scenario::{PlantKind, Scenario};
 
 fn main() {
     let params = RobotParams::default();
@@ -40,18 +40,18 @@ fn main() {
                 continue;
             }
         };
-        let us = t.elapsed().as_secs_f64() / r.summary.steps.max(1) as f64 * 1e6;
-        let a = &r.summary.axes;
+        let us = t.elapsed().as_secs_f64() / r.steps.max(1) as f64 * 1e6;
+        let a = &r.axes;
         let e: Vec<String> = (0..4)
             .map(|i| format!("{:.2e}", a.get(i).max_abs_error_after_1s))
             .collect();
         println!(
             "{path:30} {us:7.1} us/period  completed {:5}  max|e|>1s [{}]  peak|tau| {:.0} N  closure {:.1e} m{}",
-            r.summary.completed,
+            r.completed(),
             e.join(" "),
-            r.summary.max_abs_tau,
-            r.summary.max_loop_closure_error,
-            r.error.map(|e| format!("  ({e})")).unwrap_or_default(),
+            r.max_abs_tau,
+            r.max_loop_closure_error,
+            r.error().map(|e| format!("  ({e})")).unwrap_or_default(),
         );
     }
     if failed {

@@ -5,8 +5,8 @@
 use upsps_twin::control::ctc::Ctc;
 use upsps_twin::control::Controller;
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
-use upsps_twin::runner::build_plant;
-use upsps_twin::scenario::Scenario;
+use upsps_twin::run::build::build_plant;
+use upsps_twin::run::scenario::Scenario;
 
 #[path = "support/counting_alloc.rs"]
 mod counting_alloc;

@@ -3,11 +3,11 @@
 
 use nalgebra::Vector4;
 
-use upsps_twin::metrics::Summary;
-use upsps_twin::record::{RecordError, Recorder, StepSample};
 use upsps_twin::robot::RobotParams;
-use upsps_twin::runner::run_scenario;
-use upsps_twin::scenario::Scenario;
+use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::outcome::Summary;
+use upsps_twin::run::recorder::{RecordError, Recorder, StepSample};
+use upsps_twin::run::scenario::Scenario;
 
 /// Keeps the error of every period.
 #[derive(Default)]
@@ -59,7 +59,7 @@ fn ctc_error_follows_the_closed_loop_error_equation() {
     let scenario = ideal_scenario();
     let mut rec = Errors::default();
     let result = run_scenario(&scenario, &RobotParams::default(), &mut rec).unwrap();
-    assert!(result.error.is_none(), "{:?}", result.error);
+    assert!(result.completed(), "{:?}", result.error());
     let n = rec.0.len();
     let (kp, kd, dt) = (5000.0, 2000.0, scenario.control_period);
     for axis in 0..4 {
@@ -104,7 +104,7 @@ fn disturbance_and_friction_make_the_error_larger() {
     s.disturbance.enabled = true;
     let real = run_scenario(&s, &RobotParams::default(), &mut Errors::default()).unwrap();
     for axis in 0..4 {
-        let (a, b) = (ideal.summary.axes.get(axis), real.summary.axes.get(axis));
+        let (a, b) = (ideal.axes.get(axis), real.axes.get(axis));
         // The slow mode of Eq. 44 (time constant 0.4 s) dominates early; compare at the end.
         assert!(
             b.final_abs_error > 10.0 * a.final_abs_error,
@@ -125,10 +125,7 @@ fn mismatch_reaches_the_plant_only() {
     )
     .unwrap();
     // A heavier platform than the model: gravity is under-compensated along z.
-    let (a, b) = (
-        ideal.summary.axes.z.final_abs_error,
-        r.summary.axes.z.final_abs_error,
-    );
+    let (a, b) = (ideal.axes.z.final_abs_error, r.axes.z.final_abs_error);
     assert!(b > 10.0 * a, "final |e_z|: matched {a:e}, mismatched {b:e}");
 }
 
@@ -147,7 +144,7 @@ fn same_scenario_same_summary() {
     )
     .unwrap();
     assert_eq!(
-        serde_json::to_string(&a.summary).unwrap(),
-        serde_json::to_string(&b.summary).unwrap()
+        serde_json::to_string(&a).unwrap(),
+        serde_json::to_string(&b).unwrap()
     );
 }

@@ -4,16 +4,16 @@ use nalgebra::{Matrix2, Vector4};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use upsps_twin::compare::{json, run_compare, write_plots, CompareError, CompareRow};
 use upsps_twin::control::ga::{
     error_step, fitness, sampled_spectral_radius, GaCtc, GaSettings, GaTuner, Prediction,
 };
 use upsps_twin::control::Controller;
-use upsps_twin::metrics::Summary;
+use upsps_twin::experiments::compare::{json, run_compare, write_plots, CompareError, CompareRow};
 use upsps_twin::record::series::SeriesRecorder;
 use upsps_twin::robot::{RobotModel, RobotParams, State, Variant};
-use upsps_twin::runner::run_scenario;
-use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
+use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::outcome::Summary;
+use upsps_twin::run::scenario::{ControllerKind, PlantKind, Scenario};
 use upsps_twin::trajectory::Septic;
 
 #[path = "support/counting_alloc.rs"]
@@ -36,8 +36,8 @@ fn prediction(e: f64, ed: f64, n: f64) -> Prediction {
 fn run(s: &Scenario) -> (Summary, SeriesRecorder) {
     let mut rec = SeriesRecorder::with_capacity(s.steps() + 1);
     let r = run_scenario(s, &RobotParams::default(), &mut rec).expect("the scenario builds");
-    assert!(r.error.is_none(), "run stopped: {:?}", r.error);
-    (r.summary, rec)
+    assert!(r.completed(), "run stopped: {:?}", r.error());
+    (r, rec)
 }
 
 fn scenario(kind: ControllerKind, duration: f64) -> Scenario {
@@ -327,7 +327,7 @@ fn bad_settings_name_the_field_and_the_range() {
 fn ga_ctc_beats_ctc_on_the_analytic_plant() {
     let (ctc, _) = run(&scenario(ControllerKind::Ctc, 10.0));
     let (ga, _) = run(&scenario(ControllerKind::GaCtc, 10.0));
-    for (i, name) in upsps_twin::error::AXIS_NAMES.iter().enumerate() {
+    for (i, name) in upsps_twin::robot::names::AXIS_NAMES.iter().enumerate() {
         let (c, g) = (ctc.axes.get(i), ga.axes.get(i));
         eprintln!(
             "{name}: max|e|>=1s ctc {:.3e} ga {:.3e}; settle ctc {:?} ga {:?}; std ctc {:.3e} ga {:.3e}",
@@ -370,9 +370,9 @@ fn compare_rows_follow_the_schema_and_rapier_is_reported_not_faked() {
         "controller",
         "axis",
         "rms_error",
-        "max_abs_error_after_convergence",
+        "max_abs_error_after_1s",
         "settle_time_1e4",
-        "std_after_convergence",
+        "std_after_1s",
         "max_abs_tau",
         "kp_min",
         "kp_max",

@@ -5,13 +5,13 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use upsps_twin::metrics::Summary;
 use upsps_twin::record::inspect::read_run;
 use upsps_twin::record::mcap_writer::RUN_EPOCH_NS;
 use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::RobotParams;
-use upsps_twin::runner::run_scenario;
-use upsps_twin::scenario::Scenario;
+use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::outcome::Summary;
+use upsps_twin::run::scenario::Scenario;
 
 fn short(duration: f64, decimation: usize) -> Scenario {
     Scenario::from_toml_str(
@@ -26,8 +26,8 @@ fn record(path: &Path, scenario: &Scenario) -> Summary {
     let robot = RobotParams::default();
     let mut rec = McapRecorder::create(path, RunInfo::new(scenario, &robot)).expect("creates");
     let result = run_scenario(scenario, &robot, &mut rec).expect("builds");
-    assert!(result.error.is_none(), "{:?}", result.error);
-    result.summary
+    assert!(result.completed(), "{:?}", result.error());
+    result
 }
 
 /// Message count per topic from the file's summary section.

@@ -10,8 +10,8 @@ use counting_alloc::allocations;
 
 use upsps_twin::plant::rapier::RapierSettings;
 use upsps_twin::robot::RobotParams;
-use upsps_twin::runner::{build_controller, build_plant};
-use upsps_twin::scenario::{PlantKind, Scenario};
+use upsps_twin::run::build::{build_controller, build_plant};
+use upsps_twin::run::scenario::{PlantKind, Scenario};
 
 /// Rapier 0.36.1's own allocations per step of this mechanism with impulse joints (measured
 /// with a backtrace per allocation: ModifiedObjects::push_unchecked for bodies and joints,

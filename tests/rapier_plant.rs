@@ -3,19 +3,19 @@
 //! the measured figures.
 
 use nalgebra::Vector4;
-use upsps_twin::error::ModelError;
 use upsps_twin::export::urdf::urdf;
-use upsps_twin::metrics::Summary;
-use upsps_twin::plant::analytic::AnalyticPlant;
+use upsps_twin::plant::analytic::{AnalyticConfig, AnalyticPlant};
 use upsps_twin::plant::imperfections::{Disturbance, Friction, Mismatch};
 use upsps_twin::plant::rapier::{RapierConfig, RapierPlant, RapierSettings};
 use upsps_twin::plant::{Plant, PlantError};
-use upsps_twin::record::NullRecorder;
 use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
 use upsps_twin::robot::kinematics::{link_poses, update_kinematics};
+use upsps_twin::robot::ModelError;
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, State, Variant};
-use upsps_twin::runner::{build_plant, run_scenario};
-use upsps_twin::scenario::{PlantKind, Scenario};
+use upsps_twin::run::build::{build_plant, run_scenario};
+use upsps_twin::run::outcome::Summary;
+use upsps_twin::run::recorder::NullRecorder;
+use upsps_twin::run::scenario::{PlantKind, Scenario};
 use upsps_twin::trajectory::Septic;
 
 const DT: f64 = 1e-3;
@@ -47,7 +47,15 @@ fn rapier(
 /// The analytic reference: RK4 with 4 sub-steps per period.
 fn analytic(params: &RobotParams, friction: Friction, x0: State) -> AnalyticPlant {
     let model = RobotModel::new(params, Variant::Exact);
-    AnalyticPlant::new(model, friction, Disturbance::none(), x0, DT, 4).unwrap()
+    AnalyticPlant::new(AnalyticConfig {
+        model,
+        friction,
+        disturbance: Disturbance::none(),
+        initial: x0,
+        dt: DT,
+        substeps: 4,
+    })
+    .unwrap()
 }
 
 /// Inverse-dynamics feedforward of the paper trajectory plus a small sinusoid per limb.
@@ -155,7 +163,7 @@ fn closed_loop_on_the_multibody_preset() {
         s.rapier = RapierSettings::multibody();
         let r = run(&s);
         report(&format!("rapier multibody, CTC, friction {friction}"), &r);
-        assert!(r.completed, "{:?}", r.error);
+        assert!(r.completed(), "{:?}", r.error());
         for i in 0..4 {
             let (e, ea) = (
                 r.axes.get(i).max_abs_error_after_1s,
@@ -180,16 +188,14 @@ fn closed_loop_on_the_multibody_preset() {
 }
 
 fn run(scenario: &Scenario) -> Summary {
-    run_scenario(scenario, &RobotParams::default(), &mut NullRecorder)
-        .unwrap()
-        .summary
+    run_scenario(scenario, &RobotParams::default(), &mut NullRecorder).unwrap()
 }
 
 fn report(label: &str, s: &Summary) {
     let a = &s.axes;
     eprintln!(
         "{label}: completed {} | max |e| after 1 s: z {:.2e} m, phi_x {:.2e}, phi_y {:.2e}, phi_z {:.2e} rad | final |e| max {:.2e} | peak |tau| {:.1} N | max closure {:.2e} m",
-        s.completed,
+        s.completed(),
         a.z.max_abs_error_after_1s,
         a.phi_x.max_abs_error_after_1s,
         a.phi_y.max_abs_error_after_1s,
@@ -208,7 +214,7 @@ fn closed_loop_ctc_tracks_the_paper_trajectory_with_matched_parameters() {
     s.disturbance.enabled = false;
     let r = run(&s);
     report("rapier, CTC, no friction, no disturbance", &r);
-    assert!(r.completed, "{:?}", r.error);
+    assert!(r.completed(), "{:?}", r.error());
     for i in 0..4 {
         let e = r.axes.get(i).max_abs_error_after_1s;
         assert!(e < 1e-4, "axis {i}: max |e| after 1 s = {e:e}");
@@ -233,7 +239,7 @@ fn closed_loop_with_default_friction_and_disturbance_stays_stable() {
     let a = run(&s);
     report("rapier,   CTC, default friction + disturbance", &r);
     report("analytic, CTC, default friction + disturbance", &a);
-    assert!(r.completed, "{:?}", r.error);
+    assert!(r.completed(), "{:?}", r.error());
     for i in 0..4 {
         let (er, ea) = (
             r.axes.get(i).max_abs_error_after_1s,
@@ -272,7 +278,7 @@ fn explicit_friction_destabilises_the_paper_gains() {
         .map(|i| r.axes.get(i).max_abs_error_after_1s)
         .fold(0.0, f64::max);
     assert!(
-        !r.completed || worst > 1e-3,
+        !r.completed() || worst > 1e-3,
         "expected divergence, got {worst:e}"
     );
 }
@@ -351,8 +357,8 @@ fn excess_closure_error_stops_the_plant() {
     s.rapier.solver_iterations = 1;
     s.rapier.pgs_iterations = 1;
     let r = run(&s);
-    assert!(!r.completed);
-    let e = r.error.unwrap_or_default();
+    assert!(!r.completed());
+    let e = r.error().unwrap_or_default();
     assert!(
         e.contains("loop-closure error") && e.contains("limits.max_closure_error"),
         "{e}"

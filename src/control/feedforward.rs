@@ -8,9 +8,9 @@
 use nalgebra::Vector4;
 
 use super::{ControlOutput, Controller};
-use crate::error::ModelError;
 use crate::robot::dynamics::{evaluate, inverse_dynamics};
 use crate::robot::kinematics::check_pose;
+use crate::robot::ModelError;
 use crate::robot::{ModelData, RobotModel, State};
 use crate::trajectory::Reference;
 
@@ -55,7 +55,7 @@ impl Controller for Feedforward {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::analytic::AnalyticPlant;
+    use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
     use crate::plant::imperfections::{Disturbance, DisturbanceConfig, Friction};
     use crate::plant::Plant;
     use crate::robot::{RobotParams, Variant};
@@ -84,7 +84,15 @@ mod tests {
             x: start.x,
             xd: start.xd,
         };
-        let mut plant = AnalyticPlant::new(model.clone(), friction, off, initial, 1e-3, 4).unwrap();
+        let mut plant = AnalyticPlant::new(AnalyticConfig {
+            model: model.clone(),
+            friction,
+            disturbance: off,
+            initial,
+            dt: 1e-3,
+            substeps: 4,
+        })
+        .unwrap();
         let mut ff = Feedforward::new(model);
         let mut worst: f64 = 0.0;
         for k in 0..500 {
@@ -110,26 +118,5 @@ mod tests {
             mid < zoh / 20.0,
             "mid-period drift {mid:e} vs zero-order hold {zoh:e}"
         );
-    }
-}
-
-#[cfg(test)]
-mod scenario_tests {
-    use crate::record::NullRecorder;
-    use crate::runner::run_scenario;
-    use crate::scenario::{ControllerKind, Scenario};
-
-    #[test]
-    fn open_loop_scenario_file_runs() {
-        let s = Scenario::from_toml_str(
-            include_str!("../../models/scenarios/open_loop.toml"),
-            "open_loop.toml",
-        )
-        .unwrap();
-        assert_eq!(s.controller.kind, ControllerKind::Feedforward);
-        assert!(!s.friction.enabled && !s.disturbance.enabled);
-        let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
-        assert!(r.error.is_none(), "{:?}", r.error);
-        assert_eq!(r.summary.steps, 500);
     }
 }

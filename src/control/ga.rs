@@ -42,7 +42,8 @@ use serde::{Deserialize, Serialize};
 
 use super::ctc::CtcLaw;
 use super::{ControlOutput, Controller};
-use crate::error::{ConfigError, ModelError};
+use crate::config::ConfigError;
+use crate::robot::ModelError;
 use crate::robot::{RobotModel, State};
 use crate::trajectory::Reference;
 

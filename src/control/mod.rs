@@ -11,7 +11,7 @@ pub mod ga;
 
 use nalgebra::Vector4;
 
-use crate::error::ModelError;
+use crate::robot::ModelError;
 use crate::robot::State;
 use crate::trajectory::Reference;
 

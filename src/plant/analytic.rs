@@ -7,13 +7,13 @@ use nalgebra::{Isometry3, Vector3, Vector4};
 
 use super::imperfections::{Disturbance, Friction};
 use super::{Plant, PlantError, Telemetry};
-use crate::error::ModelError;
 use crate::robot::dynamics::{
     evaluate, forward_dynamics, leg_torque_to_generalised, wrench_to_generalised,
 };
 use crate::robot::kinematics::{
     check_finite, check_strokes, limb_lengths_and_rates, link_poses, update_kinematics,
 };
+use crate::robot::ModelError;
 use crate::robot::{ModelData, RobotModel, State};
 
 pub struct AnalyticPlant {
@@ -28,16 +28,29 @@ pub struct AnalyticPlant {
     telemetry: Telemetry,
 }
 
+/// What an analytic plant is built from.
+pub struct AnalyticConfig {
+    /// The plant's own (possibly mismatched) model.
+    pub model: RobotModel,
+    pub friction: Friction,
+    pub disturbance: Disturbance,
+    pub initial: State,
+    /// The control period (s).
+    pub dt: f64,
+    /// RK4 steps per control period.
+    pub substeps: usize,
+}
+
 impl AnalyticPlant {
-    /// `dt` is the control period; each period is integrated with `substeps` RK4 steps.
-    pub fn new(
-        model: RobotModel,
-        friction: Friction,
-        disturbance: Disturbance,
-        initial: State,
-        dt: f64,
-        substeps: usize,
-    ) -> Result<Self, PlantError> {
+    pub fn new(config: AnalyticConfig) -> Result<Self, PlantError> {
+        let AnalyticConfig {
+            model,
+            friction,
+            disturbance,
+            initial,
+            dt,
+            substeps,
+        } = config;
         check_finite(&initial)?;
         let mut p = Self {
             model,

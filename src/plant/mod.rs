@@ -12,7 +12,7 @@ pub mod rapier;
 use nalgebra::{Isometry3, Vector4};
 use thiserror::Error;
 
-use crate::error::ModelError;
+use crate::robot::ModelError;
 use crate::robot::State;
 
 /// What a plant measures besides the state, every control period.

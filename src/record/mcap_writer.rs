@@ -27,11 +27,11 @@ use nalgebra::Vector4;
 use super::cdr;
 use super::proto::{self, FlatMessage};
 use super::scene::{self, TfMessage};
-use super::{RecordError, Recorder, StepSample};
 use crate::control::ControlOutput;
-use crate::metrics::Summary;
 use crate::robot::RobotParams;
-use crate::scenario::Scenario;
+use crate::run::outcome::Summary;
+use crate::run::recorder::{RecordError, Recorder, StepSample};
+use crate::run::scenario::Scenario;
 
 /// The run start all log times count from: 2024-06-01T00:00:00Z (ns since the Unix epoch).
 pub const RUN_EPOCH_NS: u64 = 1_717_200_000_000_000_000;
@@ -82,7 +82,7 @@ impl RunInfo {
             scenario: scenario.clone(),
             scenario_source: SourceFile {
                 origin: "<embedded models/scenarios/paper.toml>".into(),
-                text: crate::scenario::DEFAULT_SCENARIO_TOML.into(),
+                text: crate::run::scenario::DEFAULT_SCENARIO_TOML.into(),
             },
             robot: robot.clone(),
             robot_source: SourceFile {
@@ -781,12 +781,12 @@ impl Recorder for McapRecorder {
     }
 
     fn finish(&mut self, summary: &Summary) -> Result<(), RecordError> {
-        let status = if summary.completed {
+        let status = if summary.completed() {
             "completed"
         } else {
             "failed"
         };
-        self.close(status, summary.error.as_deref(), Some(summary))
+        self.close(status, summary.error(), Some(summary))
     }
 }
 

@@ -1,8 +1,8 @@
 //! An in-memory series of a run (time series for plots and comparisons), preallocated so that
 //! recording never allocates inside the loop.
 
-use super::{RecordError, Recorder, StepSample};
-use crate::metrics::Summary;
+use crate::run::outcome::Summary;
+use crate::run::recorder::{RecordError, Recorder, StepSample};
 
 /// One recorded control period.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -10,8 +10,8 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-use super::{RecordError, Recorder, StepSample};
-use crate::metrics::Summary;
+use crate::run::outcome::Summary;
+use crate::run::recorder::{RecordError, Recorder, StepSample};
 
 /// The header line of a trace (without the newline).
 pub const TRACE_HEADER: &str = "t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3";
@@ -64,8 +64,8 @@ impl Recorder for TraceRecorder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runner::run_scenario;
-    use crate::scenario::{ControllerKind, Scenario};
+    use crate::run::build::run_scenario;
+    use crate::run::scenario::{ControllerKind, Scenario};
 
     #[test]
     fn trace_reads_back_one_row_per_period() {
@@ -78,7 +78,7 @@ mod tests {
         scenario.controller.kind = ControllerKind::Feedforward;
         let mut rec = TraceRecorder::create(&path).unwrap();
         let result = run_scenario(&scenario, &Default::default(), &mut rec).unwrap();
-        assert!(result.error.is_none(), "{:?}", result.error);
+        assert!(result.completed(), "{:?}", result.error());
         let text = std::fs::read_to_string(&path).unwrap();
         let mut lines = text.lines();
         assert_eq!(lines.next(), Some(TRACE_HEADER));

@@ -14,7 +14,7 @@ use nalgebra::{Matrix3x4, Matrix4, Vector3, Vector4};
 
 use super::kinematics::update_kinematics;
 use super::model::{ModelData, RobotModel};
-use crate::error::ModelError;
+use crate::robot::ModelError;
 
 /// Adds a body's projected Newton-Euler terms to M, C and G.
 #[inline]
@@ -132,10 +132,7 @@ pub fn inverse_dynamics(
         .transpose()
         .lu()
         .solve(&rhs)
-        .ok_or(ModelError::Singular {
-            cond: f64::INFINITY,
-            limit: 0.0,
-        })
+        .ok_or(ModelError::SingularJacobian)
 }
 
 /// Forward dynamics: x_dd = M^-1 (J^T tau + q_ext - C - G). `data` holds the evaluated model.

@@ -17,7 +17,9 @@ use nalgebra::{
 
 use super::model::ModelData;
 use super::model::{skew, RobotModel, State, Variant};
-use crate::error::{ModelError, AXIS_NAMES, LIMB_NAMES};
+use crate::robot::error::ModelError;
+pub use crate::robot::names::LINK_NAMES;
+use crate::robot::names::{AXIS_NAMES, LIMB_NAMES};
 
 /// Platform rotation R = Rz(phi_z) Ry(phi_y) Rx(phi_x) (Eq. 1).
 pub fn rotation(x: &Vector4<f64>) -> Matrix3<f64> {
@@ -392,20 +394,6 @@ pub fn forward_kinematics(
         iterations: MAX_ITER,
     })
 }
-
-/// Names of the links whose poses [`link_poses`] returns, in order; these are the URDF link names.
-pub const LINK_NAMES: [&str; 10] = [
-    "central_cylinder",
-    "central_piston",
-    "platform",
-    "leg1_cylinder",
-    "leg1_piston",
-    "leg2_cylinder",
-    "leg2_piston",
-    "leg3_cylinder",
-    "leg3_piston",
-    "base",
-];
 
 /// U-joint angles (alpha, beta) of each leg at the given leg directions (MODEL.md 4):
 /// beta = asin(w . u1), alpha = atan2(-w . v, w . e_z), v = e_z x u1.

@@ -8,7 +8,7 @@ use std::path::Path;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
+use crate::config::ConfigError;
 
 /// The reference parameters, embedded so that the twin runs with no file at all.
 pub const DEFAULT_ROBOT_TOML: &str = include_str!("../../models/robot.toml");
@@ -97,7 +97,7 @@ impl RobotParams {
     /// Loads and validates a robot file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         Self::from_toml_str(
-            &crate::error::read_config(path)?,
+            &crate::config::read_config(path)?,
             &path.display().to_string(),
         )
     }

@@ -31,11 +31,12 @@ pub use self::settings::RapierSettings;
 use self::urdf_model::{JointKind, UrdfModel};
 use super::imperfections::{Disturbance, Friction};
 use super::{Plant, PlantError, Telemetry};
-use crate::error::{ModelError, LIMB_NAMES};
 use crate::export::urdf::{joint_positions, urdf};
 use crate::robot::kinematics::{
     check_finite, check_strokes, euler_rate_map, update_kinematics, LINK_NAMES,
 };
+use crate::robot::names::LIMB_NAMES;
+use crate::robot::ModelError;
 use crate::robot::{ModelData, RobotModel, RobotParams, State, Variant};
 use nalgebra::{Isometry3, Vector3, Vector4};
 use rapier3d_f64::prelude::{PhysicsWorld, RigidBodyHandle};

@@ -45,7 +45,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::build::Articulation;
-use crate::error::ConfigError;
+use crate::config::ConfigError;
 
 /// Solver settings of the rapier plant (scenario section `[rapier]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -5,20 +5,21 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
-use upsps_twin::metrics::format_table;
 use upsps_twin::record::trace::TraceRecorder;
-use upsps_twin::record::Tee;
 use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::{RobotParams, Variant};
-use upsps_twin::runner::run_scenario;
-use upsps_twin::scenario::{ControllerKind, PlantKind, Scenario};
+use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::outcome::format_table;
+use upsps_twin::run::recorder::Tee;
+use upsps_twin::run::scenario::{ControllerKind, PlantKind, Scenario};
 
-mod cli_bench;
-mod cli_compare;
-mod cli_inspect;
-mod cli_inverse;
-mod cli_study;
-mod cli_validate;
+mod bench;
+mod compare;
+mod inspect;
+mod inverse_dynamics;
+mod python_env;
+mod study;
+mod validate;
 
 #[derive(Parser)]
 #[command(
@@ -39,13 +40,13 @@ enum Command {
     /// Run one closed-loop simulation and print its per-axis table.
     Simulate(SimulateArgs),
     /// Traditional CTC vs GA-CTC (paper Section 4): table, JSON, figures.
-    Compare(cli_compare::CompareArgs),
+    Compare(compare::CompareArgs),
     /// Actuator forces for a CSV of states (no friction, no disturbance).
-    InverseDynamics(cli_inverse::InverseDynamicsArgs),
+    InverseDynamics(inverse_dynamics::InverseDynamicsArgs),
     /// Robustness studies: sweeps and Monte Carlo (also `study merge`, `study report`).
-    Study(cli_study::StudyArgs),
+    Study(study::StudyArgs),
     /// Print a run's MCAP: channels, message counts, duration, metadata, summary metrics.
-    Inspect(cli_inspect::InspectArgs),
+    Inspect(inspect::InspectArgs),
     /// Regenerate the URDF and MJCF from the robot parameters.
     Models {
         /// Output directory.
@@ -53,9 +54,9 @@ enum Command {
         out_dir: PathBuf,
     },
     /// Re-prove a robot file: regenerate its URDF/MJCF and run the MuJoCo cross-check on them.
-    Validate(cli_validate::ValidateArgs),
+    Validate(validate::ValidateArgs),
     /// Time the twin beside MuJoCo (model, plant periods, controllers, whole runs) with accuracy.
-    Bench(cli_bench::BenchArgs),
+    Bench(bench::BenchArgs),
 }
 
 #[derive(clap::Args)]
@@ -129,7 +130,7 @@ fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateAr
             return Err(e.into());
         }
     };
-    let s = &result.summary;
+    let s = &result;
     println!(
         "scenario {} | plant {} | controller {} ({} model) | {} steps, {:.3} s simulated",
         s.scenario, s.plant, s.controller, s.variant, s.steps, s.simulated_time
@@ -139,7 +140,7 @@ fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateAr
         std::fs::write(path, serde_json::to_string_pretty(s)? + "\n")
             .with_context(|| format!("writing {}", path.display()))?;
     }
-    if let Some(e) = &result.error {
+    if let Some(e) = result.error() {
         bail!("run stopped early: {e}");
     }
     Ok(())
@@ -151,12 +152,12 @@ fn main() {
         let robot = load_robot(&cli.robot)?;
         match &cli.command {
             Command::Simulate(a) => simulate(&robot, &cli.robot, a),
-            Command::Compare(a) => cli_compare::run(&robot, a),
-            Command::InverseDynamics(a) => cli_inverse::run(&robot, a),
-            Command::Study(a) => cli_study::run(&robot, a),
-            Command::Inspect(a) => cli_inspect::run(a),
-            Command::Validate(a) => cli_validate::run(&robot, cli.robot.as_deref(), a),
-            Command::Bench(a) => cli_bench::run(&robot, a),
+            Command::Compare(a) => compare::run(&robot, a),
+            Command::InverseDynamics(a) => inverse_dynamics::run(&robot, a),
+            Command::Study(a) => study::run(&robot, a),
+            Command::Inspect(a) => inspect::run(a),
+            Command::Validate(a) => validate::run(&robot, cli.robot.as_deref(), a),
+            Command::Bench(a) => bench::run(&robot, a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?

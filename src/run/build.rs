@@ -1,5 +1,6 @@
-//! Assembles a run from a scenario: the controller's model (nominal parameters), the plant
-//! (mismatched parameters, imperfections), the trajectory, and runs the loop.
+//! Assembles a run from a scenario: the controller on the nominal model, the plant with
+//! mismatched parameters and imperfections, the sensor, the trajectory; runs the closed loop
+//! and writes the run's [`Summary`].
 
 use nalgebra::Vector4;
 
@@ -7,21 +8,22 @@ use crate::control::ctc::Ctc;
 use crate::control::feedforward::Feedforward;
 use crate::control::ga::GaCtc;
 use crate::control::Controller;
-use crate::plant::analytic::AnalyticPlant;
+use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
 use crate::plant::imperfections::Disturbance;
 use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantError};
-use crate::record::Recorder;
 use crate::robot::{RobotModel, RobotParams};
-use crate::scenario::{ControllerKind, PlantKind, Scenario};
-use crate::sim::{run, RunResult};
+use crate::run::closed_loop::{run, LoopConfig, LoopEnd};
+use crate::run::outcome::{FailureKind, Outcome, Summary};
+use crate::run::recorder::Recorder;
+use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::run::sensor::Sensor;
 
+/// A run that cannot be assembled.
 #[derive(Debug, thiserror::Error)]
 pub enum BuildError {
     #[error(transparent)]
     Plant(#[from] PlantError),
-    #[error("controller `{0}` is not available yet")]
-    Controller(&'static str),
 }
 
 /// The controller the scenario asks for, on the nominal model.
@@ -66,14 +68,14 @@ pub fn build_plant(
         PlantKind::Analytic => {
             let mut model = RobotModel::new(&params, scenario.plant.variant);
             model.cond_limit = f64::INFINITY; // the plant moves wherever physics takes it
-            Ok(Box::new(AnalyticPlant::new(
+            Ok(Box::new(AnalyticPlant::new(AnalyticConfig {
                 model,
-                scenario.friction,
-                build_disturbance(scenario),
-                x0,
-                scenario.control_period,
-                scenario.plant.substeps,
-            )?))
+                friction: scenario.friction,
+                disturbance: build_disturbance(scenario),
+                initial: x0,
+                dt: scenario.control_period,
+                substeps: scenario.plant.substeps,
+            })?))
         }
         PlantKind::Rapier => {
             if scenario.rapier.urdf.is_some() && !scenario.mismatch.is_identity() {
@@ -96,19 +98,82 @@ pub fn build_plant(
     }
 }
 
-/// Builds and runs the scenario.
+/// The closed loop's view of the scenario.
+pub fn loop_config(scenario: &Scenario) -> LoopConfig {
+    LoopConfig {
+        dt: scenario.control_period,
+        steps: scenario.steps(),
+        decimation: scenario.record.decimation,
+    }
+}
+
+/// The summary of a run that ended at `end`.
+pub fn summarize(
+    scenario: &Scenario,
+    plant: &dyn Plant,
+    controller: &dyn Controller,
+    end: LoopEnd,
+) -> Summary {
+    let m = &end.metrics;
+    Summary {
+        scenario: scenario.name.clone(),
+        plant: plant.name().to_string(),
+        controller: controller.name().to_string(),
+        variant: scenario.controller.variant.as_str().to_string(),
+        seed: scenario.seed,
+        simulated_time: end.steps as f64 * scenario.control_period,
+        steps: end.steps,
+        axes: m.axes(),
+        max_abs_tau: m.max_abs_tau(),
+        max_jacobian_condition: m.max_jacobian_condition(),
+        max_loop_closure_error: m.max_loop_closure_error(),
+        outcome: end.outcome,
+    }
+}
+
+/// Builds and runs the scenario; the recorder is finished with the summary, which says so when
+/// finishing the record is what failed.
 pub fn run_scenario(
     scenario: &Scenario,
     nominal: &RobotParams,
     recorder: &mut dyn Recorder,
-) -> Result<RunResult, BuildError> {
+) -> Result<Summary, BuildError> {
     let mut controller = build_controller(scenario, nominal)?;
     let mut plant = build_plant(scenario, nominal)?;
-    Ok(run(
-        scenario,
+    let mut sensor = Sensor::new(&scenario.sensor, scenario.seed);
+    let end = run(
+        &loop_config(scenario),
         &scenario.septic(),
         plant.as_mut(),
         controller.as_mut(),
+        &mut sensor,
         recorder,
-    ))
+    );
+    let mut summary = summarize(scenario, plant.as_ref(), controller.as_ref(), end);
+    if let Err(err) = recorder.finish(&summary) {
+        if summary.completed() {
+            summary.outcome = Outcome::failed(FailureKind::Other, err.to_string());
+        }
+    }
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::recorder::NullRecorder;
+
+    #[test]
+    fn open_loop_scenario_file_runs() {
+        let s = Scenario::from_toml_str(
+            include_str!("../../models/scenarios/open_loop.toml"),
+            "open_loop.toml",
+        )
+        .unwrap();
+        assert_eq!(s.controller.kind, ControllerKind::Feedforward);
+        assert!(!s.friction.enabled && !s.disturbance.enabled);
+        let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
+        assert!(r.completed(), "{:?}", r.error());
+        assert_eq!(r.steps, 500);
+    }
 }

@@ -1,10 +1,8 @@
 //! Run metrics, accumulated online (no per-step allocation): per-axis tracking-error figures
-//! and the run-wide peaks that `simulate` prints and writes as JSON.
+//! and the run-wide peaks of a run's [`crate::run::outcome::Summary`].
 
 use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
-
-use crate::error::AXIS_NAMES;
 
 /// The error bound of the paper's accuracy claim (Section 4).
 pub const SETTLE_BOUND: f64 = 1e-4;
@@ -38,29 +36,6 @@ impl AxesMetrics {
     pub fn get(&self, i: usize) -> &AxisMetrics {
         [&self.z, &self.phi_x, &self.phi_y, &self.phi_z][i]
     }
-}
-
-/// The summary of one run (`--summary summary.json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Summary {
-    pub scenario: String,
-    pub plant: String,
-    pub controller: String,
-    pub variant: String,
-    pub seed: u64,
-    /// Simulated time reached (s) and control periods run.
-    pub simulated_time: f64,
-    pub steps: usize,
-    /// True when the run reached its duration; otherwise `error` says why it stopped.
-    pub completed: bool,
-    pub error: Option<String>,
-    /// The kind of failure when `completed` is false.
-    pub failure: Option<crate::sim::FailureKind>,
-    #[serde(flatten)]
-    pub axes: AxesMetrics,
-    pub max_abs_tau: f64,
-    pub max_jacobian_condition: f64,
-    pub max_loop_closure_error: f64,
 }
 
 /// Online accumulator of the metrics.
@@ -185,37 +160,6 @@ impl MetricsAccumulator {
     pub fn max_loop_closure_error(&self) -> f64 {
         self.max_closure
     }
-}
-
-/// The per-axis table `simulate` prints.
-pub fn format_table(s: &Summary) -> String {
-    let mut out = format!(
-        "{:<7} {:>12} {:>14} {:>12} {:>13}\n",
-        "axis", "rms |e|", "max |e| >1 s", "final |e|", "settle <1e-4"
-    );
-    for (i, name) in AXIS_NAMES.iter().enumerate() {
-        let a = s.axes.get(i);
-        let settle = a
-            .settle_time_1e4
-            .map(|t| format!("{t:.3} s"))
-            .unwrap_or_else(|| "never".into());
-        out += &format!(
-            "{:<7} {:>12.3e} {:>14.3e} {:>12.3e} {:>13}\n",
-            name, a.rms_error, a.max_abs_error_after_1s, a.final_abs_error, settle
-        );
-    }
-    out += &format!(
-        "peak |tau| = {:.3} N, max cond(J) = {:.3e}",
-        s.max_abs_tau, s.max_jacobian_condition
-    );
-    if s.max_loop_closure_error > 0.0 {
-        out += &format!(
-            ", max loop-closure error = {:.3e} m",
-            s.max_loop_closure_error
-        );
-    }
-    out += "\n";
-    out
 }
 
 #[cfg(test)]

@@ -10,31 +10,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
-use sha2::{Digest, Sha256};
-use thiserror::Error;
 
+use super::files::{io_err, sha256_hex, write_atomic, StudyError};
 use super::spec::{RunSpec, Study};
 use super::table::{write_table, RunRow};
-use crate::error::ConfigError;
 use crate::robot::RobotParams;
-use crate::runner::run_scenario;
-
-#[derive(Debug, Error)]
-pub enum StudyError {
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    #[error("{path}: {msg}")]
-    Io { path: String, msg: String },
-    #[error("{0}")]
-    Refused(String),
-}
-
-pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> StudyError {
-    StudyError::Io {
-        path: path.display().to_string(),
-        msg: e.to_string(),
-    }
-}
+use crate::run::build::run_scenario;
 
 /// Slice I of N of the expansion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -168,20 +149,6 @@ pub struct StudyOutcome {
     pub table: PathBuf,
 }
 
-pub fn sha256_hex(text: &str) -> String {
-    Sha256::digest(text.as_bytes())
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
-
-/// Writes `bytes` to `path` atomically (a temporary file in the same directory, then rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
-    let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| io_err(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))
-}
-
 /// Prepares the output directory: new, the same study (resume), or refused.
 fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<PathBuf, StudyError> {
     let runs = opts.out.join("runs");
@@ -220,7 +187,7 @@ fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<PathBuf, StudyError
 
 /// A factory for each run's recorder, given its MCAP path (None: no MCAP).
 pub type RecorderFactory<'a> =
-    dyn Fn(&RunSpec, Option<&Path>) -> Box<dyn crate::record::Recorder> + Sync + 'a;
+    dyn Fn(&RunSpec, Option<&Path>) -> Box<dyn crate::run::recorder::Recorder> + Sync + 'a;
 
 /// Runs (or resumes) the study's slice `opts.shard` into `opts.out`.
 pub fn run_study(
@@ -255,10 +222,10 @@ pub fn run_study(
             }
             let mut rec = recorder(run, mcap.as_deref());
             let summary = match run_scenario(&scenario, robot, rec.as_mut()) {
-                Ok(r) => r.summary,
+                Ok(r) => r,
                 Err(e) => return Err(StudyError::Refused(format!("run {}: {e}", run.run_id))),
             };
-            if !summary.completed {
+            if !summary.completed() {
                 failed.fetch_add(1, Ordering::Relaxed);
             }
             let row = RunRow::new(run, study, summary);
@@ -286,7 +253,7 @@ pub fn run_study(
         total_in_shard: mine.len(),
         skipped,
         ran: pending.len(),
-        failed_runs: rows.iter().filter(|r| !r.summary.completed).count(),
+        failed_runs: rows.iter().filter(|r| !r.summary.completed()).count(),
         table,
     })
 }

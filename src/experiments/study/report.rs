@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::exec::{io_err, StudyError};
+use super::files::{io_err, StudyError};
 use super::spec::Study;
 use super::table::{read_dir_rows, RunRow};
 
@@ -82,7 +82,7 @@ fn metric(row: &RunRow, name: &str) -> Option<f64> {
 pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
     let rows = read_dir_rows(dir)?;
     let study = Study::load(&dir.join("study.toml"))?;
-    crate::plot::register_font().map_err(|e| StudyError::Refused(e.to_string()))?;
+    crate::experiments::plot::register_font().map_err(|e| StudyError::Refused(e.to_string()))?;
     let out = dir.join("report");
     std::fs::create_dir_all(&out).map_err(|e| io_err(&out, e))?;
     let mut groups: BTreeMap<(String, String), Vec<&RunRow>> = BTreeMap::new();
@@ -94,7 +94,7 @@ pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
     }
     let mut md = format!("# Study `{}`: {} runs\n\n", study.file.name, rows.len());
     for ((plant, ctrl), rs) in &groups {
-        let failed = rs.iter().filter(|r| !r.summary.completed).count();
+        let failed = rs.iter().filter(|r| !r.summary.completed()).count();
         let _ = writeln!(
             md,
             "## plant `{plant}`, controller `{ctrl}`: {} runs, failure rate {:.1} %\n",
@@ -102,9 +102,9 @@ pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
             100.0 * failed as f64 / rs.len() as f64
         );
         let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
-        for r in rs.iter().filter(|r| !r.summary.completed) {
+        for r in rs.iter().filter(|r| !r.summary.completed()) {
             *kinds
-                .entry(r.summary.failure.map(|f| f.as_str()).unwrap_or("other"))
+                .entry(r.summary.failure().map(|f| f.as_str()).unwrap_or("other"))
                 .or_default() += 1;
         }
         if !kinds.is_empty() {
@@ -122,7 +122,7 @@ pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
         for (name, label) in METRICS {
             let mut v: Vec<f64> = rs
                 .iter()
-                .filter(|r| r.summary.completed)
+                .filter(|r| r.summary.completed())
                 .filter_map(|r| metric(r, name))
                 .collect();
             match stats(&mut v) {
@@ -196,7 +196,7 @@ fn box_plot(
             (
                 format!("{p}/{c}"),
                 rs.iter()
-                    .filter(|r| r.summary.completed)
+                    .filter(|r| r.summary.completed())
                     .filter_map(|r| metric(r, name))
                     .filter(|v| *v > 0.0)
                     .collect(),
@@ -285,7 +285,7 @@ fn scatter(
             (
                 format!("{p}/{c}"),
                 rs.iter()
-                    .filter(|r| r.summary.completed)
+                    .filter(|r| r.summary.completed())
                     .filter_map(|r| Some((r.factors[fi], metric(r, name)?)))
                     .filter(|(_, y)| *y > 0.0)
                     .collect(),

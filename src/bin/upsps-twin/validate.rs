@@ -1,4 +1,4 @@
-//! `upsps-twin validate`: re-proves a robot file against MuJoCo (issue 4 item 7).
+//! `upsps-twin validate`: re-proves a robot file against MuJoCo.
 //!
 //! Writes the URDF and MJCF of the robot into a temporary directory and runs the Python
 //! validation (`validation/`, pytest) on them: model files, the exact inverse-dynamics check
@@ -15,8 +15,7 @@ use upsps_twin::export::{write_all, MJCF_FILE, URDF_FILE};
 use upsps_twin::robot::params::DEFAULT_ROBOT_TOML;
 use upsps_twin::robot::RobotParams;
 
-/// The source tree this binary was built from (where `validation/` and `target/venv` live).
-const SOURCE_DIR: &str = env!("CARGO_MANIFEST_DIR");
+use crate::python_env::{venv_python, SOURCE_DIR};
 
 #[derive(clap::Args)]
 pub struct ValidateArgs {
@@ -37,7 +36,7 @@ fn absolute(p: &Path) -> Result<PathBuf> {
 }
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) -> Result<()> {
-    let python = crate::cli_bench::venv_python(&args.venv)?;
+    let python = venv_python(&args.venv)?;
     let tests = args
         .validation_dir
         .clone()

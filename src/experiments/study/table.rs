@@ -7,10 +7,10 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::exec::{io_err, sha256_hex, write_atomic, StudyError};
+use super::files::{io_err, sha256_hex, write_atomic, StudyError};
 use super::spec::{RunSpec, Study};
-use crate::error::AXIS_NAMES;
-use crate::metrics::Summary;
+use crate::robot::names::AXIS_NAMES;
+use crate::run::outcome::Summary;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRow {
@@ -101,14 +101,14 @@ pub fn write_table(path: &Path, factor_keys: &[String], rows: &[RunRow]) -> Resu
         ];
         rec.extend(r.factors.iter().map(|v| cell(Some(*v))));
         rec.extend(r.metrics().into_iter().map(|(_, v)| cell(v)));
-        rec.push(r.summary.completed.to_string());
+        rec.push(r.summary.completed().to_string());
         rec.push(
             r.summary
-                .failure
+                .failure()
                 .map(|f| f.as_str().to_string())
                 .unwrap_or_default(),
         );
-        rec.push(r.summary.error.clone().unwrap_or_default());
+        rec.push(r.summary.error().map(String::from).unwrap_or_default());
         w.write_record(&rec).map_err(|e| io_err(path, e))?;
     }
     let bytes = w.into_inner().map_err(|e| io_err(path, e))?;

@@ -5,9 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
-use upsps_twin::compare::{json, markdown, run_compare, text_table, write_plots, PlantChoice};
+use upsps_twin::experiments::compare::{
+    json, markdown, run_compare, text_table, write_plots, PlantChoice,
+};
 use upsps_twin::robot::RobotParams;
-use upsps_twin::scenario::Scenario;
+use upsps_twin::run::scenario::Scenario;
 
 #[derive(clap::Args)]
 pub struct CompareArgs {

@@ -8,8 +8,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
-use crate::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::config::ConfigError;
+use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -102,7 +102,7 @@ pub struct Study {
 impl Study {
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let origin = path.display().to_string();
-        let text = crate::error::read_config(path)?;
+        let text = crate::config::read_config(path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         Self::from_toml_str(&text, &origin, dir)
     }
@@ -115,8 +115,8 @@ impl Study {
         };
         let file: StudyFile = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
         let base_text = match &file.base {
-            Some(rel) => crate::error::read_config(&dir.join(rel))?,
-            None => crate::scenario::DEFAULT_SCENARIO_TOML.to_string(),
+            Some(rel) => crate::config::read_config(&dir.join(rel))?,
+            None => crate::run::scenario::DEFAULT_SCENARIO_TOML.to_string(),
         };
         let base0 = Scenario::from_toml_str(
             &base_text,

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::metrics::{format_table, Summary};
 use upsps_twin::record::inspect::{format_time, read_run, RunReport};
+use upsps_twin::run::outcome::{format_table, Summary};
 
 #[derive(clap::Args)]
 pub struct InspectArgs {

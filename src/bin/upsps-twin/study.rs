@@ -4,10 +4,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::record::{McapRecorder, NullRecorder, Recorder, RunInfo};
+use upsps_twin::experiments::study::spec::RunSpec;
+use upsps_twin::experiments::study::{
+    report::report, run_study, table::merge, Shard, Study, StudyOptions,
+};
+use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::RobotParams;
-use upsps_twin::study::spec::RunSpec;
-use upsps_twin::study::{report::report, run_study, table::merge, Shard, Study, StudyOptions};
+use upsps_twin::run::recorder::{NullRecorder, Recorder};
 
 #[derive(clap::Args)]
 #[command(args_conflicts_with_subcommands = true)]

@@ -1,17 +1,15 @@
-//! `upsps-twin bench [--json F] [--quick]`: the twin's speed beside MuJoCo's, in one run
-//! (issue 8). The work is in `upsps_twin::bench`; this finds the Python environment, writes the
+//! `upsps-twin bench [--json F] [--quick]`: the twin's speed beside MuJoCo's, in one run. The work is in `upsps_twin::experiments::bench`; this finds the Python environment, writes the
 //! MJCF of the benchmarked robot, prints the table and writes the JSON.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::bench::{self, BenchConfig, MujocoSide};
+use upsps_twin::experiments::bench::{self, BenchConfig, MujocoSide};
 use upsps_twin::export::{write_all, MJCF_FILE};
 use upsps_twin::robot::RobotParams;
 
-/// The source tree this binary was built from (where `validation/` and `target/venv` live).
-const SOURCE_DIR: &str = env!("CARGO_MANIFEST_DIR");
+use crate::python_env::{venv_python, SOURCE_DIR};
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
@@ -25,25 +23,6 @@ pub struct BenchArgs {
     /// [default: $UPSPS_VENV, else target/venv of the source tree (made by scripts/test-all.sh)].
     #[arg(long)]
     venv: Option<PathBuf>,
-}
-
-/// The Python of the validation venv: `--venv`, else `UPSPS_VENV`, else the source tree's
-/// `target/venv` (shared by `bench` and `validate`).
-pub(crate) fn venv_python(arg: &Option<PathBuf>) -> Result<PathBuf> {
-    let venv = match (arg, std::env::var_os("UPSPS_VENV")) {
-        (Some(v), _) => v.clone(),
-        (None, Some(v)) => PathBuf::from(v),
-        (None, None) => Path::new(SOURCE_DIR).join("target/venv"),
-    };
-    let python = venv.join("bin/python");
-    if !python.is_file() {
-        bail!(
-            "{}: no Python environment there; run `bash scripts/test-all.sh` once (it creates \
-             target/venv), or pass --venv / set UPSPS_VENV to a venv with validation/requirements.txt",
-            venv.display()
-        );
-    }
-    Ok(python)
 }
 
 pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {

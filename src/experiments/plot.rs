@@ -12,11 +12,11 @@ use std::sync::OnceLock;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::error::AXIS_NAMES;
-use crate::metrics::SETTLE_BOUND;
 use crate::record::series::SeriesSample;
+use crate::robot::names::AXIS_NAMES;
+use crate::run::metrics::SETTLE_BOUND;
 
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans-subset.ttf");
 const FAMILY: &str = "sans-serif";
 
 #[derive(Debug, thiserror::Error)]

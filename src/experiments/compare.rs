@@ -1,23 +1,25 @@
 //! The paper's Section 4 comparison: traditional CTC (Table III gains) against GA-CTC on the
 //! scenario's trajectory, initial error and disturbance, on one plant or both.
 //!
-//! "After convergence" means t >= [`CONVERGED_AFTER`] (1 s), as in [`crate::metrics`]; the
+//! "After convergence" means t >= [`CONVERGED_AFTER`] (1 s), as in [`crate::run::metrics`]; the
 //! settle time is the time after which |e| stays under [`SETTLE_BOUND`] (1e-4) to the end.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::AXIS_NAMES;
-use crate::metrics::{Summary, CONVERGED_AFTER, SETTLE_BOUND};
+use crate::experiments::plot::{axis_figure, Curve, PlotError, CTC_COLOR, GA_COLOR};
 use crate::plant::PlantError;
-use crate::plot::{axis_figure, Curve, PlotError, CTC_COLOR, GA_COLOR};
 use crate::record::series::{SeriesRecorder, SeriesSample};
-use crate::record::{McapRecorder, RunInfo, Tee};
-use crate::record::{RecordError, Recorder};
+use crate::record::{McapRecorder, RunInfo};
+use crate::robot::names::AXIS_NAMES;
 use crate::robot::RobotParams;
-use crate::runner::{run_scenario, BuildError};
-use crate::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::run::build::{run_scenario, BuildError};
+use crate::run::metrics::{CONVERGED_AFTER, SETTLE_BOUND};
+use crate::run::outcome::Summary;
+use crate::run::recorder::Tee;
+use crate::run::recorder::{RecordError, Recorder};
+use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 
 /// Which plants `compare` runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -47,11 +49,11 @@ pub struct CompareRow {
     /// RMS of e over the whole run (m or rad).
     pub rms_error: f64,
     /// max |e| for t >= 1 s.
-    pub max_abs_error_after_convergence: f64,
+    pub max_abs_error_after_1s: f64,
     /// Time after which |e| stays under 1e-4 (s); null if it never does.
     pub settle_time_1e4: Option<f64>,
     /// Standard deviation of e for t >= 1 s (the error fluctuation).
-    pub std_after_convergence: f64,
+    pub std_after_1s: f64,
     /// Peak |tau_i| over all limbs and the whole run (N): one figure per run, on each axis row.
     pub max_abs_tau: f64,
     pub kp_min: f64,
@@ -140,21 +142,19 @@ pub fn run_compare(
                 }
                 Err(e) => return Err(e.into()),
             };
-            if let Some(e) = &result.error {
+            if let Some(e) = result.error() {
                 report.notes.push(format!(
                     "{} / {} stopped early at {:.3} s: {e}; its rows cover the part that ran",
                     plant.as_str(),
                     controller.as_str(),
-                    result.summary.simulated_time
+                    result.simulated_time
                 ));
             }
-            report
-                .rows
-                .extend(rows_of(&result.summary, plant, controller));
+            report.rows.extend(rows_of(&result, plant, controller));
             report.runs.push(CompareRun {
                 plant,
                 controller,
-                summary: result.summary,
+                summary: result,
                 trace: trace.samples,
                 mcap: mcap.exists().then_some(mcap),
             });
@@ -173,9 +173,9 @@ pub fn rows_of(s: &Summary, plant: PlantKind, controller: ControllerKind) -> Vec
                 controller: controller.as_str().into(),
                 axis: AXIS_NAMES[i].into(),
                 rms_error: a.rms_error,
-                max_abs_error_after_convergence: a.max_abs_error_after_1s,
+                max_abs_error_after_1s: a.max_abs_error_after_1s,
                 settle_time_1e4: a.settle_time_1e4,
-                std_after_convergence: a.std_after_1s,
+                std_after_1s: a.std_after_1s,
                 max_abs_tau: s.max_abs_tau,
                 kp_min: a.kp_min,
                 kp_max: a.kp_max,
@@ -212,9 +212,9 @@ pub fn markdown(report: &CompareReport) -> String {
                 r.controller,
                 r.axis,
                 r.rms_error,
-                r.max_abs_error_after_convergence,
+                r.max_abs_error_after_1s,
                 settle_text(r.settle_time_1e4),
-                r.std_after_convergence,
+                r.std_after_1s,
                 r.max_abs_tau,
                 r.kp_min,
                 r.kp_max,
@@ -251,9 +251,9 @@ pub fn text_table(report: &CompareReport) -> String {
             r.controller,
             r.axis,
             r.rms_error,
-            r.max_abs_error_after_convergence,
+            r.max_abs_error_after_1s,
             settle_text(r.settle_time_1e4),
-            r.std_after_convergence,
+            r.std_after_1s,
             r.max_abs_tau,
             format!("{:.0}..{:.0}", r.kp_min, r.kp_max),
             format!("{:.0}..{:.0}", r.kd_min, r.kd_max),

@@ -7,15 +7,16 @@ use std::path::Path;
 use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
+use crate::config::ConfigError;
 use crate::control::ctc::Gains;
 use crate::control::ga::GaSettings;
-use crate::error::ConfigError;
 use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
 use crate::plant::rapier::RapierSettings;
 use crate::robot::{State, Variant};
+pub use crate::run::sensor::SensorConfig;
 use crate::trajectory::Septic;
 
-pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../models/scenarios/paper.toml");
+pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../models/scenarios/paper.toml");
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default = "Scenario::bare")]
@@ -36,25 +37,6 @@ pub struct Scenario {
     pub record: RecordConfig,
     pub sensor: SensorConfig,
     pub rapier: RapierSettings,
-}
-
-/// Measurement noise on the state the controller sees (white, Gaussian, seeded).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
-pub struct SensorConfig {
-    /// Standard deviation per axis of x (m, rad).
-    pub position_noise_std: [f64; 4],
-    /// Standard deviation per axis of x_dot (m/s, rad/s).
-    pub velocity_noise_std: [f64; 4],
-}
-
-impl SensorConfig {
-    pub fn is_noisy(&self) -> bool {
-        self.position_noise_std
-            .iter()
-            .chain(&self.velocity_noise_std)
-            .any(|v| *v > 0.0)
-    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -242,7 +224,7 @@ impl Scenario {
 
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         Self::from_toml_str(
-            &crate::error::read_config(path)?,
+            &crate::config::read_config(path)?,
             &path.display().to_string(),
         )
     }

@@ -1,51 +1,32 @@
-//! `upsps-twin bench` (issue 8): the twin's speed beside MuJoCo's, measured in one invocation on
-//! one machine, with the accuracy of every timed plant setting beside its speed.
-//!
-//! The Rust side is timed in-process by [`Harness`] (criterion's scheme without its statistics:
-//! warm-up, batches sized to a target duration, the median of repeated batches), in wall-clock
-//! and in this thread's CPU time: on a shared machine wall time also counts the time spent
-//! waiting for a core, CPU time does not, so ratios and targets are judged on CPU time and both
-//! are reported. The MuJoCo side is `validation/bench_mujoco.py` (a C loop against the wheel's
-//! libmujoco: no Python per call) run with the tests' virtual environment.
-//!
-//! Accuracy: the open-loop forces of models/scenarios/open_loop_fast.toml (the paper's move in
-//! 1 s, feedforward inverse dynamics, no friction, no disturbance) drive every plant setting for
-//! 0.5 s; the reference "exact" solution is the analytic plant at [`EXACT_SUBSTEPS`] RK4 steps per
-//! millisecond. The feedforward controller ignores the measured state, so every plant receives
-//! the same force history.
+//! The bench suite: every row of `upsps-twin bench`, measured and collected into a report.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use super::harness::{median, thread_cpu_seconds, Batch, Harness, Timing};
+use super::mujoco::{MujocoResult, MujocoSide};
+use super::targets::targets;
+
 use nalgebra::Vector4;
 use serde::Serialize;
 
-mod harness;
-mod mujoco;
-mod table;
-mod targets;
-
-pub use harness::{median, thread_cpu_seconds, Batch, Harness, Timing};
-pub use mujoco::{MujocoResult, MujocoSide};
-pub use table::{format_table, format_targets};
-pub use targets::targets;
-
 use crate::control::Controller;
-use crate::metrics::Summary;
 use crate::plant::rapier::RapierSettings;
 use crate::plant::Plant;
 use crate::record::trace::TraceRecorder;
-use crate::record::{NullRecorder, RecordError, Recorder, StepSample, Tee};
 use crate::robot::dynamics::{evaluate, inverse_dynamics};
 use crate::robot::{ModelData, RobotModel, RobotParams, State, Variant};
-use crate::runner::{build_controller, build_plant, run_scenario};
-use crate::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::run::build::{build_controller, build_plant, run_scenario};
+use crate::run::outcome::Summary;
+use crate::run::recorder::{NullRecorder, RecordError, Recorder, StepSample, Tee};
+use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::trajectory::Reference;
 
 /// The open-loop scenario of the accuracy figures (embedded: the bench needs no file).
-pub const ACCURACY_SCENARIO_TOML: &str = include_str!("../models/scenarios/open_loop_fast.toml");
+pub const ACCURACY_SCENARIO_TOML: &str =
+    include_str!("../../../models/scenarios/open_loop_fast.toml");
 /// RK4 steps per 1-ms control period of the "exact" solution.
 pub const EXACT_SUBSTEPS: usize = 100;
 /// Horizon of the accuracy comparison (s).
@@ -155,7 +136,7 @@ pub struct Accuracy {
 }
 
 impl Accuracy {
-    fn new(max_abs_x: [f64; 4], max_abs_xd: [f64; 4], closure: Option<f64>) -> Self {
+    pub(super) fn new(max_abs_x: [f64; 4], max_abs_xd: [f64; 4], closure: Option<f64>) -> Self {
         Self {
             max_x: max_abs_x.iter().cloned().fold(0.0, f64::max),
             max_abs_x,
@@ -195,10 +176,10 @@ fn open_loop(
         None => run_scenario(scenario, robot, &mut log),
     }
     .map_err(|e| run_err(&what, e))?;
-    if let Some(e) = result.error {
+    if let Some(e) = result.error() {
         return Err(run_err(&what, e));
     }
-    Ok((log, result.summary.max_loop_closure_error))
+    Ok((log, result.max_loop_closure_error))
 }
 
 fn divergence(a: &Log, exact: &Log, closure: Option<f64>) -> Accuracy {
@@ -418,7 +399,7 @@ fn closed_loop_states(
     }
     let mut log = Log::default();
     let r = run_scenario(&s, robot, &mut log).map_err(|e| run_err("closed-loop run", e))?;
-    if let Some(e) = r.error {
+    if let Some(e) = r.error() {
         return Err(run_err(&format!("{} closed-loop run", kind.as_str()), e));
     }
     log.rows.pop(); // the final state is not acted on
@@ -552,8 +533,8 @@ fn time_run(
                 out.unavailable = Some(e.to_string());
                 return out;
             }
-            Ok(r) if r.error.is_some() => {
-                out.unavailable = Some(format!("run failed: {}", r.error.unwrap_or_default()));
+            Ok(r) if r.error().is_some() => {
+                out.unavailable = Some(format!("run failed: {}", r.error().unwrap_or_default()));
                 return out;
             }
             Ok(_) if k > 0 => {

@@ -1,0 +1,7 @@
+//! What is built on runs: the paper's CTC vs GA-CTC comparison and its figures, robustness
+//! studies, and the benchmark beside MuJoCo.
+
+pub mod bench;
+pub mod compare;
+pub mod plot;
+pub mod study;
