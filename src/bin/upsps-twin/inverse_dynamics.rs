@@ -8,12 +8,16 @@ use nalgebra::Vector4;
 
 use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
 use upsps_twin::robot::kinematics::check_pose;
+use upsps_twin::robot::names::AXIS_NAMES;
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
 
-const COLUMNS: [&str; 12] = [
-    "z", "phi_x", "phi_y", "phi_z", "dz", "dphi_x", "dphi_y", "dphi_z", "ddz", "ddphi_x",
-    "ddphi_y", "ddphi_z",
-];
+/// The input columns: x, then its rate (`d` prefix), then its acceleration (`dd`).
+fn columns() -> Vec<String> {
+    ["", "d", "dd"]
+        .iter()
+        .flat_map(|p| AXIS_NAMES.iter().map(move |a| format!("{p}{a}")))
+        .collect()
+}
 
 #[derive(clap::Args)]
 pub struct InverseDynamicsArgs {
@@ -39,11 +43,12 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
         .iter()
         .map(str::to_string)
         .collect();
-    if header != COLUMNS {
+    let columns = columns();
+    if header != columns {
         bail!(
             "{file}: line 1: header is {:?}; expected {}",
             header.join(","),
-            COLUMNS.join(",")
+            columns.join(",")
         );
     }
     let model = RobotModel::new(robot, args.variant);
@@ -64,7 +69,7 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
                 .with_context(|| {
                     format!(
                         "{file}: line {line}: column {}: `{field}` is not a finite number",
-                        COLUMNS[j]
+                        columns[j]
                     )
                 })?;
         }
