@@ -1,4 +1,5 @@
-//! MJCF (MuJoCo) description of the robot, generated from [`RobotParams`] (issue 3 item 3).
+//! MJCF (MuJoCo) description of the robot, generated from [`RobotParams`] for the MuJoCo
+//! cross-check (`validation/`, docs/validation.md).
 //!
 //! The same tree as the URDF with MuJoCo's native joints:
 //!
@@ -8,7 +9,7 @@
 //!    ├─ central_cylinder (fixed)
 //!    │  └─ central_piston   slide `central_slide` along e_z          qpos = q0 = z
 //!    │     └─ platform      ball `platform_ball` at A0                qpos = quat(R), w,x,y,z
-//!    └─ leg{i}_cylinder     at B_i, orientation R0 = [u1, v, e_z] (MODEL.md 4)
+//!    └─ leg{i}_cylinder     at B_i, orientation R0 = [u1, v, e_z] (docs/model.md, Universal joints)
 //!       │                   hinge `leg{i}_u1` axis "1 0 0" (= u1)    qpos = alpha_i
 //!       │                   hinge `leg{i}_u2` axis "0 1 0" (= v)     qpos = beta_i
 //!       └─ leg{i}_piston    slide `leg{i}_slide` along the leg      qpos = q_i
@@ -17,19 +18,20 @@
 //! Frames follow [`crate::robot::kinematics::link_poses`]: cylinders at B_i (and the base
 //! origin), pistons and the platform at their tips A_i (A0). Slides carry `ref` = the assembled
 //! length, so a slide's qpos is the limb length itself, and the hinges' qpos are the U-joint
-//! angles (alpha, beta) of MODEL.md 4. The three S joints at A_i are `<connect>` equality
-//! constraints between the sites `leg{i}_tip` (piston) and `leg{i}_anchor` (platform).
+//! angles (alpha, beta) of docs/model.md, Universal joints. The three S joints at A_i are
+//! `<connect>` equality constraints between the sites `leg{i}_tip` (piston) and
+//! `leg{i}_anchor` (platform).
 //!
 //! A leg body's frame is R0 and its hinges are "1 0 0" then "0 1 0", so the angles are exactly
-//! MODEL.md's; MuJoCo's `qpos0` therefore has the legs upright. The closed pose is the keyframe
-//! `assembled` (the trajectory start, MODEL.md 6): load it with `mj_resetDataKeyframe(m, d, 0)`.
+//! those of docs/model.md; MuJoCo's `qpos0` therefore has the legs upright. The closed pose is
+//! the keyframe `assembled` (the trajectory start): load it with `mj_resetDataKeyframe(m, d, 0)`.
 //! qpos order: `central_slide`, `platform_ball` (4), then `leg{i}_u1`, `leg{i}_u2`,
 //! `leg{i}_slide` for i = 1, 2, 3 (nq = 14, nv = 13). Actuators: `motor` on each slide, gear 1,
 //! unlimited: `central_motor`, `leg1_motor`, `leg2_motor`, `leg3_motor` (ctrl = tau0..tau3, N).
 //!
 //! Inertias are explicit (`inertiafromgeom="false"`); geoms are visual only (contact disabled).
 //! Slides carry their stroke as `range` with `limited="false"`: like the other plants, a MuJoCo
-//! run must report a stroke violation, not stop at a joint limit (MODEL.md 3).
+//! run must report a stroke violation, not stop at a joint limit (docs/model.md, Checks).
 
 use std::fmt::Write;
 

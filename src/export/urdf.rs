@@ -1,4 +1,4 @@
-//! URDF of the robot, generated from [`RobotParams`] (issue 3).
+//! URDF of the robot, generated from [`RobotParams`]; the rapier plant is built from it.
 //!
 //! The tree is rooted at `base` (a fixed link). Every link frame is the frame that
 //! [`crate::robot::kinematics::link_poses`] reports for that link:
@@ -7,7 +7,7 @@
 //! base ─fixed─ central_cylinder ─prismatic z─ central_piston ─rev z─ central_s_link1 ─rev y─
 //!      central_s_link2 ─rev x─ platform                        (the central S joint, R = Rz Ry Rx, Eq. 1)
 //! base ─rev u1─ leg{i}_u_cross ─rev v─ leg{i}_cylinder ─prismatic z─ leg{i}_piston
-//!                                                  (the U joint, R_leg = Rot(u1, α) Rot(v, β) R0, MODEL.md 4)
+//!                                                  (the U joint, R_leg = Rot(u1, α) Rot(v, β) R0, docs/model.md, Universal joints)
 //! leg{i}_piston ═ loop_joint (spherical) ═ platform at A_i   (read by Isaac Sim; other tools ignore it)
 //! ```
 //!
@@ -57,7 +57,8 @@ pub const U_CROSS: [&str; 3] = ["leg1_u_cross", "leg2_u_cross", "leg3_u_cross"];
 pub const ACTUATOR_EFFORT: f64 = 1.0e4;
 pub const ACTUATOR_VELOCITY: f64 = 10.0;
 
-/// The assembled pose the file is written in: the paper trajectory's start (MODEL.md 6).
+/// The assembled pose the file is written in: the paper trajectory's start (docs/model.md,
+/// Trajectory).
 pub fn home_pose() -> Vector4<f64> {
     Septic::paper().start
 }
@@ -119,7 +120,7 @@ fn leg_v(u: &Vector3<f64>) -> Vector3<f64> {
     Vector3::z().cross(u)
 }
 
-/// Reference leg frame R0 = [u1, v, e_z] (MODEL.md 4).
+/// Reference leg frame R0 = [u1, v, e_z] (docs/model.md, Universal joints).
 fn r0(u: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::from_columns(&[*u, leg_v(u), Vector3::z()])
 }
@@ -293,7 +294,7 @@ pub fn urdf(params: &RobotParams) -> String {
             parent: cross,
             child: &cyl,
             xyz: [0.0; 3],
-            // R0 Rx(alpha) Ry(beta) = Rot(u1, alpha) Rot(v, beta) R0 (MODEL.md 4).
+            // R0 Rx(alpha) Ry(beta) = Rot(u1, alpha) Rot(v, beta) R0 (docs/model.md, Universal joints).
             rpy: [0.0, beta_h, 0.0],
             axis: [0.0, 1.0, 0.0],
             limit: Some(passive_limit()),

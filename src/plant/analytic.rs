@@ -1,7 +1,7 @@
 //! The analytic plant: forward dynamics of the virtual-work model (Eq. 34 solved for x_dd),
 //! integrated with classical RK4 over a configurable number of sub-steps per control period.
 //! It may use other parameters than the controller (mismatch) and adds friction and the
-//! disturbance of MODEL.md section 8.
+//! disturbance of docs/model.md (Friction, Disturbance).
 
 use nalgebra::{Isometry3, Vector3, Vector4};
 

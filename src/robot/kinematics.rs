@@ -1,4 +1,5 @@
-//! Kinematics of the 3UPS-PS robot (paper Section 2.1, MODEL.md sections 1, 4, 5).
+//! Kinematics of the 3UPS-PS robot (paper Section 2.1; conventions: docs/model.md, Frames and
+//! coordinates, Universal joints, Variants).
 //!
 //! Position (Eqs. 5-6), velocity (Eqs. 7-18) and acceleration (Eqs. 19-23) analysis, written as
 //! velocity Jacobians of every body plus the velocity-product ("bias") accelerations at
@@ -8,7 +9,8 @@
 //! - Eq. (2b) takes omega = phi_dot; for the ZYX angles of Eq. (1) the exact map is
 //!   omega = E(phi) phi_dot with E = [Rz Ry e_x, Rz e_y, e_z] (`Variant::Exact`).
 //! - Eq. (9) gives only the leg's angular velocity perpendicular to its axis; the U joint also
-//!   forces a spin s = (u1.w)(u1.omega_perp) / (1 - (u1.w)^2) about the axis (MODEL.md 4).
+//!   forces a spin s = (u1.w)(u1.omega_perp) / (1 - (u1.w)^2) about the axis (docs/model.md,
+//!   Universal joints).
 
 use nalgebra::{
     Isometry3, Matrix3, Matrix3x4, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3,
@@ -200,7 +202,7 @@ pub fn update_kinematics(
         // Eq. 9: omega_perp = w x w_dot = S(w) v_A / q.
         let omega_perp = w.cross(&w_dot);
 
-        // U-joint spin (MODEL.md 4): omega_leg lies in span{u1, u1'}, i.e. is normal to
+        // U-joint spin (docs/model.md, Universal joints): omega_leg lies in span{u1, u1'}, i.e. is normal to
         // n = w - (u1.w) u1; solving omega_leg . n = 0 for s gives s = c (u1.omega_perp) / (1 - c^2).
         let u = model.u1[i];
         let c = u.dot(&w);
@@ -395,7 +397,8 @@ pub fn forward_kinematics(
     })
 }
 
-/// U-joint angles (alpha, beta) of each leg at the given leg directions (MODEL.md 4):
+/// U-joint angles (alpha, beta) of each leg at the given leg directions (docs/model.md,
+/// Universal joints):
 /// beta = asin(w . u1), alpha = atan2(-w . v, w . e_z), v = e_z x u1.
 pub fn u_joint_angles(model: &RobotModel, data: &ModelData) -> [(f64, f64); 3] {
     std::array::from_fn(|i| {

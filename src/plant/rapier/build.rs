@@ -23,7 +23,7 @@
 //! each prismatic joint gets an implicit viscous term whose coefficient the plant sets every
 //! step ([`SliderDamping`]): a force-based velocity motor of an impulse joint, the dof damping of
 //! a multibody. Joint limits are not handed to rapier: the plant reports a stroke violation as an
-//! error instead of stopping the limb (MODEL.md 3).
+//! error instead of stopping the limb (docs/model.md, Checks).
 
 use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
@@ -481,7 +481,7 @@ fn multibody_tree(
     Ok(())
 }
 
-/// Passive viscous damping (MODEL.md 8) between the links with inertia (or fixed): across a
+/// Passive viscous damping (docs/model.md, Friction) between the links with inertia (or fixed): across a
 /// single revolute about its axis; across a chain of two or three revolutes (U, S) and across
 /// the loop joints isotropically, -b omega_rel (equal to per-axis damping of perpendicular axes).
 fn dampers(m: &UrdfModel, link_body: &[Option<RigidBodyHandle>]) -> Result<Vec<Damper>, String> {

@@ -1,6 +1,6 @@
-//! The rapier3d "true" plant (issue 3): rigid bodies and impulse joints built at run time from
-//! the URDF ([`urdf_model`] reads it, [`build`] turns it into rapier objects), so that the
-//! controller is tested against dynamics it did not derive.
+//! The rapier3d "true" plant (docs/rapier.md): rigid bodies and impulse joints built at run
+//! time from the URDF ([`urdf_model`] reads it, [`build`] turns it into rapier objects), so
+//! that the controller is tested against dynamics it did not derive.
 //!
 //! - **Which URDF.** By default the plant generates the URDF in memory from the parameters it is
 //!   given ([`crate::export::urdf::urdf`]), so a modified `robot.toml` and any scenario mismatch
@@ -13,11 +13,11 @@
 //!   parameters agree.
 //! - **Forces.** Each period (zero-order hold) and each rapier step: the actuator force along
 //!   each prismatic joint, equal and opposite on piston and cylinder; the limb friction of
-//!   MODEL.md 8 (the analytic plant's smoothed law, applied implicitly by default, see
+//!   docs/model.md, Friction (the analytic plant's smoothed law, applied implicitly by default, see
 //!   [`RapierSettings::friction_theta`]); viscous torques -b omega_rel across every U and S
 //!   joint; the disturbance wrench of Eq. (34) at A0; gravity from the parameters.
 //! - **Measurement.** x from the platform body (z of A0, ZYX Euler angles of its rotation, Eq. 1);
-//!   x_dot from the velocity of A0 and phi_dot = E^-1 omega (MODEL.md 5).
+//!   x_dot from the velocity of A0 and phi_dot = E^-1 omega (docs/model.md, Variants).
 //! - **Integrity.** Every period the loop-closure error (piston tip to platform point) and the
 //!   strokes are measured; over the bound, past a stroke, or NaN, the step fails.
 
