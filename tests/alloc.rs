@@ -1,6 +1,6 @@
-//! No heap allocation inside the CTC step or the analytic-plant step (issue 2), counted with
-//! a global allocator wrapper over many periods of the paper's run with friction, disturbance
-//! and sensor noise on.
+//! No heap allocation inside the CTC step or the analytic-plant step (a rule of
+//! CONTRIBUTING.md), counted with a global allocator wrapper over many periods of the paper's
+//! run with friction, disturbance and sensor noise on.
 
 use upsps_twin::control::ctc::Ctc;
 use upsps_twin::control::Controller;

@@ -1,6 +1,6 @@
 //! The rapier plant against the analytic plant, in open and closed loop, and its integrity
-//! errors (issue 3). Run with `cargo test --release --test rapier_plant -- --nocapture` to see
-//! the measured figures.
+//! errors. Run with `cargo test --release --test rapier_plant -- --nocapture` to see the
+//! measured figures (docs/rapier.md, "How close it is").
 
 use nalgebra::Vector4;
 use upsps_twin::export::urdf::urdf;

@@ -1,5 +1,5 @@
-//! Robustness studies (issue 6): deterministic across threads and shards, resumable after a
-//! kill, and strict about bad study files.
+//! Robustness studies (docs/studies.md): deterministic across threads and shards, resumable
+//! after a kill, and strict about bad study files.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
