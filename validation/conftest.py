@@ -1,4 +1,4 @@
-"""Shared setup of the MuJoCo cross-check (issue 4). Inputs come from environment variables
+"""Shared setup of the MuJoCo cross-check (docs/validation.md). Inputs come from environment variables
 (paths.py), so that `upsps-twin validate` can point the same tests at a user's robot.
 
 MuJoCo is not optional: if it cannot be imported the session fails (never skips).

@@ -1,5 +1,5 @@
 """The generated MJCF as a closed chain: MuJoCo's own answer to "which forces move the platform
-this way", computed without any of the Rust model's formulas (issue 4 item 2).
+this way", computed without any of the Rust model's formulas (docs/validation.md).
 
 Independent coordinates are the platform's: the central slide (q0 = z) and the ball joint at A0
 (quaternion w, x, y, z; its qvel/qacc are the angular velocity/acceleration in the platform's
@@ -38,7 +38,7 @@ class AssemblyError(RuntimeError):
 
 @dataclass
 class Terms:
-    """Actuator-force images of the dynamics terms at one state (issue 4 item 3):
+    """Actuator-force images of the dynamics terms at one state (compared term by term):
     tau = tau_m @ x_ddot + tau_c + tau_g, with tau_m = (N_x^T B)^-1 N_x^T M N_x etc."""
 
     tau_m: np.ndarray  # 4 x 4

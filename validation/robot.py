@@ -1,7 +1,8 @@
 """The robot as robot.toml describes it, computed here in numpy independently of the Rust code.
 
-Frames and conventions (MODEL.md 1-5): x = [z, phi_x, phi_y, phi_z], R = Rz Ry Rx (ZYX Euler
-angles), omega = E(phi) phi_dot in the world frame with E = [Rz Ry e_x, Rz e_y, e_z].
+Frames and conventions (docs/model.md, Frames and coordinates, Variants): x = [z, phi_x, phi_y,
+phi_z], R = Rz Ry Rx (ZYX Euler angles), omega = E(phi) phi_dot in the world frame with
+E = [Rz Ry e_x, Rz e_y, e_z].
 """
 
 from __future__ import annotations

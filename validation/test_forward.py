@@ -1,4 +1,4 @@
-"""Forward agreement (issue 4 item 4; MODEL.md 9): the same initial state and the same actuator
+"""Forward agreement (docs/validation.md): the same initial state and the same actuator
 forces over 0.5 s, in the analytic plant and in MuJoCo.
 
 The analytic run is `upsps-twin simulate --scenario models/scenarios/open_loop.toml --trace

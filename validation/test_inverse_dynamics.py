@@ -1,4 +1,4 @@
-"""Exact inverse dynamics vs MuJoCo (issue 4 items 2-3; MODEL.md 9).
+"""Exact inverse dynamics vs MuJoCo (docs/validation.md).
 
 For N seeded random states in the workspace, `upsps-twin inverse-dynamics` gives tau; MuJoCo
 gives tau from the generated MJCF by the exact closed-chain method of mjchain.py. The two must
@@ -24,7 +24,7 @@ from robot import Workspace, sample_states
 
 N_STATES = 200
 SEED = 20240601
-BOUND = 1e-6  # issue 4 / MODEL.md 9, on tau
+BOUND = 1e-6  # on tau: the acceptance bound of docs/validation.md
 # Each term alone must agree far more closely: the method's own floor is about 2e-13 here, and
 # small physical terms hide under the 1e-6 bound on tau. Dropping the U-joint spin (axial
 # inertia 2.4e-5 kg m^2) moves tau by only ~1e-8 relative but M and C by 2e-8 to 7e-8.

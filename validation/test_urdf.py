@@ -1,4 +1,4 @@
-"""Second opinion on the generated URDF from the Python ecosystem (issue 3): yourdfpy loads it,
+"""Second opinion on the generated URDF from the Python ecosystem: yourdfpy loads it,
 its tree is valid, its inertials equal robot.toml, its stroke limits are robot.toml's, and in its
 zero configuration (the assembled home pose) every <loop_joint> closes.
 
