@@ -2,7 +2,7 @@
 //! platform state; none knows which controller drives it.
 //!
 //! - [`analytic`]: the virtual-work model integrated with RK4 (the paper's simulation).
-//! - [`rapier`]: the "true" plant, a rapier3d multibody built from the generated URDF.
+//! - [`rapier`]: the "true" plant, rapier3d bodies and joints built from the generated URDF.
 //! - [`imperfections`]: friction, disturbance and parameter mismatch shared by both.
 
 pub mod analytic;
