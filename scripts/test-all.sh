@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Every test of the project, from a fresh clone: the Rust tests (release profile: the rapier
 # and closed-loop tests are slow in debug) and the Python validation (MuJoCo cross-check,
-# MCAP read-back, Rerun conversion) in a virtual environment under target/venv.
-# Fails if any step fails; the MuJoCo checks never skip.
+# Pinocchio and yourdfpy model checks, MCAP read-back, Rerun conversion, and the installed
+# binary: `cargo install` from a copy of the repository, then `validate` and `bench --quick`
+# without it) in a virtual environment under target/venv.
+# Fails if any step fails; no check skips (a skipped test fails the run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -15,7 +17,7 @@ if [ ! -x "$VENV/bin/python" ] || ! cmp -s "$REQ" "$VENV/.requirements.txt"; the
   "$VENV/bin/pip" install --quiet -r "$REQ"
   cp "$REQ" "$VENV/.requirements.txt"
 fi
-"$VENV/bin/python" -c "import mujoco; print('mujoco', mujoco.__version__)"
+"$VENV/bin/python" -c "import mujoco, pinocchio; print('mujoco', mujoco.__version__, 'pinocchio', pinocchio.__version__)"
 
 echo "==> cargo build --release"
 cargo build --release --all-targets --locked

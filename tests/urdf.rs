@@ -1,5 +1,5 @@
 //! The generated URDF: a valid tree, the inertials of robot.toml, and forward kinematics that
-//! puts every link where the analytic model does (issue 3).
+//! puts every link where the analytic model does.
 
 use nalgebra::{Isometry3, Point3, Vector3, Vector4};
 use upsps_twin::export::urdf::{home_pose, joint_positions, urdf, PRISMATIC};

@@ -1,7 +1,8 @@
-"""Shared setup of the MuJoCo cross-check (issue 4). Inputs come from environment variables
-(paths.py), so that `upsps-twin validate` can point the same tests at a user's robot.
+"""Shared setup of the MuJoCo cross-check. Inputs come from environment variables (paths.py),
+so that `upsps-twin validate` can point the same tests at a user's robot.
 
-MuJoCo is not optional: if it cannot be imported the session fails (never skips).
+MuJoCo is not optional: if it cannot be imported the session fails. No check may skip: a
+skipped (or xfailed) test fails the session, so "passed" means every check ran and passed.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from paths import BIN, MJCF, REPORT_PATH, ROBOT, URDF
 from report import REPORT
 from robot import Robot
 
+SKIPPED: list[str] = []
 
 
 class Twin:
@@ -64,8 +66,20 @@ def pytest_sessionstart(session):
     )
 
 
+def pytest_runtest_logreport(report):
+    if report.skipped:
+        SKIPPED.append(report.nodeid)
+
+
+def pytest_collectreport(report):
+    if report.skipped:
+        SKIPPED.append(report.nodeid)
+
+
 def pytest_sessionfinish(session, exitstatus):
     REPORT.write(REPORT_PATH)
+    if SKIPPED and session.exitstatus == 0:
+        session.exitstatus = 1
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
@@ -74,3 +88,5 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     for line in REPORT.lines():
         tr.write_line(line)
     tr.write_line(f"report: {REPORT_PATH}")
+    if SKIPPED:
+        tr.write_line(f"FAILED: {len(SKIPPED)} skipped check(s) (none may skip): {', '.join(SKIPPED)}", red=True)

@@ -1,5 +1,6 @@
-"""Model files (issue 4 item 5, issue 3 item 3): MuJoCo loads the generated MJCF, its masses and
-inertias are robot.toml's, and the connect residuals vanish at the assembled pose."""
+"""Model files: MuJoCo loads the generated MJCF, its masses and inertias are robot.toml's (the
+static base carries a zero inertial), and the connect residuals vanish at the assembled pose.
+(Pinocchio's reading of the same file is in test_pinocchio.py.)"""
 
 from __future__ import annotations
 

@@ -1,18 +1,16 @@
-"""Second opinion on the generated URDF from the Python ecosystem (issue 3): yourdfpy loads it,
-its tree is valid, its inertials equal robot.toml, its stroke limits are robot.toml's, and in its
-zero configuration (the assembled home pose) every <loop_joint> closes.
+"""Second opinion on the generated URDF from the Python ecosystem: yourdfpy loads it, its tree
+is valid, its inertials equal robot.toml, its stroke limits are robot.toml's, and in its zero
+configuration (the assembled home pose) every <loop_joint> closes. (Pinocchio's reading of the
+same file is in test_pinocchio.py.)
 
-Inputs (environment variables, defaults are the repository's files):
-UPSPS_URDF (models/upsps.urdf), UPSPS_ROBOT (models/robot.toml).
+Inputs (paths.py): UPSPS_URDF (models/upsps.urdf), UPSPS_ROBOT (models/robot.toml).
 yourdfpy is not optional: without it this module fails to import and the run fails.
 """
 
 from __future__ import annotations
 
-import os
 import tomllib
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 
@@ -24,9 +22,7 @@ except ImportError as e:  # a missing yourdfpy must fail the run, not skip the c
         "(bash scripts/test-all.sh does) and run pytest with that environment's python"
     ) from e
 
-REPO = Path(__file__).resolve().parent.parent
-URDF = Path(os.environ.get("UPSPS_URDF") or REPO / "models/upsps.urdf")
-ROBOT = Path(os.environ.get("UPSPS_ROBOT") or REPO / "models/robot.toml")
+from paths import ROBOT, URDF
 
 
 def load():

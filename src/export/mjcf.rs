@@ -1,14 +1,14 @@
-//! MJCF (MuJoCo) description of the robot, generated from [`RobotParams`] (issue 3 item 3).
+//! MJCF (MuJoCo) description of the robot, generated from [`RobotParams`].
 //!
 //! The same tree as the URDF with MuJoCo's native joints:
 //!
 //! ```text
 //! world
-//! └─ base (fixed)
+//! └─ base (fixed; an explicit zero inertial)
 //!    ├─ central_cylinder (fixed)
 //!    │  └─ central_piston   slide `central_slide` along e_z          qpos = q0 = z
 //!    │     └─ platform      ball `platform_ball` at A0                qpos = quat(R), w,x,y,z
-//!    └─ leg{i}_cylinder     at B_i, orientation R0 = [u1, v, e_z] (MODEL.md 4)
+//!    └─ leg{i}_cylinder     at B_i, orientation R0 = [u1, v, e_z]
 //!       │                   hinge `leg{i}_u1` axis "1 0 0" (= u1)    qpos = alpha_i
 //!       │                   hinge `leg{i}_u2` axis "0 1 0" (= v)     qpos = beta_i
 //!       └─ leg{i}_piston    slide `leg{i}_slide` along the leg      qpos = q_i
@@ -17,19 +17,24 @@
 //! Frames follow [`crate::robot::kinematics::link_poses`]: cylinders at B_i (and the base
 //! origin), pistons and the platform at their tips A_i (A0). Slides carry `ref` = the assembled
 //! length, so a slide's qpos is the limb length itself, and the hinges' qpos are the U-joint
-//! angles (alpha, beta) of MODEL.md 4. The three S joints at A_i are `<connect>` equality
+//! angles (alpha about u1, then beta about v) of the kinematics. The three S joints at A_i are `<connect>` equality
 //! constraints between the sites `leg{i}_tip` (piston) and `leg{i}_anchor` (platform).
 //!
 //! A leg body's frame is R0 and its hinges are "1 0 0" then "0 1 0", so the angles are exactly
-//! MODEL.md's; MuJoCo's `qpos0` therefore has the legs upright. The closed pose is the keyframe
-//! `assembled` (the trajectory start, MODEL.md 6): load it with `mj_resetDataKeyframe(m, d, 0)`.
+//! those of [`crate::robot::kinematics::u_joint_angles`]; MuJoCo's `qpos0` therefore has the
+//! legs upright. The closed pose is the keyframe `assembled` (the paper trajectory's start):
+//! load it with `mj_resetDataKeyframe(m, d, 0)`.
 //! qpos order: `central_slide`, `platform_ball` (4), then `leg{i}_u1`, `leg{i}_u2`,
 //! `leg{i}_slide` for i = 1, 2, 3 (nq = 14, nv = 13). Actuators: `motor` on each slide, gear 1,
 //! unlimited: `central_motor`, `leg1_motor`, `leg2_motor`, `leg3_motor` (ctrl = tau0..tau3, N).
 //!
 //! Inertias are explicit (`inertiafromgeom="false"`); geoms are visual only (contact disabled).
+//! The static `base` too has an `<inertial>`, of zero mass: it is welded to the world, so
+//! MuJoCo's dynamics are the same with or without it, and parsers that take every body's
+//! inertia from `<inertial>` or from its geoms (Pinocchio's MJCF reader) then load the file
+//! instead of refusing a body with geoms and no inertial.
 //! Slides carry their stroke as `range` with `limited="false"`: like the other plants, a MuJoCo
-//! run must report a stroke violation, not stop at a joint limit (MODEL.md 3).
+//! run must report a stroke violation, not stop at a joint limit.
 
 use std::fmt::Write;
 
@@ -134,7 +139,7 @@ fn write_model(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::
     )?;
     writeln!(
         s,
-        "     (U-joint angles alpha, beta about u1 and v, MODEL.md 4), leg{{i}}_slide (qpos = leg length q_i)."
+        "     (U-joint angles alpha, beta about u1 and v), leg{{i}}_slide (qpos = leg length q_i)."
     )?;
     writeln!(
         s,
@@ -169,6 +174,12 @@ fn write_model(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::
     writeln!(s, "  </default>")?;
     writeln!(s, "  <worldbody>")?;
     writeln!(s, "    <body name=\"base\">")?;
+    // Static (welded to the world): a zero inertial changes nothing in MuJoCo and lets
+    // Pinocchio's MJCF reader, which wants an inertia for every body with geoms, load the file.
+    writeln!(
+        s,
+        "      <inertial pos=\"0 0 0\" mass=\"0\" diaginertia=\"0 0 0\"/>"
+    )?;
     // Visual only: a thin plate under the base points.
     let base_r = p
         .legs

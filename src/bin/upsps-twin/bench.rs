@@ -1,15 +1,15 @@
 //! `upsps-twin bench [--json F] [--quick]`: the twin's speed beside MuJoCo's, in one run. The work is in `upsps_twin::experiments::bench`; this finds the Python environment, writes the
 //! MJCF of the benchmarked robot, prints the table and writes the JSON.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 
 use upsps_twin::experiments::bench::{self, BenchConfig, MujocoSide};
 use upsps_twin::export::{write_all, MJCF_FILE};
 use upsps_twin::robot::RobotParams;
 
-use crate::python_env::{venv_python, SOURCE_DIR};
+use crate::python_env::{venv_python, write_files, BENCH_FILES};
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
@@ -19,22 +19,18 @@ pub struct BenchArgs {
     /// Few repeats and short runs: checks that the bench works, figures are rough.
     #[arg(long)]
     quick: bool,
-    /// Python virtual environment with validation/requirements.txt installed
-    /// [default: $UPSPS_VENV, else target/venv of the source tree (made by scripts/test-all.sh)].
+    /// Python virtual environment with the validation requirements installed
+    /// [default: $UPSPS_VENV, else ./target/venv (made by scripts/test-all.sh in a checkout)].
     #[arg(long)]
     venv: Option<PathBuf>,
 }
 
 pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
     let python = venv_python(&args.venv)?;
-    let script = Path::new(SOURCE_DIR).join("validation/bench_mujoco.py");
-    if !script.is_file() {
-        bail!(
-            "{}: the MuJoCo side of the bench is missing",
-            script.display()
-        );
-    }
     let dir = tempfile::tempdir().context("creating a temporary directory")?;
+    // The MuJoCo side is embedded: written next to the models, run from there.
+    write_files(dir.path(), BENCH_FILES)?;
+    let script = dir.path().join(BENCH_FILES[0].0);
     write_all(robot, dir.path())
         .with_context(|| format!("writing the models into {}", dir.path().display()))?;
     let side = MujocoSide {

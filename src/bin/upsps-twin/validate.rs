@@ -1,10 +1,13 @@
-//! `upsps-twin validate`: re-proves a robot file against MuJoCo.
+//! `upsps-twin validate`: re-proves a robot file against MuJoCo (and Pinocchio, yourdfpy).
 //!
-//! Writes the URDF and MJCF of the robot into a temporary directory and runs the Python
-//! validation (`validation/`, pytest) on them: model files, the exact inverse-dynamics check
-//! with its term-by-term diagnosis, and the open-loop forward agreement. The Python side reads
-//! its inputs from environment variables: `UPSPS_ROBOT`, `UPSPS_MJCF`, `UPSPS_URDF`, `UPSPS_BIN`
-//! and `UPSPS_REPORT` (each defaults to the repository's own files when unset).
+//! Writes the URDF and MJCF of the robot and the embedded validation
+//! ([`crate::python_env::VALIDATION_FILES`]) into a temporary directory and runs pytest there
+//! with the Python environment of [`crate::python_env::venv_python`]: model files, the exact
+//! inverse-dynamics check with its term-by-term diagnosis, the open-loop forward agreement, the
+//! URDF in yourdfpy and both files in Pinocchio. Nothing is read from the source tree, so an
+//! installed binary validates on its own. The Python side reads its inputs from environment
+//! variables: `UPSPS_ROBOT`, `UPSPS_MJCF`, `UPSPS_URDF`, `UPSPS_SCENARIOS`, `UPSPS_BIN` and
+//! `UPSPS_REPORT` (validation/paths.py).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -15,20 +18,24 @@ use upsps_twin::export::{write_all, MJCF_FILE, URDF_FILE};
 use upsps_twin::robot::params::DEFAULT_ROBOT_TOML;
 use upsps_twin::robot::RobotParams;
 
-use crate::python_env::{venv_python, SOURCE_DIR};
+use crate::python_env::{venv_python, write_files, REQUIREMENTS, VALIDATION_FILES};
 
 #[derive(clap::Args)]
 pub struct ValidateArgs {
-    /// Python virtual environment with validation/requirements.txt installed
-    /// [default: $UPSPS_VENV, else target/venv of the source tree (made by scripts/test-all.sh)].
+    /// Python virtual environment with the validation requirements installed
+    /// [default: $UPSPS_VENV, else ./target/venv (made by scripts/test-all.sh in a checkout)].
     #[arg(long)]
     venv: Option<PathBuf>,
-    /// The validation test directory [default: validation/ of the source tree].
+    /// Run the tests of this directory (e.g. a checkout's validation/) instead of the
+    /// embedded ones.
     #[arg(long)]
     validation_dir: Option<PathBuf>,
     /// Where to write the JSON report of every figure and its bound.
     #[arg(long, default_value = "validation-report.json")]
     report: PathBuf,
+    /// Print the pinned Python requirements of the validation (for `pip install -r`) and exit.
+    #[arg(long)]
+    print_requirements: bool,
 }
 
 fn absolute(p: &Path) -> Result<PathBuf> {
@@ -36,25 +43,32 @@ fn absolute(p: &Path) -> Result<PathBuf> {
 }
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) -> Result<()> {
+    if args.print_requirements {
+        print!("{REQUIREMENTS}");
+        return Ok(());
+    }
     let python = venv_python(&args.venv)?;
-    let tests = args
-        .validation_dir
-        .clone()
-        .unwrap_or_else(|| Path::new(SOURCE_DIR).join("validation"));
+    let dir = tempfile::tempdir().context("creating a temporary directory")?;
+    let root = dir.path();
+    write_files(root, VALIDATION_FILES)?;
+    let tests = match &args.validation_dir {
+        Some(d) => absolute(d)?,
+        None => root.join("validation"),
+    };
     if !tests.join("conftest.py").is_file() {
         bail!(
-            "{}: not the validation directory (no conftest.py); pass --validation-dir",
+            "{}: not the validation directory (no conftest.py)",
             tests.display()
         );
     }
 
-    let dir = tempfile::tempdir().context("creating a temporary directory")?;
-    write_all(robot, dir.path())
-        .with_context(|| format!("writing the models into {}", dir.path().display()))?;
+    let models = root.join("models");
+    write_all(robot, &models)
+        .with_context(|| format!("writing the models into {}", models.display()))?;
     let robot_file = match robot_path {
         Some(p) => absolute(p)?,
         None => {
-            let p = dir.path().join("robot.toml");
+            let p = models.join("robot.toml");
             std::fs::write(&p, DEFAULT_ROBOT_TOML)
                 .with_context(|| format!("{}: cannot write", p.display()))?;
             p
@@ -63,17 +77,21 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
     let exe = std::env::current_exe().context("locating the upsps-twin binary")?;
     let report = absolute(&args.report)?;
     println!(
-        "validating {} with {} (models in {})",
+        "validating {} with {} (tests in {}, models in {})",
         robot_file.display(),
         python.display(),
-        dir.path().display()
+        tests.display(),
+        models.display()
     );
+    // pytest runs in the temporary directory: nothing of the caller's directory takes part.
     let status = Command::new(&python)
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
         .arg(&tests)
+        .current_dir(root)
         .env("UPSPS_ROBOT", &robot_file)
-        .env("UPSPS_MJCF", dir.path().join(MJCF_FILE))
-        .env("UPSPS_URDF", dir.path().join(URDF_FILE))
+        .env("UPSPS_MJCF", models.join(MJCF_FILE))
+        .env("UPSPS_URDF", models.join(URDF_FILE))
+        .env("UPSPS_SCENARIOS", models.join("scenarios"))
         .env("UPSPS_BIN", &exe)
         .env("UPSPS_REPORT", &report)
         .status()
@@ -105,11 +123,13 @@ mod tests {
         std::fs::create_dir_all(venv.join("bin")).unwrap();
         let script = format!(
             "#!/bin/sh\n\
-             test \"$1 $2 $3\" = \"-m pytest -q\" || exit 10\n\
+             test \"$1 $2 $3 $4 $5\" = \"-m pytest -q -p no:cacheprovider\" || exit 10\n\
              test -f \"$UPSPS_MJCF\" && test -f \"$UPSPS_URDF\" && test -x \"$UPSPS_BIN\" || exit 11\n\
              grep -q 'mass = 6.25' \"$UPSPS_ROBOT\" || exit 12\n\
              grep -q 'mass=\"6.25\"' \"$UPSPS_MJCF\" || exit 13\n\
-             echo ok > \"$UPSPS_REPORT\"\n\
+             test -f \"$6/conftest.py\" && test -f \"$UPSPS_SCENARIOS/open_loop_fast.toml\" || exit 14\n\
+             test -f validation/test_pinocchio.py || exit 15\n\
+             echo \"$6\" > \"$UPSPS_REPORT\"\n\
              exit {code}\n"
         );
         let python = venv.join("bin/python");
@@ -118,26 +138,37 @@ mod tests {
         venv
     }
 
-    #[test]
-    fn hands_the_robot_and_its_models_to_pytest_and_reports_failure() {
-        let dir = tempfile::tempdir().unwrap();
-        let tests = dir.path().join("validation");
-        std::fs::create_dir_all(&tests).unwrap();
-        std::fs::write(tests.join("conftest.py"), "").unwrap();
-        let robot_path = dir.path().join("heavy.toml");
+    fn heavy_robot(dir: &Path) -> (PathBuf, RobotParams) {
+        let robot_path = dir.join("heavy.toml");
         let text = DEFAULT_ROBOT_TOML.replace("mass = 5.5", "mass = 6.25");
         std::fs::write(&robot_path, &text).unwrap();
         let robot = RobotParams::from_toml_str(&text, "heavy.toml").unwrap();
-        let args = |code| ValidateArgs {
-            venv: Some(fake_venv(dir.path(), code)),
-            validation_dir: Some(tests.clone()),
-            report: dir.path().join(format!("report{code}.json")),
-        };
+        (robot_path, robot)
+    }
 
-        run(&robot, Some(&robot_path), &args(0)).unwrap();
-        assert!(dir.path().join("report0.json").is_file());
+    fn args(dir: &Path, code: i32, validation_dir: Option<PathBuf>) -> ValidateArgs {
+        ValidateArgs {
+            venv: Some(fake_venv(dir, code)),
+            validation_dir,
+            report: dir.join(format!("report{code}.json")),
+            print_requirements: false,
+        }
+    }
 
-        let e = run(&robot, Some(&robot_path), &args(1))
+    #[test]
+    fn hands_the_robot_its_models_and_the_embedded_tests_to_pytest() {
+        let dir = tempfile::tempdir().unwrap();
+        let (robot_path, robot) = heavy_robot(dir.path());
+
+        run(&robot, Some(&robot_path), &args(dir.path(), 0, None)).unwrap();
+        let tests = std::fs::read_to_string(dir.path().join("report0.json")).unwrap();
+        assert!(tests.trim_end().ends_with("/validation"), "{tests}");
+        assert!(
+            !Path::new(tests.trim_end()).exists(),
+            "the temporary directory outlives the run"
+        );
+
+        let e = run(&robot, Some(&robot_path), &args(dir.path(), 1, None))
             .unwrap_err()
             .to_string();
         assert!(
@@ -147,11 +178,27 @@ mod tests {
     }
 
     #[test]
+    fn runs_another_test_directory_when_asked() {
+        let dir = tempfile::tempdir().unwrap();
+        let (robot_path, robot) = heavy_robot(dir.path());
+        let tests = dir.path().join("mine");
+        let a = args(dir.path(), 0, Some(tests.clone()));
+        let e = run(&robot, Some(&robot_path), &a).unwrap_err().to_string();
+        assert!(e.contains("no conftest.py"), "{e}");
+        std::fs::create_dir_all(&tests).unwrap();
+        std::fs::write(tests.join("conftest.py"), "").unwrap();
+        run(&robot, Some(&robot_path), &a).unwrap();
+        let got = std::fs::read_to_string(dir.path().join("report0.json")).unwrap();
+        assert_eq!(got.trim_end(), tests.display().to_string());
+    }
+
+    #[test]
     fn missing_venv_is_a_clear_error() {
         let args = ValidateArgs {
             venv: Some(PathBuf::from("/nonexistent/venv")),
             validation_dir: None,
             report: PathBuf::from("r.json"),
+            print_requirements: false,
         };
         let e = run(&RobotParams::default(), None, &args)
             .unwrap_err()
