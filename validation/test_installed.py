@@ -45,8 +45,9 @@ def repository_files() -> list[Path]:
 
 
 def clean_env(**extra: str) -> dict:
-    """This process's environment without the inputs of the validation or of cargo."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("UPSPS_", "CARGO_"))}
+    """This process's environment without the inputs of the validation (cargo's settings stay:
+    the install must see those of the warm build)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("UPSPS_")}
     env.update(extra)
     return env
 
@@ -107,7 +108,7 @@ def test_installed_validate_passes_from_an_empty_directory(installed):
     assert r.returncode == 0, f"installed `validate` failed ({r.returncode}):\n{r.stdout[-4000:]}\n{r.stderr}"
     assert "validation passed" in r.stdout, r.stdout[-2000:]
     summary = r.stdout.strip().splitlines()[-2]  # pytest's "N passed in T s"; then our line
-    m = re.fullmatch(r"(\d+) passed in [\d.]+s( \(.*\))?", summary)
+    m = re.fullmatch(r"(\d+) passed(, \d+ warnings?)? in [\d.]+s( \(.*\))?", summary)
     assert m and int(m.group(1)) >= 20, f"not every check passed, or some did not run: {summary!r}"
     data = json.loads(report.read_text())
     failed = [k for k, c in data["checks"].items() if not c["passed"]]
