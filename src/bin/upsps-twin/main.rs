@@ -53,7 +53,8 @@ enum Command {
         #[arg(long, default_value = "models")]
         out_dir: PathBuf,
     },
-    /// Re-prove a robot file: regenerate its URDF/MJCF and run the MuJoCo cross-check on them.
+    /// Re-prove a robot file: regenerate its URDF/MJCF and run the embedded MuJoCo, yourdfpy and
+    /// Pinocchio checks on them (needs a Python venv: see --print-requirements).
     Validate(validate::ValidateArgs),
     /// Time the twin beside MuJoCo (model, plant periods, controllers, whole runs) with accuracy.
     Bench(bench::BenchArgs),
