@@ -32,16 +32,25 @@ VENV = Path(sys.prefix).absolute()  # the environment running these tests
 
 
 def repository_files() -> list[Path]:
-    """The checkout's files as a clone would have them (tracked or new, not ignored)."""
-    r = subprocess.run(
-        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-    )
-    if r.returncode != 0:
-        pytest.fail(f"git ls-files failed in {REPO}: {r.stderr.strip()}")
-    return [Path(p) for p in r.stdout.split("\0") if p and (REPO / p).is_file()]
+    """The checkout's files as a clone would have them (tracked or new, not ignored); outside
+    git, every file but target/ and .git/."""
+    git = shutil.which("git")
+    r = None
+    if git is not None:
+        r = subprocess.run(
+            [git, "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+        )
+    if r is not None and r.returncode == 0:
+        return [Path(p) for p in r.stdout.split("\0") if p and (REPO / p).is_file()]
+    skip = {"target", ".git"}
+    return [
+        p.relative_to(REPO)
+        for p in REPO.rglob("*")
+        if p.is_file() and p.relative_to(REPO).parts[0] not in skip and "__pycache__" not in p.parts
+    ]
 
 
 def clean_env(**extra: str) -> dict:
