@@ -1,11 +1,21 @@
-//! Rest-to-rest septic trajectory (paper Section 2.3, Eqs. 31-33; MODEL.md section 6).
+//! Rest-to-rest septic trajectory (paper Section 2.3, Eqs. 31-33; docs/model.md, Trajectory).
 //!
 //! P(t) = P0 + h (35 s^4 - 84 s^5 + 70 s^6 - 20 s^7), s = t / T: position, velocity, acceleration
 //! and jerk match the boundary conditions (31) at both ends. Eq. (33) as printed has sign and
-//! coefficient misprints for phi_z and z; the scenario's default is the corrected reading
-//! (z 0.313 -> 0.323 m, phi_x and phi_y 0 -> 10 deg, phi_z -10 -> 0 deg).
+//! coefficient misprints for phi_z and z; the corrected reading ([`PAPER_START`],
+//! [`PAPER_END`], [`PAPER_DURATION`]: z 0.313 -> 0.323 m, phi_x and phi_y 0 -> 10 deg, phi_z
+//! -10 -> 0 deg over 10 s) is [`Septic::paper`] and the scenario default, and is written out in
+//! `models/scenarios/paper.toml`.
 
 use nalgebra::Vector4;
+
+/// Start of the paper's move (Eq. 33 corrected), in a scenario file's units:
+/// [z (m), phi_x, phi_y, phi_z (deg)].
+pub const PAPER_START: [f64; 4] = [0.313, 0.0, 0.0, -10.0];
+/// End of the paper's move, [z (m), phi_x, phi_y, phi_z (deg)].
+pub const PAPER_END: [f64; 4] = [0.323, 10.0, 10.0, 0.0];
+/// Duration of the paper's move (s); the paper's simulation lasts as long.
+pub const PAPER_DURATION: f64 = 10.0;
 
 /// Desired position, velocity and acceleration at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -33,14 +43,22 @@ impl Septic {
         }
     }
 
-    /// The paper's move (Eq. 33 corrected, MODEL.md 6), 10 s.
+    /// A move given in a scenario file's units: [z (m), phi_x, phi_y, phi_z (deg)].
+    pub fn from_degrees(start: [f64; 4], end: [f64; 4], duration: f64) -> Self {
+        let si = |v: [f64; 4]| {
+            Vector4::new(
+                v[0],
+                v[1].to_radians(),
+                v[2].to_radians(),
+                v[3].to_radians(),
+            )
+        };
+        Self::new(si(start), si(end), duration)
+    }
+
+    /// The paper's move (Eq. 33 corrected; docs/model.md, Trajectory), 10 s.
     pub fn paper() -> Self {
-        let d = std::f64::consts::PI / 180.0;
-        Self::new(
-            Vector4::new(0.313, 0.0, 0.0, -10.0 * d),
-            Vector4::new(0.323, 10.0 * d, 10.0 * d, 0.0),
-            10.0,
-        )
+        Self::from_degrees(PAPER_START, PAPER_END, PAPER_DURATION)
     }
 
     /// The shape function and its first three derivatives with respect to s.
@@ -97,6 +115,15 @@ mod tests {
         assert!(r.xd.amax() < 1e-15 && r.xdd.amax() < 1e-12 && j.amax() < 1e-6);
         let (r, j) = tr.eval_with_jerk(tr.duration - 1e-6);
         assert!(r.xd.amax() < 1e-15 && r.xdd.amax() < 1e-12 && j.amax() < 1e-6);
+    }
+
+    #[test]
+    fn paper_move_is_eq33_corrected_in_radians() {
+        let tr = Septic::paper();
+        let d = std::f64::consts::PI / 180.0;
+        let start = Vector4::new(0.313, 0.0, 0.0, -10.0 * d);
+        let end = Vector4::new(0.323, 10.0 * d, 10.0 * d, 0.0);
+        assert_eq!((tr.start, tr.end, tr.duration), (start, end, 10.0));
     }
 
     #[test]

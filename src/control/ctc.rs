@@ -78,7 +78,20 @@ impl CtcLaw {
     }
 }
 
-/// Traditional CTC with fixed gains.
+/// Traditional CTC with fixed gains (paper Section 3.1, Table III by default).
+///
+/// ```text
+///                 +------------------------------------------------------------+
+///  x_d, x_dot_d ->| e = x_d - x, e_dot = x_dot_d - x_dot          (Eqs. 35-36) |
+///  x_dd_d       ->| Kp, Kd fixed (Table III by default)                        | -> tau
+///  x, x_dot     ->| J^T tau = M (x_dd_d + Kd e_dot + Kp e) + C + G (Eq. 43)    |
+///                 +------------------------------------------------------------+
+/// ```
+///
+/// Inputs are the [`Reference`] (x_d, x_dot_d, x_dd_d) and the measured [`State`] (x, x_dot)
+/// of [`Controller::compute`]; the output is the actuator forces tau (N), clipped to an optional
+/// force limit, with the gains and cond(J) in [`ControlOutput`]. Inside: a [`CtcLaw`] on the
+/// controller's model (M, C, G and J evaluated at the measured state).
 pub struct Ctc {
     pub law: CtcLaw,
     pub kp: Vector4<f64>,

@@ -1,4 +1,5 @@
-//! Robot parameters: `models/robot.toml`, the one source of truth (MODEL.md sections 2-4).
+//! Robot parameters: `models/robot.toml`, the one source of truth (docs/model.md: Geometry,
+//! Inertial parameters, Universal joints).
 //!
 //! Loaded with serde (unknown keys rejected) and validated: every error names the file, the
 //! field and the allowed range.
@@ -8,7 +9,7 @@ use std::path::Path;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::config::ConfigError;
+use crate::config::{Checker, ConfigError};
 
 /// The reference parameters, embedded so that the twin runs with no file at all.
 pub const DEFAULT_ROBOT_TOML: &str = include_str!("../../models/robot.toml");
@@ -119,45 +120,14 @@ impl RobotParams {
 
     /// Checks physical plausibility; every failure names the field and the allowed range.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |field: String, msg: String| ConfigError::Invalid {
-            file: origin.to_string(),
-            field,
-            msg,
-        };
-        let finite = |field: &str, v: f64| -> Result<(), ConfigError> {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(bad(
-                    field.into(),
-                    format!("is {v}; must be a finite number"),
-                ))
-            }
-        };
-        let positive = |field: &str, v: f64| -> Result<(), ConfigError> {
-            finite(field, v)?;
-            if v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field.into(), format!("is {v}; allowed range (0, inf)")))
-            }
-        };
-        let non_negative = |field: &str, v: f64| -> Result<(), ConfigError> {
-            finite(field, v)?;
-            if v >= 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field.into(), format!("is {v}; allowed range [0, inf)")))
-            }
-        };
+        let c = Checker::new(origin);
         let stroke = |field: &str, s: [f64; 2]| -> Result<(), ConfigError> {
-            finite(field, s[0])?;
-            finite(field, s[1])?;
+            c.finite_array(field, &s)?;
             if s[0] > 0.0 && s[1] > s[0] {
                 Ok(())
             } else {
-                Err(bad(
-                    field.into(),
+                Err(c.invalid(
+                    field,
                     format!(
                         "is [{}, {}]; must be [min, max] with 0 < min < max",
                         s[0], s[1]
@@ -166,47 +136,42 @@ impl RobotParams {
             }
         };
 
-        for (i, g) in self.gravity.iter().enumerate() {
-            finite(&format!("gravity[{i}]"), *g)?;
-        }
-        positive("platform.mass", self.platform.mass)?;
-        for (i, c) in self.platform.com.iter().enumerate() {
-            finite(&format!("platform.com[{i}]"), *c)?;
-        }
-        positive("platform.radius", self.platform.radius)?;
-        positive("platform.thickness", self.platform.thickness)?;
-        check_inertia("platform.inertia", &self.platform_inertia())
-            .map_err(|m| bad("platform.inertia".into(), m))?;
+        c.each("gravity", &self.gravity, Checker::finite)?;
+        c.positive("platform.mass", self.platform.mass)?;
+        c.each("platform.com", &self.platform.com, Checker::finite)?;
+        c.positive("platform.radius", self.platform.radius)?;
+        c.positive("platform.thickness", self.platform.thickness)?;
+        check_inertia(&self.platform_inertia()).map_err(|m| c.invalid("platform.inertia", m))?;
 
-        let c = &self.central;
-        stroke("central.stroke", c.stroke)?;
-        positive("central.cylinder_mass", c.cylinder_mass)?;
-        positive("central.cylinder_radius", c.cylinder_radius)?;
-        positive("central.cylinder_length", c.cylinder_length)?;
-        positive("central.piston_mass", c.piston_mass)?;
-        non_negative("central.piston_com_offset", c.piston_com_offset)?;
-        positive("central.piston_radius", c.piston_radius)?;
-        positive("central.piston_length", c.piston_length)?;
-        positive(
+        let cl = &self.central;
+        stroke("central.stroke", cl.stroke)?;
+        c.positive("central.cylinder_mass", cl.cylinder_mass)?;
+        c.positive("central.cylinder_radius", cl.cylinder_radius)?;
+        c.positive("central.cylinder_length", cl.cylinder_length)?;
+        c.positive("central.piston_mass", cl.piston_mass)?;
+        c.non_negative("central.piston_com_offset", cl.piston_com_offset)?;
+        c.positive("central.piston_radius", cl.piston_radius)?;
+        c.positive("central.piston_length", cl.piston_length)?;
+        c.positive(
             "central.piston_inertia_transverse",
-            c.piston_inertia_transverse,
+            cl.piston_inertia_transverse,
         )?;
-        positive("central.piston_inertia_axial", c.piston_inertia_axial)?;
+        c.positive("central.piston_inertia_axial", cl.piston_inertia_axial)?;
 
         for (name, b) in [
             ("leg_cylinder", &self.leg_cylinder),
             ("leg_piston", &self.leg_piston),
         ] {
-            positive(&format!("{name}.mass"), b.mass)?;
-            non_negative(&format!("{name}.com_offset"), b.com_offset)?;
-            positive(&format!("{name}.radius"), b.radius)?;
-            positive(&format!("{name}.length"), b.length)?;
-            positive(&format!("{name}.inertia_transverse"), b.inertia_transverse)?;
-            positive(&format!("{name}.inertia_axial"), b.inertia_axial)?;
+            c.positive(&format!("{name}.mass"), b.mass)?;
+            c.non_negative(&format!("{name}.com_offset"), b.com_offset)?;
+            c.positive(&format!("{name}.radius"), b.radius)?;
+            c.positive(&format!("{name}.length"), b.length)?;
+            c.positive(&format!("{name}.inertia_transverse"), b.inertia_transverse)?;
+            c.positive(&format!("{name}.inertia_axial"), b.inertia_axial)?;
             // Triangle inequality of an axisymmetric body: I_axial <= 2 I_transverse.
             if b.inertia_axial > 2.0 * b.inertia_transverse {
-                return Err(bad(
-                    format!("{name}.inertia_axial"),
+                return Err(c.invalid(
+                    &format!("{name}.inertia_axial"),
                     format!(
                         "is {}; allowed range (0, 2 * inertia_transverse = {}] (triangle inequality)",
                         b.inertia_axial,
@@ -217,8 +182,8 @@ impl RobotParams {
         }
 
         if self.legs.len() != 3 {
-            return Err(bad(
-                "legs".into(),
+            return Err(c.invalid(
+                "legs",
                 format!(
                     "has {} entries; a 3UPS-PS robot has exactly 3",
                     self.legs.len()
@@ -227,16 +192,14 @@ impl RobotParams {
         }
         for (i, leg) in self.legs.iter().enumerate() {
             let f = |k: &str| format!("legs[{i}].{k}");
-            for j in 0..3 {
-                finite(&f("base"), leg.base[j])?;
-                finite(&f("platform"), leg.platform[j])?;
-                finite(&f("u_axis"), leg.u_axis[j])?;
-            }
+            c.finite_array(&f("base"), &leg.base)?;
+            c.finite_array(&f("platform"), &leg.platform)?;
+            c.finite_array(&f("u_axis"), &leg.u_axis)?;
             stroke(&f("stroke"), leg.stroke)?;
             let u = Vector3::from(leg.u_axis);
             if (u.norm() - 1.0).abs() > 1e-9 || u.z.abs() > 1e-9 {
-                return Err(bad(
-                    f("u_axis"),
+                return Err(c.invalid(
+                    &f("u_axis"),
                     format!("is {:?}; must be a horizontal unit vector (|u| = 1 and u_z = 0 within 1e-9)", leg.u_axis),
                 ));
             }
@@ -244,16 +207,16 @@ impl RobotParams {
                 let db = (Vector3::from(leg.base) - Vector3::from(other.base)).norm();
                 let da = (Vector3::from(leg.platform) - Vector3::from(other.platform)).norm();
                 if db < 1e-6 {
-                    return Err(bad(f("base"), format!("coincides with legs[{k}].base; attachment points must be distinct (> 1e-6 m apart)")));
+                    return Err(c.invalid(&f("base"), format!("coincides with legs[{k}].base; attachment points must be distinct (> 1e-6 m apart)")));
                 }
                 if da < 1e-6 {
-                    return Err(bad(f("platform"), format!("coincides with legs[{k}].platform; attachment points must be distinct (> 1e-6 m apart)")));
+                    return Err(c.invalid(&f("platform"), format!("coincides with legs[{k}].platform; attachment points must be distinct (> 1e-6 m apart)")));
                 }
             }
             if Vector3::from(leg.platform).norm() < 1e-6 {
-                return Err(bad(
-                    f("platform"),
-                    "coincides with A0; must be > 1e-6 m from the platform centre".into(),
+                return Err(c.invalid(
+                    &f("platform"),
+                    "coincides with A0; must be > 1e-6 m from the platform centre",
                 ));
             }
         }
@@ -262,7 +225,7 @@ impl RobotParams {
 }
 
 /// Symmetric positive definite, and the triangle inequalities of a physical inertia.
-fn check_inertia(_field: &str, i: &Matrix3<f64>) -> Result<(), String> {
+fn check_inertia(i: &Matrix3<f64>) -> Result<(), String> {
     if i.iter().any(|v| !v.is_finite()) {
         return Err("has a non-finite entry".into());
     }
@@ -292,11 +255,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn embedded_default_is_valid_and_matches_model_md() {
+    fn embedded_default_is_valid_and_matches_the_documented_convention() {
         let p = RobotParams::default();
         assert_eq!(p.legs.len(), 3);
         assert_eq!(p.platform.mass, 5.5);
-        // u1 = (-sin theta_i, cos theta_i, 0) with theta_i the azimuth of B_i (MODEL.md 4).
+        // u1 = (-sin theta_i, cos theta_i, 0) with theta_i the azimuth of B_i (docs/model.md,
+        // Universal joints).
         for leg in &p.legs {
             let th = leg.base[1].atan2(leg.base[0]);
             assert!((leg.u_axis[0] + th.sin()).abs() < 1e-12);

@@ -7,16 +7,28 @@ use std::path::Path;
 use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
-use crate::config::ConfigError;
+use crate::config::{Checker, ConfigError};
 use crate::control::ctc::Gains;
 use crate::control::ga::GaSettings;
 use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
 use crate::plant::rapier::RapierSettings;
+use crate::robot::model::DEFAULT_COND_LIMIT;
 use crate::robot::{State, Variant};
 pub use crate::run::sensor::SensorConfig;
-use crate::trajectory::Septic;
+use crate::trajectory::{Septic, PAPER_DURATION, PAPER_END, PAPER_START};
 
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../models/scenarios/paper.toml");
+
+/// The name of a scenario that gives none.
+pub const UNNAMED: &str = "unnamed";
+/// Seed of a scenario that gives none.
+pub const DEFAULT_SEED: u64 = 20240601;
+/// Control period of a scenario that gives none (s): the paper's 1 kHz.
+pub const DEFAULT_CONTROL_PERIOD: f64 = 1e-3;
+/// Initial error e0 of every axis (Table III; m, rad).
+pub const DEFAULT_INITIAL_ERROR: f64 = 0.001;
+/// Largest loop-closure error of the rapier plant before a run stops (m).
+pub const DEFAULT_MAX_CLOSURE_ERROR: f64 = 1.0e-3;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default = "Scenario::bare")]
@@ -143,11 +155,12 @@ impl Default for Scenario {
 }
 
 impl Default for TrajectoryConfig {
+    /// The paper's move (Eq. 33 corrected), as [`Septic::paper`].
     fn default() -> Self {
         Self {
-            start: [0.313, 0.0, 0.0, -10.0],
-            end: [0.323, 10.0, 10.0, 0.0],
-            duration: 10.0,
+            start: PAPER_START,
+            end: PAPER_END,
+            duration: PAPER_DURATION,
         }
     }
 }
@@ -155,7 +168,7 @@ impl Default for TrajectoryConfig {
 impl Default for InitialConfig {
     fn default() -> Self {
         Self {
-            error: [0.001; 4],
+            error: [DEFAULT_INITIAL_ERROR; 4],
             velocity: [0.0; 4],
         }
     }
@@ -188,8 +201,8 @@ impl Default for PlantConfig {
 impl Default for Limits {
     fn default() -> Self {
         Self {
-            max_jacobian_condition: 1.0e6,
-            max_closure_error: 1.0e-3,
+            max_jacobian_condition: DEFAULT_COND_LIMIT,
+            max_closure_error: DEFAULT_MAX_CLOSURE_ERROR,
         }
     }
 }
@@ -201,13 +214,15 @@ impl Default for RecordConfig {
 }
 
 impl Scenario {
-    /// The defaults of fields a file leaves out (the same values as the embedded paper setup).
+    /// The defaults of fields a file leaves out: each section's `Default` and the constants
+    /// above; the run lasts as long as the move. The embedded paper setup differs from these
+    /// only in its name (tested).
     fn bare() -> Self {
         Self {
-            name: "unnamed".into(),
-            seed: 20240601,
-            duration: 10.0,
-            control_period: 1e-3,
+            name: UNNAMED.into(),
+            seed: DEFAULT_SEED,
+            duration: PAPER_DURATION,
+            control_period: DEFAULT_CONTROL_PERIOD,
             trajectory: TrajectoryConfig::default(),
             initial: InitialConfig::default(),
             controller: ControllerConfig::default(),
@@ -232,7 +247,7 @@ impl Scenario {
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let mut s: Scenario = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
         if s.name.is_empty() {
-            s.name = "unnamed".into();
+            s.name = UNNAMED.into();
         }
         s.validate(origin)?;
         Ok(s)
@@ -244,19 +259,8 @@ impl Scenario {
 
     /// The trajectory in SI units (angles converted from degrees).
     pub fn septic(&self) -> Septic {
-        let conv = |v: [f64; 4]| {
-            Vector4::new(
-                v[0],
-                v[1].to_radians(),
-                v[2].to_radians(),
-                v[3].to_radians(),
-            )
-        };
-        Septic::new(
-            conv(self.trajectory.start),
-            conv(self.trajectory.end),
-            self.trajectory.duration,
-        )
+        let t = &self.trajectory;
+        Septic::from_degrees(t.start, t.end, t.duration)
     }
 
     /// x(0) = x_d(0) - e0, x_dot(0) as configured.
@@ -280,23 +284,13 @@ impl Scenario {
         (self.duration / self.control_period).round() as usize
     }
 
+    /// Checks every field; an error names the file, the key and the allowed range.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |field: &str, msg: String| ConfigError::Invalid {
-            file: origin.to_string(),
-            field: field.to_string(),
-            msg,
-        };
-        let range = |field: &str, v: f64, lo: f64, hi: f64| -> Result<(), ConfigError> {
-            if v.is_finite() && v > lo && v <= hi {
-                Ok(())
-            } else {
-                Err(bad(field, format!("is {v}; allowed range ({lo}, {hi}]")))
-            }
-        };
-        range("duration", self.duration, 0.0, 3600.0)?;
-        range("control_period", self.control_period, 0.0, 0.1)?;
+        let c = Checker::new(origin);
+        c.range_open_closed("duration", self.duration, 0.0, 3600.0)?;
+        c.range_open_closed("control_period", self.control_period, 0.0, 0.1)?;
         if self.control_period > self.duration {
-            return Err(bad(
+            return Err(c.invalid(
                 "control_period",
                 format!(
                     "is {}; must not exceed duration = {}",
@@ -304,73 +298,28 @@ impl Scenario {
                 ),
             ));
         }
-        range("trajectory.duration", self.trajectory.duration, 0.0, 3600.0)?;
-        for (k, v) in self
-            .trajectory
-            .start
-            .iter()
-            .chain(&self.trajectory.end)
-            .enumerate()
-        {
-            if !v.is_finite() {
-                let f = if k < 4 {
-                    "trajectory.start"
-                } else {
-                    "trajectory.end"
-                };
-                return Err(bad(f, format!("has a non-finite entry {v}")));
-            }
-        }
-        for (name, arr) in [
-            ("initial.error", &self.initial.error),
-            ("initial.velocity", &self.initial.velocity),
-        ] {
-            if let Some(v) = arr.iter().find(|v| !v.is_finite()) {
-                return Err(bad(name, format!("has a non-finite entry {v}")));
-            }
-        }
-        for (name, arr) in [
+        let t = &self.trajectory;
+        c.range_open_closed("trajectory.duration", t.duration, 0.0, 3600.0)?;
+        c.finite_array("trajectory.start", &t.start)?;
+        c.finite_array("trajectory.end", &t.end)?;
+        c.finite_array("initial.error", &self.initial.error)?;
+        c.finite_array("initial.velocity", &self.initial.velocity)?;
+        for (name, gains) in [
             ("controller.kp", &self.controller.kp),
             ("controller.kd", &self.controller.kd),
         ] {
-            for (i, v) in arr.iter().enumerate() {
-                if !(v.is_finite() && *v > 0.0) {
-                    return Err(bad(
-                        &format!("{name}[{i}]"),
-                        format!(
-                            "is {v}; allowed range (0, inf) (positive gains keep Eq. 44 stable)"
-                        ),
-                    ));
-                }
-            }
+            c.each(name, gains, Checker::positive)
+                .map_err(|e| e.noted("positive gains keep Eq. 44 stable"))?;
         }
         if let Some(l) = &self.controller.force_limit {
-            for (i, v) in l.iter().enumerate() {
-                range(&format!("controller.force_limit[{i}]"), *v, 0.0, f64::MAX)?;
-            }
+            c.each("controller.force_limit", l, Checker::positive)?;
         }
-        if self.plant.substeps == 0 || self.plant.substeps > 1000 {
-            return Err(bad(
-                "plant.substeps",
-                format!("is {}; allowed range [1, 1000]", self.plant.substeps),
-            ));
-        }
+        c.int_range("plant.substeps", self.plant.substeps, 1, 1000)?;
         let f = &self.friction;
-        for (name, v) in [
-            ("friction.coulomb", f.coulomb),
-            ("friction.viscous", f.viscous),
-            ("friction.passive_viscous", f.passive_viscous),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(name, format!("is {v}; allowed range [0, inf)")));
-            }
-        }
-        range(
-            "friction.coulomb_velocity",
-            f.coulomb_velocity,
-            0.0,
-            f64::MAX,
-        )?;
+        c.non_negative("friction.coulomb", f.coulomb)?;
+        c.non_negative("friction.viscous", f.viscous)?;
+        c.non_negative("friction.passive_viscous", f.passive_viscous)?;
+        c.positive("friction.coulomb_velocity", f.coulomb_velocity)?;
         let d = &self.disturbance;
         for (name, v) in [
             ("disturbance.force_amplitude", d.force_amplitude),
@@ -380,20 +329,16 @@ impl Scenario {
             ("disturbance.torque_frequency", d.torque_frequency),
             ("disturbance.torque_noise_std", d.torque_noise_std),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(name, format!("is {v}; allowed range [0, inf)")));
-            }
+            c.non_negative(name, v)?;
         }
         let nyquist = 0.5 / self.control_period;
-        if !(d.noise_bandwidth > 0.0 && d.noise_bandwidth < nyquist) {
-            return Err(bad(
-                "disturbance.noise_bandwidth",
-                format!(
-                    "is {}; allowed range (0, {nyquist}) Hz (below Nyquist of the control period)",
-                    d.noise_bandwidth
-                ),
-            ));
-        }
+        c.range_open(
+            "disturbance.noise_bandwidth",
+            d.noise_bandwidth,
+            0.0,
+            nyquist,
+        )
+        .map_err(|e| e.noted("Hz, below the Nyquist frequency of the control period"))?;
         let m = &self.mismatch;
         for (name, v) in [
             ("mismatch.platform_mass_scale", m.platform_mass_scale),
@@ -405,45 +350,32 @@ impl Scenario {
                 m.central_piston_mass_scale,
             ),
         ] {
-            range(name, v, 0.0, 1000.0)?;
+            c.range_open_closed(name, v, 0.0, 1000.0)?;
         }
-        if !(m.payload_mass.is_finite() && m.payload_mass >= 0.0) {
-            return Err(bad(
-                "mismatch.payload_mass",
-                format!("is {}; allowed range [0, inf)", m.payload_mass),
-            ));
-        }
-        range(
+        c.non_negative("mismatch.payload_mass", m.payload_mass)?;
+        c.range_open(
             "limits.max_jacobian_condition",
             self.limits.max_jacobian_condition,
             1.0,
-            f64::MAX,
+            f64::INFINITY,
         )?;
-        range(
+        c.range_open_closed(
             "limits.max_closure_error",
             self.limits.max_closure_error,
             0.0,
             1.0,
         )?;
-        for (name, arr) in [
-            ("sensor.position_noise_std", &self.sensor.position_noise_std),
-            ("sensor.velocity_noise_std", &self.sensor.velocity_noise_std),
-        ] {
-            for (i, v) in arr.iter().enumerate() {
-                if !(v.is_finite() && *v >= 0.0) {
-                    return Err(bad(
-                        &format!("{name}[{i}]"),
-                        format!("is {v}; allowed range [0, inf)"),
-                    ));
-                }
-            }
-        }
-        if self.record.decimation == 0 {
-            return Err(bad(
-                "record.decimation",
-                "is 0; allowed range [1, inf)".into(),
-            ));
-        }
+        c.each(
+            "sensor.position_noise_std",
+            &self.sensor.position_noise_std,
+            Checker::non_negative,
+        )?;
+        c.each(
+            "sensor.velocity_noise_std",
+            &self.sensor.velocity_noise_std,
+            Checker::non_negative,
+        )?;
+        c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
         self.controller.ga.validate(origin)?;
         self.rapier.validate(origin)?;
         Ok(())
@@ -462,6 +394,86 @@ mod tests {
         assert!((x0.x[0] - (0.313 - 0.001)).abs() < 1e-15);
         assert!((x0.x[3] - (-10f64.to_radians() - 0.001)).abs() < 1e-15);
         assert_eq!(s.controller.kp, [5000.0; 4]);
+    }
+
+    #[test]
+    fn paper_toml_spells_out_the_trajectory_of_trajectory_rs() {
+        // The raw file, not the parsed scenario: a key missing from the file would take the
+        // default and hide the difference.
+        let table: toml::Table = toml::from_str(DEFAULT_SCENARIO_TOML).unwrap();
+        let t = table["trajectory"]
+            .as_table()
+            .expect("paper.toml has [trajectory]");
+        let array = |k: &str| -> Vec<f64> {
+            t[k].as_array()
+                .unwrap_or_else(|| panic!("trajectory.{k} is given"))
+                .iter()
+                .map(|v| v.as_float().unwrap())
+                .collect()
+        };
+        assert_eq!(array("start"), PAPER_START);
+        assert_eq!(array("end"), PAPER_END);
+        assert_eq!(t["duration"].as_float(), Some(PAPER_DURATION));
+        assert_eq!(Scenario::default().septic(), Septic::paper());
+        assert_eq!(Scenario::bare().septic(), Septic::paper());
+    }
+
+    #[test]
+    fn paper_toml_differs_from_the_bare_defaults_only_in_its_name() {
+        let paper = Scenario::default();
+        let bare = Scenario::bare();
+        assert_eq!(paper.name, "paper-section-4");
+        assert_ne!(paper.name, bare.name);
+        assert_eq!(
+            Scenario {
+                name: bare.name.clone(),
+                ..paper
+            },
+            bare
+        );
+        // The paper's setup (Section 4, Table III) as the bare defaults hold it.
+        assert_eq!(bare.duration, 10.0);
+        assert_eq!(bare.control_period, 1e-3);
+        assert_eq!(bare.initial.error, [0.001; 4]);
+        assert_eq!(
+            (bare.controller.kp, bare.controller.kd),
+            ([5000.0; 4], [2000.0; 4])
+        );
+        assert_eq!(bare.limits.max_jacobian_condition, DEFAULT_COND_LIMIT);
+        // A file with no key at all is the bare scenario.
+        assert_eq!(Scenario::from_toml_str("", "empty.toml").unwrap(), bare);
+    }
+
+    #[test]
+    fn unbounded_ranges_print_inf() {
+        let e = Scenario::from_toml_str(
+            "[controller]\nforce_limit = [1.0, 0.0, 1.0, 1.0]\n",
+            "p.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("controller.force_limit[1]") && e.ends_with("is 0; allowed range (0, inf)"),
+            "{e}"
+        );
+        let e = Scenario::from_toml_str("[limits]\nmax_jacobian_condition = 0.5\n", "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.ends_with("allowed range (1, inf)"), "{e}");
+        let e = Scenario::from_toml_str("[record]\ndecimation = 0\n", "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("record.decimation") && e.ends_with("[1, inf)"),
+            "{e}"
+        );
+        let e = Scenario::from_toml_str("[disturbance]\nnoise_bandwidth = 600.0\n", "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("disturbance.noise_bandwidth") && e.contains("(0, 500)"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -8,8 +8,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::config::ConfigError;
+use crate::config::{Checker, ConfigError};
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
+
+/// Most Monte Carlo samples per grid point a study may ask for.
+pub const MAX_SAMPLES: usize = 10_000_000;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -108,11 +111,8 @@ impl Study {
     }
 
     pub fn from_toml_str(text: &str, origin: &str, dir: &Path) -> Result<Self, ConfigError> {
-        let bad = |field: String, msg: String| ConfigError::Invalid {
-            file: origin.to_string(),
-            field,
-            msg,
-        };
+        let c = Checker::new(origin);
+        let bad = |field: String, msg: String| c.invalid(&field, msg);
         let file: StudyFile = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
         let base_text = match &file.base {
             Some(rel) => crate::config::read_config(&dir.join(rel))?,
@@ -197,12 +197,8 @@ impl Study {
                             let (Some(m), Some(s)) = (f.mean, f.std) else {
                                 return Err(bad(field, "needs `mean` and `std`".into()));
                             };
-                            if !(m.is_finite() && s.is_finite() && s > 0.0) {
-                                return Err(bad(
-                                    field,
-                                    format!("std = {s}; allowed range (0, inf)"),
-                                ));
-                            }
+                            c.finite(&format!("{field}.mean"), m)?;
+                            c.positive(&format!("{field}.std"), s)?;
                             check_value(&table, &f.key, m, origin)
                                 .map_err(|e| bad(field.clone(), e))?;
                         }
@@ -217,12 +213,7 @@ impl Study {
                     "is missing; distributions need a sample count".into(),
                 ))
             }
-            (_, Some(0)) => {
-                return Err(bad(
-                    "samples".into(),
-                    "is 0; allowed range [1, 10000000]".into(),
-                ))
-            }
+            (_, Some(n)) => c.int_range("samples", n, 1, MAX_SAMPLES)?,
             _ => {}
         }
         Ok(Self {

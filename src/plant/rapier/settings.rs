@@ -45,7 +45,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::build::Articulation;
-use crate::config::ConfigError;
+use crate::config::{Checker, ConfigError};
 
 /// Solver settings of the rapier plant (scenario section `[rapier]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -111,36 +111,17 @@ impl RapierSettings {
     }
 
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        for (field, v, max) in [
-            ("rapier.substeps", self.substeps, 1000),
-            ("rapier.solver_iterations", self.solver_iterations, 1000),
-            ("rapier.pgs_iterations", self.pgs_iterations, 1000),
-        ] {
-            if v == 0 || v > max {
-                return Err(ConfigError::Invalid {
-                    file: origin.to_string(),
-                    field: field.to_string(),
-                    msg: format!("is {v}; allowed range [1, {max}]"),
-                });
-            }
-        }
-        if !(0.0..=1.0).contains(&self.friction_theta) {
-            return Err(ConfigError::Invalid {
-                file: origin.to_string(),
-                field: "rapier.friction_theta".into(),
-                msg: format!("is {}; allowed range [0, 1]", self.friction_theta),
-            });
-        }
-        if self.stabilization_iterations > 1000 {
-            return Err(ConfigError::Invalid {
-                file: origin.to_string(),
-                field: "rapier.stabilization_iterations".into(),
-                msg: format!(
-                    "is {}; allowed range [0, 1000]",
-                    self.stabilization_iterations
-                ),
-            });
-        }
+        let c = Checker::section(origin, "rapier");
+        c.int_range("substeps", self.substeps, 1, 1000)?;
+        c.int_range("solver_iterations", self.solver_iterations, 1, 1000)?;
+        c.int_range("pgs_iterations", self.pgs_iterations, 1, 1000)?;
+        c.range_closed("friction_theta", self.friction_theta, 0.0, 1.0)?;
+        c.int_range(
+            "stabilization_iterations",
+            self.stabilization_iterations,
+            0,
+            1000,
+        )?;
         Ok(())
     }
 }
