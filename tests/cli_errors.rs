@@ -1,4 +1,5 @@
-//! Bad input never panics: each case exits non-zero with a one-line cause (issue 2).
+//! Bad input never panics: each case exits non-zero with a one-line cause that names the file,
+//! the key and the allowed range.
 
 use std::path::Path;
 use std::process::Command;

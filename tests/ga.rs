@@ -322,7 +322,8 @@ fn bad_settings_name_the_field_and_the_range() {
     assert_eq!(Scenario::default().controller.ga, GaSettings::default());
 }
 
-/// The targets on the analytic plant with the default friction and disturbance.
+/// The targets of GA-CTC against CTC (docs/ga.md) on the analytic plant with the default friction
+/// and disturbance: |e| < 1e-4 after 1 s, faster settling, less fluctuation on every axis.
 #[test]
 fn ga_ctc_beats_ctc_on_the_analytic_plant() {
     let (ctc, _) = run(&scenario(ControllerKind::Ctc, 10.0));

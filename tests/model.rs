@@ -1,4 +1,4 @@
-//! Checks of the analytic model (MODEL.md section 9; issue 2): Jacobian, forward kinematics,
+//! Checks of the analytic model (docs/model.md, Checks): Jacobian, forward kinematics,
 //! M, C, G, the power balance, and the two variants.
 
 use nalgebra::Vector4;
@@ -322,17 +322,18 @@ fn variants_agree_at_small_angles_and_rates_and_differ_at_10_degrees() {
 }
 
 #[test]
-fn condition_number_matches_model_md_along_the_paper_trajectory() {
-    // MODEL.md 2: cond(J) = 217 at the start [0.313, 0, 0, -10 deg], ~2.65e3 at the end, ~7e20 at phi = 0.
+fn condition_number_matches_the_documented_values_along_the_paper_trajectory() {
+    // docs/model.md, Geometry: cond(J) = 217 at the start [0.313, 0, 0, -10 deg], ~2.65e3 at
+    // the end [0.323, 10, 10, 0 deg], ~7e20 at phi = 0.
     let m = model(Variant::Exact);
     let mut data = ModelData::new();
-    let d = std::f64::consts::PI / 180.0;
     let cond = |x: Vector4<f64>, data: &mut ModelData| {
         update_kinematics(&m, data, &x, &Vector4::zeros());
         upsps_twin::robot::kinematics::condition_number(&data.jac)
     };
-    let c0 = cond(Vector4::new(0.313, 0.0, 0.0, -10.0 * d), &mut data);
-    let c1 = cond(Vector4::new(0.323, 10.0 * d, 10.0 * d, 0.0), &mut data);
+    let paper = upsps_twin::trajectory::Septic::paper();
+    let c0 = cond(paper.start, &mut data);
+    let c1 = cond(paper.end, &mut data);
     assert!((c0 - 217.0).abs() < 1.0, "{c0}");
     assert!((c1 - 2.65e3).abs() < 20.0, "{c1}");
     update_kinematics(

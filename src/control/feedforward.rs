@@ -3,7 +3,7 @@
 //! J(x_d)^T tau = M(x_d) x_dd_d + C(x_d, x_dot_d) + G(x_d).
 //!
 //! It ignores the measured state, so every plant driven by it receives the same force history:
-//! the forward-agreement check (issue 4 item 4) replays those forces in MuJoCo and rapier.
+//! the forward-agreement check (docs/model.md, Checks) replays those forces in MuJoCo and rapier.
 
 use nalgebra::Vector4;
 

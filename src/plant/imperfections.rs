@@ -1,6 +1,7 @@
-//! The true plant's imperfections (MODEL.md section 8): limb friction, passive-joint damping,
-//! the platform disturbance of Eq. (34), and parameter mismatch. Each is configurable and
-//! can be switched off; every random draw comes from the scenario seed.
+//! The true plant's imperfections (docs/model.md: Friction, Disturbance, Mismatch): limb
+//! friction, passive-joint damping, the platform disturbance of Eq. (34), and parameter
+//! mismatch. Each is configurable and can be switched off; every random draw comes from the
+//! scenario seed.
 
 use nalgebra::{Vector3, Vector4};
 use rand::SeedableRng;
@@ -58,7 +59,8 @@ impl Friction {
     }
 }
 
-/// The disturbance wrench on the platform [f_z; n_x; n_y; n_z] (Eq. 34, MODEL.md 8).
+/// The disturbance wrench on the platform [f_z; n_x; n_y; n_z] (Eq. 34; docs/model.md,
+/// Disturbance).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DisturbanceConfig {
@@ -234,7 +236,7 @@ impl Mismatch {
     }
 
     /// The plant's parameters: `nominal` with this mismatch applied. The U-joint axes are
-    /// recomputed from the moved base points (MODEL.md 4).
+    /// recomputed from the moved base points (docs/model.md, Universal joints).
     pub fn apply(&self, nominal: &RobotParams) -> RobotParams {
         let mut p = nominal.clone();
         let pl = &mut p.platform;

@@ -7,11 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use super::params::RobotParams;
 
-/// Which dynamic model (MODEL.md section 5).
+/// Which dynamic model (docs/model.md, Variants).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Variant {
-    /// omega = E(phi) phi_dot and the exact universal-joint leg spin (MODEL.md 4-5).
+    /// omega = E(phi) phi_dot and the exact universal-joint leg spin (docs/model.md:
+    /// Universal joints, Variants).
     #[default]
     Exact,
     /// The paper's simplifications: omega = phi_dot, no leg spin (Eq. 2b, Eq. 9).
