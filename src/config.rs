@@ -188,7 +188,7 @@ impl<'a> Checker<'a> {
 }
 
 /// `(lo, hi]` and the like, with `inf` for an infinite or `f64::MAX` bound.
-pub fn interval_text(lo: f64, lo_open: bool, hi: f64, hi_open: bool) -> String {
+fn interval_text(lo: f64, lo_open: bool, hi: f64, hi_open: bool) -> String {
     format!(
         "{}{}, {}{}",
         if lo_open { '(' } else { '[' },
@@ -199,7 +199,7 @@ pub fn interval_text(lo: f64, lo_open: bool, hi: f64, hi_open: bool) -> String {
 }
 
 /// A bound as a user reads it: `inf` / `-inf` for infinity and for `f64::MAX` / `f64::MIN`.
-pub fn bound_text(v: f64) -> String {
+fn bound_text(v: f64) -> String {
     if v >= f64::MAX {
         "inf".into()
     } else if v <= f64::MIN {

@@ -111,6 +111,47 @@ fn bad_inputs_fail_with_one_line_causes() {
         d,
         &["initial.error", "non-finite"],
     );
+
+    // An unbounded range reads `inf`, not f64::MAX's 309 digits.
+    let f = write(
+        d,
+        "limit.toml",
+        "[controller]\nforce_limit = [500.0, -1.0, 500.0, 500.0]\n",
+    );
+    assert_fails(
+        &["simulate", "--scenario", &f, "--out", &out],
+        d,
+        &[
+            "limit.toml",
+            "controller.force_limit[1]",
+            "is -1; allowed range (0, inf)",
+        ],
+    );
+
+    let f = write(
+        d,
+        "study_std.toml",
+        "name = \"s\"\nseed = 1\nsamples = 2\n[[factors]]\nkey = \"friction.coulomb\"\ndistribution = \"normal\"\nmean = 1.0\nstd = -0.5\n",
+    );
+    assert_fails(
+        &["study", "--config", &f, "--out", "o"],
+        d,
+        &[
+            "study_std.toml",
+            "factors[0] (friction.coulomb).std",
+            "(0, inf)",
+        ],
+    );
+    let f = write(
+        d,
+        "study_n.toml",
+        "name = \"s\"\nseed = 1\nsamples = 20000000\n",
+    );
+    assert_fails(
+        &["study", "--config", &f, "--out", "o"],
+        d,
+        &["study_n.toml", "samples", "[1, 10000000]"],
+    );
 }
 
 #[test]

@@ -263,6 +263,31 @@ fn control_step_does_not_allocate() {
     assert!(allocations() > before && v.len() == 16);
 }
 
+/// Drive GA-CTC with errors that follow Eq. 44 exactly under its own gains and a constant N:
+/// the residual estimate recovers N.
+#[test]
+fn n_estimate_recovers_the_n_of_the_error_equation() {
+    let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
+    let mut c = GaCtc::new(model, GaSettings::default(), DT, 1, None);
+    let traj = Septic::paper();
+    let n = Vector4::new(3.0, -5.0, 4.5, 0.5);
+    let (mut e, mut ed) = (Vector4::repeat(1e-3), Vector4::zeros());
+    for k in 0..200 {
+        let t = k as f64 * DT;
+        let r = traj.eval(t);
+        let measured = State {
+            x: r.x - e,
+            xd: r.xd - ed,
+        };
+        let out = c.compute(t, &r, &measured).unwrap();
+        for j in 0..4 {
+            (e[j], ed[j]) = error_step(e[j], ed[j], out.kp[j], out.kd[j], n[j], DT);
+        }
+    }
+    let err = (c.n_estimate() - n).amax();
+    assert!(err < 1e-6, "N estimate {:?} vs {n:?}", c.n_estimate());
+}
+
 #[test]
 fn bad_settings_name_the_field_and_the_range() {
     for (toml, field, range) in [
