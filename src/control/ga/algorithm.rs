@@ -63,7 +63,7 @@ pub struct GaTuner {
 }
 
 impl GaTuner {
-    /// Random initial population (paper step 1), drawn from `seed`.
+    /// Random initial population (Fig. 5 step 1), drawn from `seed`.
     pub fn new(settings: GaSettings, seed: u64) -> Self {
         let n = settings.population;
         let axis = || AxisGa {
@@ -175,7 +175,7 @@ impl GaTuner {
         best
     }
 
-    /// One tuning event of axis j (paper steps 2-4): the best (Kp, Kd), which may be the least
+    /// One tuning event of axis j (Fig. 5 steps 2-4): the best (Kp, Kd), which may be the least
     /// infeasible; None if even that one's sampled loop is unstable.
     fn tune_axis(&mut self, j: usize, p: &Prediction) -> Option<(f64, f64)> {
         let n = self.settings.population;
