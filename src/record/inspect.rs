@@ -181,7 +181,7 @@ mod tests {
     #[test]
     fn formats_the_run_epoch() {
         assert_eq!(
-            format_time(super::super::mcap_writer::RUN_EPOCH_NS + 1_500_000_000),
+            format_time(crate::record::mcap::RUN_EPOCH_NS + 1_500_000_000),
             "2024-06-01T00:00:01.500000000Z"
         );
         assert_eq!(format_time(0), "1970-01-01T00:00:00.000000000Z");

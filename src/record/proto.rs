@@ -10,6 +10,8 @@ use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
+use crate::robot::names::{AXIS_NAMES, JOINT_NAMES};
+
 /// The protobuf package of the twin's messages.
 pub const PACKAGE: &str = "upsps";
 
@@ -20,60 +22,38 @@ pub enum Kind {
     Bool,
 }
 
-/// One message type: `upsps.<name>` with field 1 = `timestamp`, then `fields` as numbers 2, 3...
+/// A run of fields of one kind, named `prefix + name + suffix` for each of `names`: e.g. the
+/// axes of [`AXIS_NAMES`] with the suffix `_dot`. Names come from [`crate::robot::names`].
+#[derive(Debug, Clone, Copy)]
+pub struct Fields {
+    pub prefix: &'static str,
+    pub names: &'static [&'static str],
+    pub suffix: &'static str,
+    pub kind: Kind,
+}
+
+const fn doubles(
+    prefix: &'static str,
+    names: &'static [&'static str],
+    suffix: &'static str,
+) -> Fields {
+    Fields {
+        prefix,
+        names,
+        suffix,
+        kind: Kind::Double,
+    }
+}
+
+/// One message type: `upsps.<name>` with field 1 = `timestamp`, then the fields of `fields`, in
+/// order, as numbers 2, 3...
 #[derive(Debug, Clone, Copy)]
 pub struct FlatMessage {
     pub name: &'static str,
-    pub fields: &'static [(&'static str, Kind)],
+    pub fields: &'static [Fields],
 }
 
-const fn doubles<const N: usize>(names: [&'static str; N]) -> [(&'static str, Kind); N] {
-    let mut out = [("", Kind::Double); N];
-    let mut i = 0;
-    while i < N {
-        out[i].0 = names[i];
-        i += 1;
-    }
-    out
-}
-
-const STATE_FIELDS: [(&str, Kind); 8] = doubles([
-    "z",
-    "phi_x",
-    "phi_y",
-    "phi_z",
-    "z_dot",
-    "phi_x_dot",
-    "phi_y_dot",
-    "phi_z_dot",
-]);
-const REFERENCE_FIELDS: [(&str, Kind); 12] = doubles([
-    "z",
-    "phi_x",
-    "phi_y",
-    "phi_z",
-    "z_dot",
-    "phi_x_dot",
-    "phi_y_dot",
-    "phi_z_dot",
-    "z_ddot",
-    "phi_x_ddot",
-    "phi_y_ddot",
-    "phi_z_ddot",
-]);
-const TAU_FIELDS: [(&str, Kind); 5] = [
-    ("tau0", Kind::Double),
-    ("tau1", Kind::Double),
-    ("tau2", Kind::Double),
-    ("tau3", Kind::Double),
-    ("saturated", Kind::Bool),
-];
-const GAIN_FIELDS: [(&str, Kind); 8] = doubles([
-    "kp_z", "kp_phi_x", "kp_phi_y", "kp_phi_z", "kd_z", "kd_phi_x", "kd_phi_y", "kd_phi_z",
-]);
-const WRENCH_FIELDS: [(&str, Kind); 4] = doubles(["f_z", "n_x", "n_y", "n_z"]);
-const LIMB_FIELDS: [(&str, Kind); 4] = doubles(["central", "leg1", "leg2", "leg3"]);
-const DIAG_FIELDS: [(&str, Kind); 2] = doubles(["jacobian_condition", "loop_closure_error"]);
+const STATE_FIELDS: [Fields; 2] = [doubles("", &AXIS_NAMES, ""), doubles("", &AXIS_NAMES, "_dot")];
 
 /// Measured platform state x, x_dot (m, rad, m/s, rad/s).
 pub const PLATFORM_STATE: FlatMessage = FlatMessage {
@@ -83,37 +63,53 @@ pub const PLATFORM_STATE: FlatMessage = FlatMessage {
 /// Reference x_d, x_dot_d, x_ddot_d.
 pub const REFERENCE: FlatMessage = FlatMessage {
     name: "Reference",
-    fields: &REFERENCE_FIELDS,
+    fields: &[
+        doubles("", &AXIS_NAMES, ""),
+        doubles("", &AXIS_NAMES, "_dot"),
+        doubles("", &AXIS_NAMES, "_ddot"),
+    ],
 };
 /// e = x_d - x and e_dot (same field names as the state).
 pub const TRACKING_ERROR: FlatMessage = FlatMessage {
     name: "TrackingError",
     fields: &STATE_FIELDS,
 };
-/// Commanded actuator forces tau0..tau3 (N) and whether a force limit clipped them.
+/// Commanded actuator forces tau0..tau3 (N, one per limb in q order) and whether a force limit
+/// clipped them.
 pub const ACTUATOR_FORCES: FlatMessage = FlatMessage {
     name: "ActuatorForces",
-    fields: &TAU_FIELDS,
+    fields: &[
+        doubles("tau", &["0", "1", "2", "3"], ""),
+        Fields {
+            prefix: "",
+            names: &["saturated"],
+            suffix: "",
+            kind: Kind::Bool,
+        },
+    ],
 };
 /// PD gains per axis.
 pub const GAINS: FlatMessage = FlatMessage {
     name: "Gains",
-    fields: &GAIN_FIELDS,
+    fields: &[
+        doubles("kp_", &AXIS_NAMES, ""),
+        doubles("kd_", &AXIS_NAMES, ""),
+    ],
 };
 /// Disturbance wrench at A0 [f_z (N), n_x, n_y, n_z (N m)].
 pub const WRENCH: FlatMessage = FlatMessage {
     name: "Wrench",
-    fields: &WRENCH_FIELDS,
+    fields: &[doubles("", &["f_z", "n_x", "n_y", "n_z"], "")],
 };
-/// A force along each limb (N): central limb, legs 1..3.
+/// A force along each limb (N), fields named by [`JOINT_NAMES`].
 pub const LIMB_FORCES: FlatMessage = FlatMessage {
     name: "LimbForces",
-    fields: &LIMB_FIELDS,
+    fields: &[doubles("", &JOINT_NAMES, "")],
 };
 /// cond(J) and the plant's loop-closure error (m).
 pub const DIAGNOSTICS: FlatMessage = FlatMessage {
     name: "Diagnostics",
-    fields: &DIAG_FIELDS,
+    fields: &[doubles("", &["jacobian_condition", "loop_closure_error"], "")],
 };
 
 const TIMESTAMP_FILE: &str = "google/protobuf/timestamp.proto";
@@ -155,11 +151,30 @@ impl FlatMessage {
 
     /// Number of scalar fields after the timestamp.
     pub fn len(&self) -> usize {
-        self.fields.len()
+        self.fields.iter().map(|f| f.names.len()).sum()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.fields.is_empty()
+        self.len() == 0
+    }
+
+    /// The kind of each scalar field, in order (no allocation).
+    fn kinds(&self) -> impl Iterator<Item = Kind> + '_ {
+        self.fields
+            .iter()
+            .flat_map(|f| std::iter::repeat_n(f.kind, f.names.len()))
+    }
+
+    /// Each scalar field's name and kind, in order.
+    pub fn field_names(&self) -> Vec<(String, Kind)> {
+        self.fields
+            .iter()
+            .flat_map(|f| {
+                f.names
+                    .iter()
+                    .map(move |n| (format!("{}{n}{}", f.prefix, f.suffix), f.kind))
+            })
+            .collect()
     }
 
     /// The serialised `FileDescriptorSet` (MCAP schema encoding `protobuf`).
@@ -170,7 +185,7 @@ impl FlatMessage {
             Type::Message,
             Some(".google.protobuf.Timestamp"),
         )];
-        for (i, (name, kind)) in self.fields.iter().enumerate() {
+        for (i, (name, kind)) in self.field_names().iter().enumerate() {
             let ty = match kind {
                 Kind::Double => Type::Double,
                 Kind::Bool => Type::Bool,
@@ -199,7 +214,7 @@ impl FlatMessage {
     /// order; a `Bool` field is true when its value is non-zero. Every field is written, zeros
     /// included, so a reader never has to guess a default.
     pub fn encode(&self, stamp_ns: u64, values: &[f64], buf: &mut Vec<u8>) {
-        debug_assert_eq!(values.len(), self.fields.len(), "{}", self.name);
+        debug_assert_eq!(values.len(), self.len(), "{}", self.name);
         buf.clear();
         // Field 1: Timestamp { seconds = 1 (varint), nanos = 2 (varint) }, length-delimited.
         let secs = stamp_ns / 1_000_000_000;
@@ -211,7 +226,7 @@ impl FlatMessage {
         put_varint(buf, secs);
         buf.push(2 << 3);
         put_varint(buf, nanos);
-        for (i, ((_, kind), v)) in self.fields.iter().zip(values).enumerate() {
+        for (i, (kind, v)) in self.kinds().zip(values).enumerate() {
             let number = i as u64 + 2;
             match kind {
                 Kind::Double => {
@@ -282,6 +297,30 @@ mod tests {
         assert_eq!(m.timestamp.as_ref().unwrap().nanos, 123_456_789);
         assert_eq!((m.tau0, m.tau1, m.tau2, m.tau3), (1.5, -2.0, 0.0, 1e-300));
         assert!(m.saturated);
+    }
+
+    #[test]
+    fn field_names_are_built_from_the_robot_names() {
+        let names = |m: FlatMessage| -> Vec<String> {
+            m.field_names().into_iter().map(|(n, _)| n).collect()
+        };
+        assert_eq!(
+            names(REFERENCE),
+            [
+                "z", "phi_x", "phi_y", "phi_z", "z_dot", "phi_x_dot", "phi_y_dot", "phi_z_dot",
+                "z_ddot", "phi_x_ddot", "phi_y_ddot", "phi_z_ddot"
+            ]
+        );
+        assert_eq!(names(TRACKING_ERROR), names(PLATFORM_STATE));
+        assert_eq!(names(PLATFORM_STATE).len(), 8);
+        assert_eq!(
+            names(ACTUATOR_FORCES),
+            ["tau0", "tau1", "tau2", "tau3", "saturated"]
+        );
+        assert_eq!(names(LIMB_FORCES), ["central", "leg1", "leg2", "leg3"]);
+        assert_eq!(names(GAINS)[4], "kd_z");
+        assert_eq!(ACTUATOR_FORCES.len(), 5);
+        assert_eq!(ACTUATOR_FORCES.field_names()[4].1, Kind::Bool);
     }
 
     #[test]

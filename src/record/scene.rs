@@ -1,6 +1,5 @@
-//! The 3D side of a run for the viewers: `foxglove.FrameTransforms` (every link's pose in the
-//! `base` frame) and `foxglove.SceneUpdate` (each body's shape in its own link frame,
-//! frame-locked, so Foxglove moves it with the transforms).
+//! The bodies for Foxglove's 3D panel: `foxglove.SceneUpdate`, each body's shape in its own link
+//! frame, frame-locked, so Foxglove moves it with the transform tree of `/tf` ([`super::tf`]).
 //!
 //! Link frames are those of [`crate::robot::kinematics::link_poses`] (= the URDF link frames):
 //! a leg cylinder's frame sits at B_i with its z axis along the leg (its body spans
@@ -9,92 +8,12 @@
 //! frames are at A0. Shapes come from `models/robot.toml`.
 
 use foxglove::messages::{
-    Color, CylinderPrimitive, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity,
-    SceneUpdate, SpherePrimitive, Timestamp, Vector3,
+    Color, CylinderPrimitive, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Vector3,
 };
-use nalgebra::Isometry3;
 
-use crate::robot::kinematics::LINK_NAMES;
+use super::tf::timestamp;
+use crate::robot::names::LINK_NAMES;
 use crate::robot::RobotParams;
-
-/// The fixed frame every transform is expressed in (the URDF's root link).
-pub const ROOT_FRAME: &str = "base";
-
-/// A foxglove timestamp from nanoseconds since the epoch.
-pub fn timestamp(stamp_ns: u64) -> Timestamp {
-    Timestamp::new(
-        (stamp_ns / 1_000_000_000) as u32,
-        (stamp_ns % 1_000_000_000) as u32,
-    )
-}
-
-/// Index of the root link in [`LINK_NAMES`].
-fn root_index() -> usize {
-    LINK_NAMES
-        .iter()
-        .position(|n| *n == ROOT_FRAME)
-        .expect("LINK_NAMES holds the root link")
-}
-
-/// A reusable `/tf` message: one transform per moving link, updated in place each period so
-/// that recording allocates nothing.
-pub struct TfMessage {
-    pub msg: FrameTransforms,
-    /// For each transform, its index in [`LINK_NAMES`] (and in `link_poses`).
-    links: Vec<usize>,
-}
-
-impl Default for TfMessage {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl TfMessage {
-    pub fn new() -> Self {
-        let root = root_index();
-        let links: Vec<usize> = (0..LINK_NAMES.len()).filter(|i| *i != root).collect();
-        let transforms = links
-            .iter()
-            .map(|&i| FrameTransform {
-                timestamp: Some(timestamp(0)),
-                parent_frame_id: ROOT_FRAME.into(),
-                child_frame_id: LINK_NAMES[i].into(),
-                translation: Some(Vector3::default()),
-                rotation: Some(Quaternion {
-                    w: 1.0,
-                    ..Default::default()
-                }),
-            })
-            .collect();
-        Self {
-            msg: FrameTransforms { transforms },
-            links,
-        }
-    }
-
-    /// Sets every transform from the links' world (= base) poses.
-    pub fn update(&mut self, stamp_ns: u64, poses: &[Isometry3<f64>; 10]) {
-        let ts = timestamp(stamp_ns);
-        for (tf, &i) in self.msg.transforms.iter_mut().zip(&self.links) {
-            let p = &poses[i];
-            let t = p.translation.vector;
-            let q = p.rotation.quaternion();
-            tf.timestamp = Some(ts);
-            tf.translation = Some(Vector3 {
-                x: t.x,
-                y: t.y,
-                z: t.z,
-            });
-            tf.rotation = Some(Quaternion {
-                x: q.i,
-                y: q.j,
-                z: q.k,
-                w: q.w,
-            });
-        }
-    }
-}
 
 fn color(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
     Some(Color { r, g, b, a })
@@ -169,13 +88,14 @@ pub fn scene_update(params: &RobotParams, stamp_ns: u64) -> SceneUpdate {
                 ..Default::default()
             });
         };
+    // LINK_NAMES: central cylinder, central piston, platform, (cylinder, piston) x 3, base.
     add(
-        "base",
+        LINK_NAMES[9],
         vec![cylinder(base_r, 0.01, -0.005, base_grey)],
         vec![],
     );
     add(
-        "central_cylinder",
+        LINK_NAMES[0],
         vec![cylinder(
             c.cylinder_radius,
             c.cylinder_length,
@@ -185,7 +105,7 @@ pub fn scene_update(params: &RobotParams, stamp_ns: u64) -> SceneUpdate {
         vec![],
     );
     add(
-        "central_piston",
+        LINK_NAMES[1],
         vec![cylinder(
             c.piston_radius,
             c.piston_length,
@@ -195,7 +115,7 @@ pub fn scene_update(params: &RobotParams, stamp_ns: u64) -> SceneUpdate {
         vec![sphere(0.0, 0.0, 0.0, joint_d, joint_c)],
     );
     add(
-        "platform",
+        LINK_NAMES[2],
         vec![cylinder(pl.radius, pl.thickness, 0.0, platform_c)],
         params
             .legs
@@ -213,12 +133,12 @@ pub fn scene_update(params: &RobotParams, stamp_ns: u64) -> SceneUpdate {
     );
     for i in 0..params.legs.len() {
         add(
-            &format!("leg{}_cylinder", i + 1),
+            LINK_NAMES[3 + 2 * i],
             vec![cylinder(lc.radius, lc.length, 0.5 * lc.length, cylinder_c)],
             vec![sphere(0.0, 0.0, 0.0, joint_d, joint_c)],
         );
         add(
-            &format!("leg{}_piston", i + 1),
+            LINK_NAMES[4 + 2 * i],
             vec![cylinder(lp.radius, lp.length, -0.5 * lp.length, piston_c)],
             vec![],
         );
@@ -234,7 +154,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn scene_has_one_entity_per_link_and_tf_every_moving_link() {
+    fn scene_has_one_entity_per_body_in_its_own_frame() {
         let p = RobotParams::default();
         let s = scene_update(&p, 5);
         let mut ids: Vec<_> = s.entities.iter().map(|e| e.id.as_str()).collect();
@@ -245,13 +165,6 @@ mod tests {
         assert!(s
             .entities
             .iter()
-            .all(|e| e.frame_locked && e.frame_id == e.id));
-        let tf = TfMessage::new();
-        assert_eq!(tf.msg.transforms.len(), LINK_NAMES.len() - 1);
-        assert!(tf
-            .msg
-            .transforms
-            .iter()
-            .all(|t| t.parent_frame_id == ROOT_FRAME && t.child_frame_id != ROOT_FRAME));
+            .all(|e| e.frame_locked && e.frame_id == e.id && !e.cylinders.is_empty()));
     }
 }

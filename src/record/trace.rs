@@ -1,6 +1,6 @@
 //! A plain CSV trace of a run: per recorded control period the time, the measured state and the
 //! actuator forces held over the period that starts there. Small and easy to read anywhere
-//! (spreadsheets, numpy); the validation replays its forces in MuJoCo (issue 4 item 4).
+//! (spreadsheets, numpy); the validation replays its forces in MuJoCo (see `validation/`).
 //!
 //! Columns: `t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3` (SI, rad).
 //! Numbers are in the shortest form that reads back to the same f64. The last row is the final

@@ -1,4 +1,5 @@
-//! Kinematics of the 3UPS-PS robot (paper Section 2.1, MODEL.md sections 1, 4, 5).
+//! Kinematics of the 3UPS-PS robot (paper Section 2.1; the model spec `docs/model.md`, sections
+//! "Frames and coordinates", "The universal joints" and "Model variants").
 //!
 //! Position (Eqs. 5-6), velocity (Eqs. 7-18) and acceleration (Eqs. 19-23) analysis, written as
 //! velocity Jacobians of every body plus the velocity-product ("bias") accelerations at
@@ -8,7 +9,7 @@
 //! - Eq. (2b) takes omega = phi_dot; for the ZYX angles of Eq. (1) the exact map is
 //!   omega = E(phi) phi_dot with E = [Rz Ry e_x, Rz e_y, e_z] (`Variant::Exact`).
 //! - Eq. (9) gives only the leg's angular velocity perpendicular to its axis; the U joint also
-//!   forces a spin s = (u1.w)(u1.omega_perp) / (1 - (u1.w)^2) about the axis (MODEL.md 4).
+//!   forces a spin s = (u1.w)(u1.omega_perp) / (1 - (u1.w)^2) about the axis (`docs/model.md`, "The universal joints").
 
 use nalgebra::{
     Isometry3, Matrix3, Matrix3x4, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3,
@@ -20,6 +21,7 @@ use super::model::{skew, RobotModel, State, Variant};
 use crate::robot::error::ModelError;
 pub use crate::robot::names::LINK_NAMES;
 use crate::robot::names::{AXIS_NAMES, LIMB_NAMES};
+pub use crate::robot::names::INTERMEDIATE_LINK_NAMES;
 
 /// Platform rotation R = Rz(phi_z) Ry(phi_y) Rx(phi_x) (Eq. 1).
 pub fn rotation(x: &Vector4<f64>) -> Matrix3<f64> {
@@ -200,7 +202,7 @@ pub fn update_kinematics(
         // Eq. 9: omega_perp = w x w_dot = S(w) v_A / q.
         let omega_perp = w.cross(&w_dot);
 
-        // U-joint spin (MODEL.md 4): omega_leg lies in span{u1, u1'}, i.e. is normal to
+        // U-joint spin (`docs/model.md`, "The universal joints"): omega_leg lies in span{u1, u1'}, i.e. is normal to
         // n = w - (u1.w) u1; solving omega_leg . n = 0 for s gives s = c (u1.omega_perp) / (1 - c^2).
         let u = model.u1[i];
         let c = u.dot(&w);
@@ -395,7 +397,8 @@ pub fn forward_kinematics(
     })
 }
 
-/// U-joint angles (alpha, beta) of each leg at the given leg directions (MODEL.md 4):
+/// U-joint angles (alpha, beta) of each leg at the given leg directions (`docs/model.md`, "The
+/// universal joints"):
 /// beta = asin(w . u1), alpha = atan2(-w . v, w . e_z), v = e_z x u1.
 pub fn u_joint_angles(model: &RobotModel, data: &ModelData) -> [(f64, f64); 3] {
     std::array::from_fn(|i| {
@@ -436,6 +439,38 @@ pub fn link_poses(model: &RobotModel, data: &ModelData) -> [Isometry3<f64>; 10] 
         let r_leg = r1 * r2 * r0;
         out[3 + 2 * i] = iso(model.b[i], r_leg);
         out[4 + 2 * i] = iso(model.b[i] + data.legs[i].l, r_leg);
+    }
+    out
+}
+
+/// World poses of the URDF's massless intermediate links (names in [`INTERMEDIATE_LINK_NAMES`])
+/// from the body poses of [`link_poses`] (or a plant's), so that every URDF link has a frame:
+///
+/// - `central_s_link1`, `central_s_link2`: at the central piston's frame origin, rotated by
+///   Rz(phi_z), then Rz(phi_z) Ry(phi_y), where R_piston^T R_platform = Rz Ry Rx (Eq. 1). The
+///   platform is then Rx(phi_x) from `central_s_link2`, as the URDF's revolutes about z, y, x chain.
+/// - `leg{i}_u_cross`: at the leg cylinder's frame origin (B_i), oriented Rot(u1, alpha) R0 =
+///   R_leg Ry(-beta) with beta = asin(w . u1), w the cylinder's z axis: the cylinder is then
+///   Ry(beta) from the cross, the URDF's second U-joint revolute.
+///
+/// Allocation-free; cheap enough to run every recorded period.
+pub fn intermediate_link_poses(
+    model: &RobotModel,
+    links: &[Isometry3<f64>; 10],
+) -> [Isometry3<f64>; 5] {
+    let piston = &links[1];
+    let r = (piston.rotation.inverse() * links[2].rotation).to_rotation_matrix();
+    let r = r.matrix();
+    let phi_z = r[(1, 0)].atan2(r[(0, 0)]);
+    let phi_y = (-r[(2, 0)]).atan2(r[(0, 0)].hypot(r[(1, 0)]));
+    let s1 = piston * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi_z);
+    let s2 = s1 * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), phi_y);
+    let mut out = [s1, s2, Isometry3::identity(), Isometry3::identity(), Isometry3::identity()];
+    for i in 0..3 {
+        let cyl = &links[3 + 2 * i];
+        let w = cyl.rotation * Vector3::z();
+        let beta = w.dot(&model.u1[i]).clamp(-1.0, 1.0).asin();
+        out[2 + i] = cyl * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -beta);
     }
     out
 }

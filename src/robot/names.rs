@@ -10,8 +10,11 @@ pub const JOINT_NAMES: [&str; 4] = ["central", "leg1", "leg2", "leg3"];
 /// The actuated limbs as error messages name them.
 pub const LIMB_NAMES: [&str; 4] = ["central limb q0", "leg 1 q1", "leg 2 q2", "leg 3 q3"];
 
+/// The URDF's root link: the fixed frame of the transform tree.
+pub const ROOT_LINK: &str = "base";
+
 /// The links whose poses [`crate::robot::kinematics::link_poses`] returns, in order; these are
-/// the URDF link names.
+/// the URDF link names of the bodies.
 pub const LINK_NAMES: [&str; 10] = [
     "central_cylinder",
     "central_piston",
@@ -22,5 +25,16 @@ pub const LINK_NAMES: [&str; 10] = [
     "leg2_piston",
     "leg3_cylinder",
     "leg3_piston",
-    "base",
+    ROOT_LINK,
+];
+
+/// The URDF's massless intermediate links, in the order of
+/// [`crate::robot::kinematics::intermediate_link_poses`]: the two links between the revolutes of
+/// the central S joint (about z, then y, then x) and the cross of each leg's U joint.
+pub const INTERMEDIATE_LINK_NAMES: [&str; 5] = [
+    "central_s_link1",
+    "central_s_link2",
+    "leg1_u_cross",
+    "leg2_u_cross",
+    "leg3_u_cross",
 ];

@@ -1,0 +1,12 @@
+//! The MCAP recorder: a run as a viewer-ready MCAP file. The channels are listed in
+//! [`super`] and declared once, as the table [`channels::CHANNELS`].
+
+pub mod channels;
+pub mod encoder;
+pub mod metadata;
+pub mod recorder;
+pub mod run_info;
+pub mod writer;
+
+pub use recorder::{McapRecorder, CHUNK_SIZE};
+pub use run_info::{RunInfo, SourceFile, RUN_EPOCH_NS};

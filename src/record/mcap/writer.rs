@@ -1,0 +1,188 @@
+//! [`WriterThread`]: the thread that owns the `mcap::Writer`. The loop's thread only encodes
+//! messages into reused batches; the writer thread chunks, compresses and writes them in order,
+//! so the file's bytes do not depend on timing and compression runs beside the simulation.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::sync::mpsc::{channel, sync_channel, Receiver, Sender, SyncSender};
+use std::thread::JoinHandle;
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Writer};
+
+use crate::run::recorder::RecordError;
+
+/// Messages per batch handed to the writer thread (about 100 control periods).
+const BATCH_MESSAGES: usize = 1024;
+/// Batches in flight before the loop waits for the writer (bounds memory).
+const BATCHES_IN_FLIGHT: usize = 16;
+
+/// The MCAP writer of a run's file.
+pub type McapFile = Writer<BufWriter<File>>;
+
+/// A write error naming the file.
+pub fn werr(file: &str, e: impl std::fmt::Display) -> RecordError {
+    RecordError::Write {
+        file: file.to_string(),
+        msg: e.to_string(),
+    }
+}
+
+/// Encoded messages, back to back in `data`; each entry's payload ends at its offset.
+#[derive(Default)]
+struct Batch {
+    data: Vec<u8>,
+    msgs: Vec<(MessageHeader, usize)>,
+}
+
+/// What the loop's thread asks the writer thread to do, in order.
+enum Cmd {
+    Messages(Batch),
+    Metadata(Metadata),
+    Attachment(Attachment<'static>),
+    Finish,
+}
+
+/// The writer thread: applies the commands in order, returns emptied batches for reuse.
+fn writer_loop(mut w: McapFile, rx: Receiver<Cmd>, back: Sender<Batch>) -> Result<(), String> {
+    for cmd in rx {
+        match cmd {
+            Cmd::Messages(mut b) => {
+                let mut start = 0;
+                for (header, end) in &b.msgs {
+                    w.write_to_known_channel(header, &b.data[start..*end])
+                        .map_err(|e| e.to_string())?;
+                    start = *end;
+                }
+                b.data.clear();
+                b.msgs.clear();
+                let _ = back.send(b); // the recorder may be gone already: then drop it
+            }
+            Cmd::Metadata(m) => w.write_metadata(&m).map_err(|e| e.to_string())?,
+            Cmd::Attachment(a) => w.attach(&a).map_err(|e| e.to_string())?,
+            Cmd::Finish => break,
+        }
+    }
+    w.finish().map_err(|e| e.to_string())?;
+    w.into_inner().flush().map_err(|e| e.to_string())
+}
+
+/// The loop's handle on the writer thread: queues messages (with per-channel sequence numbers),
+/// metadata and attachments, and finishes the file.
+pub struct WriterThread {
+    tx: Option<SyncSender<Cmd>>,
+    back: Receiver<Batch>,
+    thread: Option<JoinHandle<Result<(), String>>>,
+    batch: Batch,
+    /// Last sequence number per channel id.
+    seq: Vec<u32>,
+    file: String,
+}
+
+impl WriterThread {
+    /// Hands `w` (schemas and channels registered, ids up to `max_channel`) to a new thread.
+    pub fn spawn(w: McapFile, file: String, max_channel: u16) -> Result<Self, RecordError> {
+        let (tx, rx) = sync_channel(BATCHES_IN_FLIGHT);
+        let (back_tx, back) = channel();
+        let thread = std::thread::Builder::new()
+            .name("mcap-writer".into())
+            .spawn(move || writer_loop(w, rx, back_tx))
+            .map_err(|er| werr(&file, format!("cannot start the writer thread: {er}")))?;
+        Ok(Self {
+            tx: Some(tx),
+            back,
+            thread: Some(thread),
+            batch: Batch::default(),
+            seq: vec![0; usize::from(max_channel) + 1],
+            file,
+        })
+    }
+
+    /// The file being written.
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+
+    /// False once the file is finished (or the writer failed and was reported).
+    pub fn is_open(&self) -> bool {
+        self.tx.is_some()
+    }
+
+    /// Queues one message (its payload is copied into the current batch).
+    pub fn write(&mut self, channel: u16, stamp: u64, data: &[u8]) -> Result<(), RecordError> {
+        let seq = &mut self.seq[usize::from(channel)];
+        *seq += 1;
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: *seq,
+            log_time: stamp,
+            publish_time: stamp,
+        };
+        self.batch.data.extend_from_slice(data);
+        self.batch.msgs.push((header, self.batch.data.len()));
+        if self.batch.msgs.len() >= BATCH_MESSAGES {
+            self.send_batch()?;
+        }
+        Ok(())
+    }
+
+    /// Queues a metadata record (after the messages queued so far).
+    pub fn metadata(&mut self, m: Metadata) -> Result<(), RecordError> {
+        self.send_batch()?;
+        self.send(Cmd::Metadata(m))
+    }
+
+    /// Queues an attachment (after the messages queued so far).
+    pub fn attachment(&mut self, a: Attachment<'static>) -> Result<(), RecordError> {
+        self.send_batch()?;
+        self.send(Cmd::Attachment(a))
+    }
+
+    /// Writes the summary section, closes the file and waits for the thread.
+    pub fn finish(&mut self) -> Result<(), RecordError> {
+        self.send_batch()?;
+        self.send(Cmd::Finish)?;
+        self.tx = None;
+        match self.thread.take().map(|h| h.join()) {
+            Some(Ok(Ok(()))) | None => Ok(()),
+            Some(Ok(Err(e))) => Err(werr(&self.file, e)),
+            Some(Err(_)) => Err(werr(&self.file, "the writer thread panicked")),
+        }
+    }
+
+    /// Hands the current batch to the writer thread and takes an emptied one back.
+    fn send_batch(&mut self) -> Result<(), RecordError> {
+        if self.batch.msgs.is_empty() {
+            return Ok(());
+        }
+        let next = self.back.try_recv().unwrap_or_default();
+        let full = std::mem::replace(&mut self.batch, next);
+        self.send(Cmd::Messages(full))
+    }
+
+    fn send(&mut self, cmd: Cmd) -> Result<(), RecordError> {
+        let sent = match &self.tx {
+            Some(tx) => tx.send(cmd).is_ok(),
+            None => return Err(werr(&self.file, "the file is already finished")),
+        };
+        if sent {
+            Ok(())
+        } else {
+            Err(self.join())
+        }
+    }
+
+    /// Waits for the writer thread; the error it stopped with, if any.
+    fn join(&mut self) -> RecordError {
+        self.tx = None;
+        let outcome = match self.thread.take() {
+            Some(h) => match h.join() {
+                Ok(Ok(())) => return werr(&self.file, "the writer thread stopped early"),
+                Ok(Err(e)) => e,
+                Err(_) => "the writer thread panicked".to_string(),
+            },
+            None => "the file is already finished".to_string(),
+        };
+        werr(&self.file, outcome)
+    }
+}

@@ -1,0 +1,220 @@
+//! The `/tf` transform tree, as ROS's robot_state_publisher publishes it: one
+//! `foxglove.FrameTransform` per URDF joint, parent_frame_id = the joint's parent link,
+//! child_frame_id = its child link, transform = the child's pose in the parent's frame at the
+//! current state. Every link of the URDF has a frame and exactly one parent; the root (`base`)
+//! has none. A viewer that draws the URDF from the transform tree (Rerun) or frame-locks shapes
+//! in link frames (Foxglove's 3D panel, `/scene`) finds every frame it needs.
+//!
+//! The tree is read from the URDF text itself (the one published on `/robot_description`), so
+//! the two cannot disagree. The links' world poses come from the plant
+//! ([`crate::robot::kinematics::link_poses`] for the bodies) and
+//! [`crate::robot::kinematics::intermediate_link_poses`] (the massless links of the S and U
+//! joints); each transform is parent^-1 * child. The loop-closing `<loop_joint>`s are not part
+//! of the tree (robot_state_publisher ignores them too).
+
+use foxglove::messages::{FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3};
+use nalgebra::Isometry3;
+
+use crate::robot::kinematics::intermediate_link_poses;
+use crate::robot::names::{INTERMEDIATE_LINK_NAMES, LINK_NAMES, ROOT_LINK};
+use crate::robot::{RobotModel, RobotParams, Variant};
+
+/// Number of link frames with a pose: the bodies, then the intermediate links.
+const POSES: usize = LINK_NAMES.len() + INTERMEDIATE_LINK_NAMES.len();
+
+/// A foxglove timestamp from nanoseconds since the epoch.
+pub fn timestamp(stamp_ns: u64) -> Timestamp {
+    Timestamp::new(
+        (stamp_ns / 1_000_000_000) as u32,
+        (stamp_ns % 1_000_000_000) as u32,
+    )
+}
+
+/// Index of a link in the pose table (bodies in [`LINK_NAMES`] order, then
+/// [`INTERMEDIATE_LINK_NAMES`]).
+fn pose_index(link: &str) -> Option<usize> {
+    LINK_NAMES
+        .iter()
+        .chain(INTERMEDIATE_LINK_NAMES.iter())
+        .position(|n| *n == link)
+}
+
+/// One URDF joint of the tree.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Edge {
+    pub joint: String,
+    pub parent: String,
+    pub child: String,
+}
+
+/// The URDF's kinematic tree: its `<joint>`s in file order (no `<loop_joint>`), checked to be a
+/// tree over all its `<link>`s with the single root [`ROOT_LINK`].
+pub fn urdf_tree(urdf: &str) -> Result<Vec<Edge>, String> {
+    let doc = roxmltree::Document::parse(urdf).map_err(|e| format!("the URDF: {e}"))?;
+    let robot = doc.root_element();
+    let links: Vec<&str> = robot
+        .children()
+        .filter(|n| n.has_tag_name("link"))
+        .map(|n| n.attribute("name").unwrap_or(""))
+        .collect();
+    let mut edges = Vec::new();
+    for j in robot.children().filter(|n| n.has_tag_name("joint")) {
+        let link = |tag: &str| {
+            j.children()
+                .find(|n| n.has_tag_name(tag))
+                .and_then(|n| n.attribute("link"))
+                .map(str::to_string)
+        };
+        let joint = j.attribute("name").unwrap_or("").to_string();
+        let (Some(parent), Some(child)) = (link("parent"), link("child")) else {
+            return Err(format!("URDF joint `{joint}` lacks its parent or child link"));
+        };
+        for l in [&parent, &child] {
+            if !links.contains(&l.as_str()) {
+                return Err(format!("URDF joint `{joint}` names the unknown link `{l}`"));
+            }
+        }
+        if let Some(e) = edges.iter().find(|e: &&Edge| e.child == child) {
+            return Err(format!(
+                "URDF link `{child}` has two parents (joints `{}` and `{joint}`)",
+                e.joint
+            ));
+        }
+        edges.push(Edge {
+            joint,
+            parent,
+            child,
+        });
+    }
+    let roots: Vec<&str> = links
+        .iter()
+        .copied()
+        .filter(|l| !edges.iter().any(|e| e.child == *l))
+        .collect();
+    if roots != [ROOT_LINK] {
+        return Err(format!(
+            "the URDF's tree must have the one root `{ROOT_LINK}`, it has {roots:?}"
+        ));
+    }
+    Ok(edges)
+}
+
+/// A reusable `/tf` message over the URDF tree, updated in place each period so that recording
+/// allocates nothing.
+pub struct TfTree {
+    pub msg: FrameTransforms,
+    /// For each transform (URDF joint): the pose-table indices of its parent and child.
+    edges: Vec<(usize, usize)>,
+    model: RobotModel,
+    /// World poses of every link frame, bodies then intermediate links.
+    world: [Isometry3<f64>; POSES],
+}
+
+impl TfTree {
+    /// The tree of `urdf` (the file published with the run) for the robot `params`. Errors when
+    /// the URDF is not a tree rooted at `base` or names a link without a pose.
+    pub fn new(urdf: &str, params: &RobotParams) -> Result<Self, String> {
+        let tree = urdf_tree(urdf)?;
+        let mut edges = Vec::with_capacity(tree.len());
+        let mut transforms = Vec::with_capacity(tree.len());
+        for e in &tree {
+            let index = |l: &str| {
+                pose_index(l).ok_or_else(|| format!("URDF link `{l}` has no pose in the twin"))
+            };
+            edges.push((index(&e.parent)?, index(&e.child)?));
+            transforms.push(FrameTransform {
+                timestamp: Some(timestamp(0)),
+                parent_frame_id: e.parent.clone(),
+                child_frame_id: e.child.clone(),
+                translation: Some(Vector3::default()),
+                rotation: Some(Quaternion {
+                    w: 1.0,
+                    ..Default::default()
+                }),
+            });
+        }
+        Ok(Self {
+            msg: FrameTransforms { transforms },
+            edges,
+            model: RobotModel::new(params, Variant::Exact),
+            world: [Isometry3::identity(); POSES],
+        })
+    }
+
+    /// The world pose of every link frame last set by [`Self::update`], with its name.
+    pub fn world_poses(&self) -> impl Iterator<Item = (&'static str, &Isometry3<f64>)> {
+        LINK_NAMES
+            .iter()
+            .chain(INTERMEDIATE_LINK_NAMES.iter())
+            .copied()
+            .zip(self.world.iter())
+    }
+
+    /// Sets every transform from the bodies' world (= base) poses.
+    pub fn update(&mut self, stamp_ns: u64, poses: &[Isometry3<f64>; 10]) {
+        let n = poses.len();
+        self.world[..n].copy_from_slice(poses);
+        self.world[n..].copy_from_slice(&intermediate_link_poses(&self.model, poses));
+        let ts = timestamp(stamp_ns);
+        for (tf, &(parent, child)) in self.msg.transforms.iter_mut().zip(&self.edges) {
+            let p = self.world[parent].inv_mul(&self.world[child]);
+            let t = p.translation.vector;
+            let q = p.rotation.quaternion();
+            tf.timestamp = Some(ts);
+            tf.translation = Some(Vector3 {
+                x: t.x,
+                y: t.y,
+                z: t.z,
+            });
+            tf.rotation = Some(Quaternion {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+                w: q.w,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_generated_urdf_is_a_tree_over_every_link_with_a_pose() {
+        let p = RobotParams::default();
+        let urdf = crate::export::urdf::urdf(&p);
+        let tree = urdf_tree(&urdf).unwrap();
+        // Every link but the root is a child exactly once; every pose-table link is in the URDF.
+        assert_eq!(tree.len(), POSES - 1);
+        for name in LINK_NAMES.iter().chain(INTERMEDIATE_LINK_NAMES.iter()) {
+            let n = tree.iter().filter(|e| e.child == *name).count();
+            assert_eq!(n, usize::from(*name != ROOT_LINK), "{name}");
+        }
+        let tf = TfTree::new(&urdf, &p).unwrap();
+        assert_eq!(tf.msg.transforms.len(), tree.len());
+        // The export's names of the intermediate links are the ones here.
+        let export: Vec<&str> = crate::export::urdf::CENTRAL_S_LINKS
+            .iter()
+            .chain(crate::export::urdf::U_CROSS.iter())
+            .copied()
+            .collect();
+        assert_eq!(export, INTERMEDIATE_LINK_NAMES);
+    }
+
+    #[test]
+    fn a_urdf_that_is_not_a_tree_is_refused() {
+        let two_parents = r#"<robot name="r"><link name="base"/><link name="a"/><link name="b"/>
+            <joint name="j1" type="fixed"><parent link="base"/><child link="a"/></joint>
+            <joint name="j2" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#;
+        let err = urdf_tree(two_parents).unwrap_err();
+        assert!(err.contains("two parents"), "{err}");
+        let two_roots = r#"<robot name="r"><link name="base"/><link name="a"/></robot>"#;
+        let err = urdf_tree(two_roots).unwrap_err();
+        assert!(err.contains("one root"), "{err}");
+        let unknown = r#"<robot name="r"><link name="base"/><link name="wheel"/>
+            <joint name="j" type="fixed"><parent link="base"/><child link="wheel"/></joint></robot>"#;
+        let err = TfTree::new(unknown, &RobotParams::default()).err().unwrap();
+        assert!(err.contains("`wheel` has no pose"), "{err}");
+    }
+}
