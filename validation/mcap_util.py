@@ -3,6 +3,9 @@
 Runs `upsps-twin` (the binary named by UPSPS_BIN, else target/release/upsps-twin) and decodes a
 run's MCAP with the pinned `mcap`, `mcap-protobuf-support` and `mcap-ros2-support` packages. An
 import error is a test failure, never a skip.
+
+No robot name is restated here: the axis, joint and link names are read from the recording
+itself (`axes`, `joint_names`, `Urdf`), which writes them from the twin's one list of names.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,23 +23,6 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 ROOT = Path(__file__).resolve().parent.parent
-
-# The URDF link names (src/robot/kinematics.rs LINK_NAMES); `base` is the root frame of /tf.
-LINKS = [
-    "central_cylinder",
-    "central_piston",
-    "platform",
-    "leg1_cylinder",
-    "leg1_piston",
-    "leg2_cylinder",
-    "leg2_piston",
-    "leg3_cylinder",
-    "leg3_piston",
-    "base",
-]
-ROOT_FRAME = "base"
-JOINT_NAMES = ["central", "leg1", "leg2", "leg3"]
-AXES = ["z", "phi_x", "phi_y", "phi_z"]
 
 # Every channel a run writes: topic -> (schema name, schema encoding, message encoding).
 CHANNELS = {
@@ -167,3 +154,63 @@ def short_scenario(duration: float, decimation: int = 1, extra: str = "") -> str
     """The paper setup, shortened (a partial scenario file takes the defaults)."""
     return (f'name = "short"\nduration = {duration}\n{extra}\n'
             f"[record]\ndecimation = {decimation}\n")
+
+
+def joint_names(d: Decoded) -> list[str]:
+    """The actuated limbs, in q order: the names of the first /joint_states message."""
+    return list(d.messages["/joint_states"][0].name)
+
+
+def axes(d: Decoded) -> list[str]:
+    """The generalised coordinates x, in order: the position fields of the `upsps.PlatformState`
+    schema on /state/actual (its fields are timestamp, the axes, then the axes + `_dot`)."""
+    names = [f.name for f in d.messages["/state/actual"][0].DESCRIPTOR.fields]
+    rates = [n for n in names if n.endswith("_dot")]
+    return [n[: -len("_dot")] for n in rates]
+
+
+@dataclass
+class Urdf:
+    """The tree of the URDF published on /robot_description: links, the joint of each child."""
+
+    text: str
+    links: list  # link names, in file order
+    visual_links: set  # links with geometry
+    joints: dict  # child link -> the <joint> element whose child it is
+
+    @property
+    def parent(self) -> dict:
+        return {c: j.find("parent").get("link") for c, j in self.joints.items()}
+
+    @property
+    def root(self) -> str:
+        (root,) = [ln for ln in self.links if ln not in self.joints]
+        return root
+
+
+def urdf(d: Decoded) -> Urdf:
+    text = d.messages["/robot_description"][0].data
+    robot = ET.fromstring(text)
+    links = [ln.get("name") for ln in robot.findall("link")]
+    visual = {ln.get("name") for ln in robot.findall("link") if ln.find("visual") is not None}
+    joints = {}
+    for j in robot.findall("joint"):  # <loop_joint>s are not part of the tree
+        child = j.find("child").get("link")
+        assert child not in joints, f"URDF link {child} has two parent joints"
+        joints[child] = j
+    return Urdf(text, links, visual, joints)
+
+
+def transform(t) -> np.ndarray:
+    """A foxglove FrameTransform as a 4x4 matrix (parent from child)."""
+    m = np.eye(4)
+    m[:3, :3] = quat_matrix(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w)
+    m[:3, 3] = [t.translation.x, t.translation.y, t.translation.z]
+    return m
+
+
+def compose(parents: dict, rel: dict, link: str) -> np.ndarray:
+    """A link's world pose: the transforms of /tf composed from the root down."""
+    if link not in parents:
+        return np.eye(4)
+    return compose(parents, rel, parents[link]) @ rel[link]

@@ -79,49 +79,131 @@ def test_tf_poses_are_the_run_state(default_run):
     robot = tomllib.loads((u.ROOT / "models" / "robot.toml").read_text())
     b = np.array([leg["base"] for leg in robot["legs"]])
     a = np.array([leg["platform"] for leg in robot["legs"]])
-    actual = u.fields(d.messages["/state/actual"], u.AXES)
+    actual = u.fields(d.messages["/state/actual"], u.axes(d))
     q = np.array([m.position for m in d.messages["/joint_states"]])
-    assert [m.name for m in d.messages["/joint_states"][:1]] == [u.JOINT_NAMES]
+    tree = u.urdf(d)
+    parents = tree.parent
     worst = 0.0
     for k in range(0, len(actual), 101):
-        tf = {t.child_frame_id: t for t in d.messages["/tf"][k].transforms}
-        assert set(tf) == set(u.LINKS) - {u.ROOT_FRAME}
-        assert all(t.parent_frame_id == u.ROOT_FRAME for t in tf.values())
+        tfs = d.messages["/tf"][k].transforms
+        rel = {t.child_frame_id: u.transform(t) for t in tfs}
+        world = {link: u.compose(parents, rel, link) for link in tree.links}
         x = actual[k]
         r = u.rotation(*x[1:])
         p = np.array([0.0, 0.0, x[0]])
-        pl = tf["platform"]
-        tr = np.array([pl.translation.x, pl.translation.y, pl.translation.z])
-        rq = u.quat_matrix(pl.rotation.x, pl.rotation.y, pl.rotation.z, pl.rotation.w)
-        worst = max(worst, np.abs(tr - p).max(), np.abs(rq - r).max())
-        cp = tf["central_piston"].translation
-        worst = max(worst, abs(cp.z - x[0]))
+        pl = world["platform"]
+        worst = max(worst, np.abs(pl[:3, 3] - p).max(), np.abs(pl[:3, :3] - r).max())
+        worst = max(worst, abs(world["central_piston"][2, 3] - x[0]))
         assert abs(q[k][0] - x[0]) < 1e-15  # q0 = z
         for i in range(3):
-            cyl, pis = tf[f"leg{i + 1}_cylinder"], tf[f"leg{i + 1}_piston"]
-            bc = np.array([cyl.translation.x, cyl.translation.y, cyl.translation.z])
-            ap = np.array([pis.translation.x, pis.translation.y, pis.translation.z])
+            cyl, pis = world[f"leg{i + 1}_cylinder"], world[f"leg{i + 1}_piston"]
+            bc, ap = cyl[:3, 3], pis[:3, 3]
             worst = max(worst, np.abs(bc - b[i]).max(), np.abs(ap - (p + r @ a[i])).max())
             # The leg's z axis points from B_i to A_i and the distance is its length q_i.
-            rc = u.quat_matrix(cyl.rotation.x, cyl.rotation.y, cyl.rotation.z, cyl.rotation.w)
             w = (ap - bc) / np.linalg.norm(ap - bc)
-            worst = max(worst, np.abs(rc[:, 2] - w).max(),
+            worst = max(worst, np.abs(cyl[:3, 2] - w).max(),
                         abs(np.linalg.norm(ap - bc) - q[k][i + 1]))
     assert worst < 1e-12, f"largest pose discrepancy {worst:.3e}"
+
+
+def _joint_origin(joint) -> np.ndarray:
+    """A URDF joint's <origin> as a 4x4 matrix (R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    o = joint.find("origin")
+    xyz = [float(v) for v in o.get("xyz", "0 0 0").split()]
+    roll, pitch, yaw = (float(v) for v in o.get("rpy", "0 0 0").split())
+    m = np.eye(4)
+    m[:3, :3] = u.rotation(roll, pitch, yaw)
+    m[:3, 3] = xyz
+    return m
+
+
+def _joint_coordinate(joint, rel: np.ndarray) -> tuple[float, float]:
+    """The coordinate of `joint` whose motion gives the transform `rel` (parent from child), and
+    how far `rel` is from origin * motion(coordinate): 0 when /tf holds a motion of that joint."""
+    kind = joint.get("type")
+    local = np.linalg.inv(_joint_origin(joint)) @ rel
+    axis = np.array([float(v) for v in joint.find("axis").get("xyz").split()]) \
+        if joint.find("axis") is not None else np.array([1.0, 0.0, 0.0])
+    motion = np.eye(4)
+    if kind == "revolute":
+        rm = local[:3, :3]
+        s = 0.5 * np.array([rm[2, 1] - rm[1, 2], rm[0, 2] - rm[2, 0], rm[1, 0] - rm[0, 1]])
+        theta = math.atan2(axis @ s, 0.5 * (np.trace(rm) - 1.0))
+        k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        motion[:3, :3] = np.eye(3) + math.sin(theta) * k + (1 - math.cos(theta)) * k @ k
+    elif kind == "prismatic":
+        theta = float(axis @ local[:3, 3])
+        motion[:3, 3] = theta * axis
+    else:
+        assert kind == "fixed", kind
+        theta = 0.0
+    return theta, float(np.abs(local - motion).max())
+
+
+def test_tf_is_the_urdf_tree_and_its_forward_kinematics(default_run, tmp_path):
+    """Every /tf transform is its URDF joint's origin times the joint's motion, each child has
+    exactly its URDF parent, and the composed chain is yourdfpy's forward kinematics of the URDF
+    at the recorded joint configuration."""
+    import yourdfpy  # pinned in validation/requirements.txt: an ImportError fails the test
+
+    _, d = default_run
+    tree = u.urdf(d)
+    assert tree.root == "base"
+    path = tmp_path / "recorded.urdf"
+    path.write_text(tree.text)
+    model = yourdfpy.URDF.load(str(path), build_scene_graph=True, load_meshes=False)
+    actual = u.fields(d.messages["/state/actual"], u.axes(d))
+    q = np.array([m.position for m in d.messages["/joint_states"]])
+    names = u.joint_names(d)
+    # The actuated URDF joints, in q order: the prismatic ones, by their position in the file.
+    prismatic = [c for c, j in tree.joints.items() if j.get("type") == "prismatic"]
+    assert [tree.joints[c].get("name") for c in prismatic] == [f"{n}_prismatic" for n in names]
+    worst_motion = worst_fk = worst_q = 0.0
+    for k in range(0, len(d.messages["/tf"]), 997):
+        tfs = d.messages["/tf"][k].transforms
+        children = [t.child_frame_id for t in tfs]
+        assert len(children) == len(set(children)), "a child with two parents"
+        parents = {t.child_frame_id: t.parent_frame_id for t in tfs}
+        assert parents == tree.parent  # every link but the root, under its URDF parent
+        rel = {t.child_frame_id: u.transform(t) for t in tfs}
+        cfg = {}
+        for child, joint in tree.joints.items():
+            theta, residual = _joint_coordinate(joint, rel[child])
+            worst_motion = max(worst_motion, residual)
+            if joint.get("type") != "fixed":
+                cfg[joint.get("name")] = theta
+        # The prismatic coordinates are the limb lengths' offsets from the home pose.
+        for i, child in enumerate(prismatic):
+            joint = tree.joints[child]
+            home = _joint_origin(joint)[2, 3]
+            worst_q = max(worst_q, abs(home + cfg[joint.get("name")] - q[k][i]))
+        model.update_cfg(cfg)
+        for link in tree.links:
+            fk = model.get_transform(frame_to=link, frame_from=tree.root)
+            worst_fk = max(worst_fk, np.abs(u.compose(tree.parent, rel, link) - fk).max())
+        # And the platform is where the measured state puts it.
+        x = actual[k]
+        pl = u.compose(tree.parent, rel, "platform")
+        worst_fk = max(worst_fk, np.abs(pl[:3, :3] - u.rotation(*x[1:])).max(),
+                       np.abs(pl[:3, 3] - [0.0, 0.0, x[0]]).max())
+    assert worst_motion < 1e-9, f"a transform is not its joint's motion: {worst_motion:.3e}"
+    assert worst_q < 1e-12, f"prismatic coordinate vs /joint_states: {worst_q:.3e}"
+    assert worst_fk < 1e-9, f"composed /tf vs yourdfpy forward kinematics: {worst_fk:.3e}"
 
 
 def test_channels_agree_with_each_other_and_the_summary(default_run):
     run, d = default_run
     s = run.summary
-    desired = u.fields(d.messages["/state/desired"], u.AXES)
-    actual = u.fields(d.messages["/state/actual"], u.AXES)
-    err = u.fields(d.messages["/control/error"], u.AXES)
+    axes = u.axes(d)
+    desired = u.fields(d.messages["/state/desired"], axes)
+    actual = u.fields(d.messages["/state/actual"], axes)
+    err = u.fields(d.messages["/control/error"], axes)
     np.testing.assert_array_equal(err, desired - actual)  # e = x_d - x, bit for bit
-    rates = [f"{a}_dot" for a in u.AXES]
+    rates = [f"{a}_dot" for a in axes]
     np.testing.assert_array_equal(
         u.fields(d.messages["/control/error"], rates),
         u.fields(d.messages["/state/desired"], rates) - u.fields(d.messages["/state/actual"], rates))
-    for i, axis in enumerate(u.AXES):
+    for i, axis in enumerate(axes):
         m = s[axis]
         assert math.isclose(m["rms_error"], np.sqrt(np.mean(err[:, i] ** 2)), rel_tol=1e-9)
         assert m["final_abs_error"] == abs(err[-1, i])
@@ -133,25 +215,26 @@ def test_channels_agree_with_each_other_and_the_summary(default_run):
     assert s["max_jacobian_condition"] == cond.max()
     assert cond.min() >= 1.0
     gains = u.fields(d.messages["/control/gains"],
-                     [f"k{k}_{a}" for k in "pd" for a in u.AXES])
+                     [f"k{k}_{a}" for k in "pd" for a in axes])
     assert np.all(gains[:, :4] == 5000.0) and np.all(gains[:, 4:] == 2000.0)
-    # The disturbance is on (MODEL.md 8): f_z swings about +-2 N plus noise.
+    # The disturbance is on (docs/model.md, "The true plant's imperfections"): f_z swings about +-2 N plus noise.
     fz = u.fields(d.messages["/plant/disturbance"], ["f_z"])
     assert 1.0 < np.abs(fz).max() < 10.0
-    fr = u.fields(d.messages["/plant/friction"], u.JOINT_NAMES)
+    fr = u.fields(d.messages["/plant/friction"], u.joint_names(d))
     assert np.abs(fr).max() > 0.1
 
 
 def test_rerun_plot_channels_copy_the_typed_ones(default_run):
     _, d = default_run
-    err = u.fields(d.messages["/control/error"], u.AXES)
-    rate = u.fields(d.messages["/control/error"], [f"{a}_dot" for a in u.AXES])
-    gains = u.fields(d.messages["/control/gains"], [f"k{k}_{a}" for k in "pd" for a in u.AXES])
+    axes = u.axes(d)
+    err = u.fields(d.messages["/control/error"], axes)
+    rate = u.fields(d.messages["/control/error"], [f"{a}_dot" for a in axes])
+    gains = u.fields(d.messages["/control/gains"], [f"k{k}_{a}" for k in "pd" for a in axes])
     t_err = np.array(d.log_times["/control/error"])
     for topic in u.PLOTS:
         lt = np.array(d.log_times[topic])
         np.testing.assert_array_equal(np.diff(lt), u.PLOT_PERIOD_NS)
-        assert all(m.name == u.AXES for m in d.messages[topic])
+        assert all(m.name == axes for m in d.messages[topic])
     idx = np.searchsorted(t_err, d.log_times["/plots/tracking_error"])
     te = d.messages["/plots/tracking_error"]
     np.testing.assert_array_equal([m.position for m in te], err[idx])
@@ -193,9 +276,11 @@ def test_metadata_and_attachments_describe_the_run(default_run):
 
 def test_scene_draws_every_link_in_its_own_frame(default_run):
     _, d = default_run
+    bodies = u.urdf(d).visual_links  # the URDF's links with geometry
+    assert len(bodies) == 10
     for msg in d.messages["/scene"]:
         ents = {e.id: e for e in msg.entities}
-        assert set(ents) == set(u.LINKS)
+        assert set(ents) == bodies
         for link, e in ents.items():
             assert e.frame_id == link and e.frame_locked
             assert len(e.cylinders) >= 1, link
@@ -238,7 +323,7 @@ def test_decimation_and_same_inputs_same_bytes(tmp_path):
 
 
 def test_failed_run_exits_nonzero_and_its_file_says_why(tmp_path):
-    # The trajectory ends at phi = 0, where cond(J) explodes (MODEL.md 2).
+    # The trajectory ends at phi = 0, where cond(J) explodes (docs/model.md, "Geometry").
     text = '[trajectory]\nend = [0.313, 0.0, 0.0, 0.0]\n'
     run = u.simulate(tmp_path, text, "singular")
     assert run.proc.returncode != 0
@@ -335,7 +420,7 @@ def test_foxglove_layout_plots_fields_that_exist(default_run):
     placed = list(panels(layout["layout"]))
     assert sorted(placed) == sorted(configs), "every configured panel is placed once"
     three_d = configs["3D!robot"]
-    assert three_d["followTf"] == u.ROOT_FRAME and three_d["topics"]["/scene"]["visible"]
+    assert three_d["followTf"] == u.urdf(d).root and three_d["topics"]["/scene"]["visible"]
     n_paths = 0
     for pid, cfg in configs.items():
         if not pid.startswith("Plot!"):

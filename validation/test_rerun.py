@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import xml.etree.ElementTree as ET
 from collections import defaultdict
 from pathlib import Path
 
@@ -54,39 +53,43 @@ def converted(tmp_path_factory):
 
 def test_link_poses_arrive_as_transforms(converted):
     _, d, r = converted
+    tree = u.urdf(d)
     tf_rows = [row for row in r["/tf"] if "Transform3D:child_frame" in row]
     by_child = defaultdict(list)
     for row in tf_rows:
         (child,) = row["Transform3D:child_frame"]
         (parent,) = row["Transform3D:parent_frame"]
-        assert parent == u.ROOT_FRAME
+        assert parent == tree.parent[child], (child, parent)  # the URDF's tree
         by_child[child].append((row["timestamp"], row["Transform3D:translation"][0],
                                 row["Transform3D:quaternion"][0]))
-    assert set(by_child) == set(u.LINKS) - {u.ROOT_FRAME}
+    assert set(by_child) == set(tree.links) - {tree.root}
     n = len(d.messages["/tf"])
     assert all(len(v) == n for v in by_child.values()), {k: len(v) for k, v in by_child.items()}
-    # The platform's transform is the run's pose (Rerun stores float32).
-    plat = sorted(by_child["platform"], key=lambda x: x[0])
-    actual = u.fields(d.messages["/state/actual"], u.AXES)
-    tr = np.array([p[1] for p in plat])
-    np.testing.assert_allclose(tr[:, 2], actual[:, 0], atol=1e-6)
-    np.testing.assert_allclose(tr[:, :2], 0.0, atol=1e-7)
+    # The platform's pose, composed down the chain from the root, is the run's pose (Rerun
+    # stores float32).
+    series = {c: sorted(v, key=lambda x: x[0]) for c, v in by_child.items()}
+    actual = u.fields(d.messages["/state/actual"], u.axes(d))
     for k in range(0, n, 157):
-        x, y, z, w = plat[k][2]
-        np.testing.assert_allclose(u.quat_matrix(x, y, z, w), u.rotation(*actual[k, 1:]),
-                                   atol=1e-6)
+        rel = {}
+        for child, rows_ in series.items():
+            _, tr, (x, y, z, w) = rows_[k]
+            m = np.eye(4)
+            m[:3, :3] = u.quat_matrix(x, y, z, w)
+            m[:3, 3] = tr
+            rel[child] = m
+        pl = u.compose(tree.parent, rel, "platform")
+        np.testing.assert_allclose(pl[:3, 3], [0.0, 0.0, actual[k, 0]], atol=1e-6)
+        np.testing.assert_allclose(pl[:3, :3], u.rotation(*actual[k, 1:]), atol=1e-6)
 
 
 def test_urdf_arrives_as_geometry_on_the_link_frames(converted):
     _, d, r = converted
-    urdf = d.messages["/robot_description"][0].data
-    robot = ET.fromstring(urdf)
-    visual_links = {link.get("name") for link in robot.iter("link")
-                    if link.find("visual") is not None}
+    tree = u.urdf(d)
+    visual_links = tree.visual_links
     if not visual_links:
-        pytest.fail("the URDF on /robot_description has no visual geometry (the placeholder of "
-                    "src/export/urdf.rs?): Rerun cannot draw the robot")
-    assert set(u.LINKS) <= visual_links, f"links without visuals: {set(u.LINKS) - visual_links}"
+        pytest.fail("the URDF on /robot_description has no visual geometry: Rerun cannot draw "
+                    "the robot")
+    assert len(visual_links) == 10, visual_links
     # Rerun logs each visual under /<robot>/visual_geometries/<link>/..., with the link's name as
     # its coordinate frame and a geometry archetype.
     frames, shapes = {}, defaultdict(set)
@@ -101,10 +104,10 @@ def test_urdf_arrives_as_geometry_on_the_link_frames(converted):
     assert set(frames) == visual_links
     assert all(frames[link] == link for link in frames), frames
     assert all(shapes[link] for link in visual_links), dict(shapes)
-    # Every frame that carries geometry is moved by /tf (or is the root).
+    # Every frame of the URDF but the root is moved by /tf: no frame is missing from the tree.
     moved = {row["Transform3D:child_frame"][0] for row in r["/tf"]
              if "Transform3D:child_frame" in row}
-    assert set(u.LINKS) - {u.ROOT_FRAME} <= moved
+    assert moved == set(tree.links) - {tree.root}
 
 
 def test_joint_states_become_named_scalar_series(converted):
@@ -114,7 +117,7 @@ def test_joint_states_become_named_scalar_series(converted):
                          ("effort", np.array([m.effort for m in d.messages["/joint_states"]]))]:
         series = [row for row in r[f"/joint_states/{part}"] if "Scalars:scalars" in row]
         assert len(series) == len(q), part
-        assert all(row["SeriesLines:names"] == u.JOINT_NAMES
+        assert all(row["SeriesLines:names"] == u.joint_names(d)
                    for row in series if row.get("SeriesLines:names"))
         got = np.array([row["Scalars:scalars"] for row in
                         sorted(series, key=lambda row: row["message_log_time"])])
@@ -128,7 +131,7 @@ def test_tracking_error_and_gains_become_named_scalar_series(converted):
             series = [row for row in r[f"{topic}/{part}"] if "Scalars:scalars" in row]
             assert len(series) == len(d.messages[topic]), (topic, part)
             assert all(len(row["Scalars:scalars"]) == 4 for row in series), (topic, part)
-            assert all(row["SeriesLines:names"] == u.AXES
+            assert all(row["SeriesLines:names"] == u.axes(d)
                        for row in series if row.get("SeriesLines:names"))
 
 
