@@ -16,10 +16,10 @@ use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::kinematics::{intermediate_link_poses, link_poses, update_kinematics};
 use upsps_twin::robot::names::{INTERMEDIATE_LINK_NAMES, LINK_NAMES, ROOT_LINK};
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
-use upsps_twin::trajectory::Septic;
 use upsps_twin::run::build::run_scenario;
 use upsps_twin::run::outcome::Summary;
 use upsps_twin::run::scenario::Scenario;
+use upsps_twin::trajectory::Septic;
 
 fn short(duration: f64, decimation: usize) -> Scenario {
     Scenario::from_toml_str(
@@ -276,7 +276,10 @@ fn tf_is_the_urdf_tree_and_composes_to_the_link_poses() {
         assert_eq!(parents, urdf_parent);
         let roots: Vec<&String> = links.iter().filter(|l| !parents.contains_key(*l)).collect();
         assert_eq!(roots, [ROOT_LINK]);
-        assert_eq!(links.len(), LINK_NAMES.len() + INTERMEDIATE_LINK_NAMES.len());
+        assert_eq!(
+            links.len(),
+            LINK_NAMES.len() + INTERMEDIATE_LINK_NAMES.len()
+        );
 
         // Composing the chain gives the world poses of the bodies and the intermediate links.
         let inter = intermediate_link_poses(&model, &bodies);

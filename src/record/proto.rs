@@ -53,7 +53,10 @@ pub struct FlatMessage {
     pub fields: &'static [Fields],
 }
 
-const STATE_FIELDS: [Fields; 2] = [doubles("", &AXIS_NAMES, ""), doubles("", &AXIS_NAMES, "_dot")];
+const STATE_FIELDS: [Fields; 2] = [
+    doubles("", &AXIS_NAMES, ""),
+    doubles("", &AXIS_NAMES, "_dot"),
+];
 
 /// Measured platform state x, x_dot (m, rad, m/s, rad/s).
 pub const PLATFORM_STATE: FlatMessage = FlatMessage {
@@ -109,7 +112,11 @@ pub const LIMB_FORCES: FlatMessage = FlatMessage {
 /// cond(J) and the plant's loop-closure error (m).
 pub const DIAGNOSTICS: FlatMessage = FlatMessage {
     name: "Diagnostics",
-    fields: &[doubles("", &["jacobian_condition", "loop_closure_error"], "")],
+    fields: &[doubles(
+        "",
+        &["jacobian_condition", "loop_closure_error"],
+        "",
+    )],
 };
 
 const TIMESTAMP_FILE: &str = "google/protobuf/timestamp.proto";
@@ -307,8 +314,18 @@ mod tests {
         assert_eq!(
             names(REFERENCE),
             [
-                "z", "phi_x", "phi_y", "phi_z", "z_dot", "phi_x_dot", "phi_y_dot", "phi_z_dot",
-                "z_ddot", "phi_x_ddot", "phi_y_ddot", "phi_z_ddot"
+                "z",
+                "phi_x",
+                "phi_y",
+                "phi_z",
+                "z_dot",
+                "phi_x_dot",
+                "phi_y_dot",
+                "phi_z_dot",
+                "z_ddot",
+                "phi_x_ddot",
+                "phi_y_ddot",
+                "phi_z_ddot"
             ]
         );
         assert_eq!(names(TRACKING_ERROR), names(PLATFORM_STATE));

@@ -67,7 +67,9 @@ pub fn urdf_tree(urdf: &str) -> Result<Vec<Edge>, String> {
         };
         let joint = j.attribute("name").unwrap_or("").to_string();
         let (Some(parent), Some(child)) = (link("parent"), link("child")) else {
-            return Err(format!("URDF joint `{joint}` lacks its parent or child link"));
+            return Err(format!(
+                "URDF joint `{joint}` lacks its parent or child link"
+            ));
         };
         for l in [&parent, &child] {
             if !links.contains(&l.as_str()) {

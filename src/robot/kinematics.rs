@@ -19,9 +19,9 @@ use nalgebra::{
 use super::model::ModelData;
 use super::model::{skew, RobotModel, State, Variant};
 use crate::robot::error::ModelError;
+pub use crate::robot::names::INTERMEDIATE_LINK_NAMES;
 pub use crate::robot::names::LINK_NAMES;
 use crate::robot::names::{AXIS_NAMES, LIMB_NAMES};
-pub use crate::robot::names::INTERMEDIATE_LINK_NAMES;
 
 /// Platform rotation R = Rz(phi_z) Ry(phi_y) Rx(phi_x) (Eq. 1).
 pub fn rotation(x: &Vector4<f64>) -> Matrix3<f64> {
@@ -465,7 +465,13 @@ pub fn intermediate_link_poses(
     let phi_y = (-r[(2, 0)]).atan2(r[(0, 0)].hypot(r[(1, 0)]));
     let s1 = piston * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi_z);
     let s2 = s1 * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), phi_y);
-    let mut out = [s1, s2, Isometry3::identity(), Isometry3::identity(), Isometry3::identity()];
+    let mut out = [
+        s1,
+        s2,
+        Isometry3::identity(),
+        Isometry3::identity(),
+        Isometry3::identity(),
+    ];
     for i in 0..3 {
         let cyl = &links[3 + 2 * i];
         let w = cyl.rotation * Vector3::z();

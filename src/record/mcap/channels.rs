@@ -342,7 +342,11 @@ mod tests {
 
     #[test]
     fn the_documented_channel_tables_are_the_channel_table() {
-        assert_eq!(doc_rows(include_str!("../mod.rs")), table(), "src/record/mod.rs");
+        assert_eq!(
+            doc_rows(include_str!("../mod.rs")),
+            table(),
+            "src/record/mod.rs"
+        );
         assert_eq!(
             doc_rows(include_str!("../../../docs/viewing.md")),
             table(),
@@ -363,7 +367,10 @@ mod tests {
             let fits = matches!(
                 (c.schema, c.content),
                 (Schema::Flat(_), Content::Flat(_))
-                    | (Schema::Ros2 { .. }, Content::Urdf | Content::JointState { .. })
+                    | (
+                        Schema::Ros2 { .. },
+                        Content::Urdf | Content::JointState { .. }
+                    )
                     | (Schema::Foxglove(FoxgloveType::SceneUpdate), Content::Scene)
                     | (Schema::Foxglove(FoxgloveType::FrameTransforms), Content::Tf)
             );
