@@ -143,15 +143,6 @@ impl TfTree {
         })
     }
 
-    /// The world pose of every link frame last set by [`Self::update`], with its name.
-    pub fn world_poses(&self) -> impl Iterator<Item = (&'static str, &Isometry3<f64>)> {
-        LINK_NAMES
-            .iter()
-            .chain(INTERMEDIATE_LINK_NAMES.iter())
-            .copied()
-            .zip(self.world.iter())
-    }
-
     /// Sets every transform from the bodies' world (= base) poses.
     pub fn update(&mut self, stamp_ns: u64, poses: &[Isometry3<f64>; 10]) {
         let n = poses.len();

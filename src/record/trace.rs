@@ -10,11 +10,24 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
+use crate::robot::names::AXIS_NAMES;
 use crate::run::outcome::Summary;
 use crate::run::recorder::{RecordError, Recorder, StepSample};
 
-/// The header line of a trace (without the newline).
-pub const TRACE_HEADER: &str = "t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3";
+/// The header line of a trace (without the newline): `t`, the axes of
+/// [`crate::robot::names::AXIS_NAMES`], their rates (`d` + axis), `tau0..tau3`.
+pub fn trace_header() -> String {
+    let mut h = String::from("t");
+    for prefix in ["", "d"] {
+        for a in AXIS_NAMES {
+            h += &format!(",{prefix}{a}");
+        }
+    }
+    for i in 0..4 {
+        h += &format!(",tau{i}");
+    }
+    h
+}
 
 pub struct TraceRecorder {
     file: String,
@@ -33,7 +46,7 @@ impl TraceRecorder {
             file,
             out: BufWriter::new(f),
         };
-        writeln!(r.out, "{TRACE_HEADER}").map_err(|e| r.err(e))?;
+        writeln!(r.out, "{}", trace_header()).map_err(|e| r.err(e))?;
         Ok(r)
     }
 
@@ -81,7 +94,10 @@ mod tests {
         assert!(result.completed(), "{:?}", result.error());
         let text = std::fs::read_to_string(&path).unwrap();
         let mut lines = text.lines();
-        assert_eq!(lines.next(), Some(TRACE_HEADER));
+        assert_eq!(
+            lines.next(),
+            Some("t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3")
+        );
         let rows: Vec<Vec<f64>> = lines
             .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
             .collect();
