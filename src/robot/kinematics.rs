@@ -20,6 +20,7 @@ use nalgebra::{
 use super::model::ModelData;
 use super::model::{skew, RobotModel, State, Variant};
 use crate::robot::error::ModelError;
+pub use crate::robot::names::INTERMEDIATE_LINK_NAMES;
 pub use crate::robot::names::LINK_NAMES;
 use crate::robot::names::{AXIS_NAMES, LIMB_NAMES};
 
@@ -439,6 +440,44 @@ pub fn link_poses(model: &RobotModel, data: &ModelData) -> [Isometry3<f64>; 10] 
         let r_leg = r1 * r2 * r0;
         out[3 + 2 * i] = iso(model.b[i], r_leg);
         out[4 + 2 * i] = iso(model.b[i] + data.legs[i].l, r_leg);
+    }
+    out
+}
+
+/// World poses of the URDF's massless intermediate links (names in [`INTERMEDIATE_LINK_NAMES`])
+/// from the body poses of [`link_poses`] (or a plant's), so that every URDF link has a frame:
+///
+/// - `central_s_link1`, `central_s_link2`: at the central piston's frame origin, rotated by
+///   Rz(phi_z), then Rz(phi_z) Ry(phi_y), where R_piston^T R_platform = Rz Ry Rx (Eq. 1). The
+///   platform is then Rx(phi_x) from `central_s_link2`, as the URDF's revolutes about z, y, x chain.
+/// - `leg{i}_u_cross`: at the leg cylinder's frame origin (B_i), oriented Rot(u1, alpha) R0 =
+///   R_leg Ry(-beta) with beta = asin(w . u1), w the cylinder's z axis: the cylinder is then
+///   Ry(beta) from the cross, the URDF's second U-joint revolute.
+///
+/// Allocation-free; cheap enough to run every recorded period.
+pub fn intermediate_link_poses(
+    model: &RobotModel,
+    links: &[Isometry3<f64>; 10],
+) -> [Isometry3<f64>; 5] {
+    let piston = &links[1];
+    let r = (piston.rotation.inverse() * links[2].rotation).to_rotation_matrix();
+    let r = r.matrix();
+    let phi_z = r[(1, 0)].atan2(r[(0, 0)]);
+    let phi_y = (-r[(2, 0)]).atan2(r[(0, 0)].hypot(r[(1, 0)]));
+    let s1 = piston * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi_z);
+    let s2 = s1 * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), phi_y);
+    let mut out = [
+        s1,
+        s2,
+        Isometry3::identity(),
+        Isometry3::identity(),
+        Isometry3::identity(),
+    ];
+    for i in 0..3 {
+        let cyl = &links[3 + 2 * i];
+        let w = cyl.rotation * Vector3::z();
+        let beta = w.dot(&model.u1[i]).clamp(-1.0, 1.0).asin();
+        out[2 + i] = cyl * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -beta);
     }
     out
 }
