@@ -217,7 +217,7 @@ def test_channels_agree_with_each_other_and_the_summary(default_run):
     gains = u.fields(d.messages["/control/gains"],
                      [f"k{k}_{a}" for k in "pd" for a in axes])
     assert np.all(gains[:, :4] == 5000.0) and np.all(gains[:, 4:] == 2000.0)
-    # The disturbance is on (docs/model.md, "The true plant's imperfections"): f_z swings about +-2 N plus noise.
+    # The disturbance is on (docs/model.md, Disturbance): f_z swings about +-2 N plus noise.
     fz = u.fields(d.messages["/plant/disturbance"], ["f_z"])
     assert 1.0 < np.abs(fz).max() < 10.0
     fr = u.fields(d.messages["/plant/friction"], u.joint_names(d))
