@@ -5,12 +5,12 @@ use nalgebra::Vector4;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use upsps_twin::robot::checks::check_pose;
 use upsps_twin::robot::dynamics::{
     evaluate, forward_dynamics, inverse_dynamics, kinetic_energy, potential_energy,
 };
-use upsps_twin::robot::kinematics::{
-    check_pose, forward_kinematics, inverse_kinematics, limb_accelerations, update_kinematics,
-};
+use upsps_twin::robot::forward_kinematics::forward_kinematics;
+use upsps_twin::robot::kinematics::{inverse_kinematics, limb_accelerations, update_kinematics};
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
 
 fn model(variant: Variant) -> RobotModel {
@@ -329,7 +329,7 @@ fn condition_number_matches_the_documented_values_along_the_paper_trajectory() {
     let mut data = ModelData::new();
     let cond = |x: Vector4<f64>, data: &mut ModelData| {
         update_kinematics(&m, data, &x, &Vector4::zeros());
-        upsps_twin::robot::kinematics::condition_number(&data.jac)
+        upsps_twin::robot::checks::condition_number(&data.jac)
     };
     let paper = upsps_twin::trajectory::Septic::paper();
     let c0 = cond(paper.start, &mut data);
@@ -349,7 +349,7 @@ fn condition_number_matches_the_documented_values_along_the_paper_trajectory() {
 #[test]
 fn condition_number_agrees_with_an_svd_up_to_near_singular_matrices() {
     use nalgebra::Matrix4;
-    use upsps_twin::robot::kinematics::condition_number;
+    use upsps_twin::robot::checks::condition_number;
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let random = |rng: &mut ChaCha8Rng| Matrix4::<f64>::from_fn(|_, _| rng.random_range(-1.0..1.0));
     let mut worst: f64 = 0.0;

@@ -5,7 +5,9 @@ use nalgebra::{Isometry3, Point3, Vector3, Vector4};
 use upsps_twin::export::urdf::{home_pose, joint_positions, urdf, PRISMATIC};
 use upsps_twin::plant::imperfections::Mismatch;
 use upsps_twin::plant::rapier::urdf_model::{JointKind, UrdfModel};
-use upsps_twin::robot::kinematics::{link_poses, update_kinematics, LINK_NAMES};
+use upsps_twin::robot::kinematics::update_kinematics;
+use upsps_twin::robot::link_poses::link_poses;
+use upsps_twin::robot::names::LINK_NAMES;
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
 use upsps_twin::trajectory::Septic;
 

@@ -7,8 +7,8 @@ use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
 use super::{ControlOutput, Controller};
+use crate::robot::checks::check_pose;
 use crate::robot::dynamics::{evaluate, inverse_dynamics};
-use crate::robot::kinematics::check_pose;
 use crate::robot::ModelError;
 use crate::robot::{ModelData, RobotModel, State};
 use crate::trajectory::Reference;

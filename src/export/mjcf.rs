@@ -15,7 +15,7 @@
 //!       └─ leg{i}_piston    slide `leg{i}_slide` along the leg      qpos = q_i
 //! ```
 //!
-//! Frames follow [`crate::robot::kinematics::link_poses`]: cylinders at B_i (and the base
+//! Frames follow [`crate::robot::link_poses::link_poses`]: cylinders at B_i (and the base
 //! origin), pistons and the platform at their tips A_i (A0). Slides carry `ref` = the assembled
 //! length, so a slide's qpos is the limb length itself, and the hinges' qpos are the U-joint
 //! angles (alpha about u1, then beta about v; docs/model.md, Universal joints). The three S
@@ -23,7 +23,7 @@
 //! and `leg{i}_anchor` (platform).
 //!
 //! A leg body's frame is R0 and its hinges are "1 0 0" then "0 1 0", so the angles are exactly
-//! those of [`crate::robot::kinematics::u_joint_angles`]; MuJoCo's `qpos0` therefore has the
+//! those of [`crate::robot::link_poses::u_joint_angles`]; MuJoCo's `qpos0` therefore has the
 //! legs upright. The closed pose is the keyframe `assembled` (the paper trajectory's start):
 //! load it with `mj_resetDataKeyframe(m, d, 0)`.
 //! qpos order: `central_slide`, `platform_ball` (4), then `leg{i}_u1`, `leg{i}_u2`,
@@ -43,7 +43,8 @@ use std::fmt::Write;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3, Vector4};
 
 use super::{num, vec3};
-use crate::robot::kinematics::{u_joint_angles, update_kinematics};
+use crate::robot::kinematics::update_kinematics;
+use crate::robot::link_poses::u_joint_angles;
 use crate::robot::{ModelData, RobotModel, RobotParams, Variant};
 use crate::trajectory::Septic;
 
@@ -392,7 +393,7 @@ mod tests {
             .filter(|n| n.has_tag_name("body"))
             .filter_map(|n| n.attribute("name"))
             .collect();
-        for name in crate::robot::kinematics::LINK_NAMES {
+        for name in crate::robot::names::LINK_NAMES {
             assert!(bodies.contains(&name), "body {name} missing");
         }
         let motors = doc

@@ -1,7 +1,7 @@
 //! URDF of the robot, generated from [`RobotParams`]; the rapier plant is built from it.
 //!
 //! The tree is rooted at `base` (a fixed link). Every link frame is the frame that
-//! [`crate::robot::kinematics::link_poses`] reports for that link:
+//! [`crate::robot::link_poses::link_poses`] reports for that link:
 //!
 //! ```text
 //! base ─fixed─ central_cylinder ─prismatic z─ central_piston ─rev z─ central_s_link1 ─rev y─
@@ -27,7 +27,8 @@
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3, Vector4};
 
 use super::{num, vec3};
-use crate::robot::kinematics::{u_joint_angles, update_kinematics};
+use crate::robot::kinematics::update_kinematics;
+use crate::robot::link_poses::u_joint_angles;
 use crate::robot::{ModelData, RobotModel, RobotParams, Variant};
 use crate::trajectory::Septic;
 

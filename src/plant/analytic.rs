@@ -7,12 +7,12 @@ use nalgebra::{Isometry3, Vector3, Vector4};
 
 use super::imperfections::{Disturbance, Friction};
 use super::{Plant, PlantError, Telemetry};
+use crate::robot::checks::{check_finite, check_strokes};
 use crate::robot::dynamics::{
     evaluate, forward_dynamics, leg_torque_to_generalised, wrench_to_generalised,
 };
-use crate::robot::kinematics::{
-    check_finite, check_strokes, limb_lengths_and_rates, link_poses, update_kinematics,
-};
+use crate::robot::kinematics::{limb_lengths_and_rates, update_kinematics};
+use crate::robot::link_poses::link_poses;
 use crate::robot::ModelError;
 use crate::robot::{ModelData, RobotModel, State};
 

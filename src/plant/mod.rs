@@ -56,6 +56,6 @@ pub trait Plant {
     fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError>;
     /// Measurements of the last period.
     fn telemetry(&self) -> Telemetry;
-    /// World poses of the links, in the order of [`crate::robot::kinematics::LINK_NAMES`].
+    /// World poses of the links, in the order of [`crate::robot::names::LINK_NAMES`].
     fn link_poses(&self) -> [Isometry3<f64>; 10];
 }

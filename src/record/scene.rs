@@ -1,7 +1,7 @@
 //! The bodies for Foxglove's 3D panel: `foxglove.SceneUpdate`, each body's shape in its own link
 //! frame, frame-locked, so Foxglove moves it with the transform tree of `/tf` ([`super::tf`]).
 //!
-//! Link frames are those of [`crate::robot::kinematics::link_poses`] (= the URDF link frames):
+//! Link frames are those of [`crate::robot::link_poses::link_poses`] (= the URDF link frames):
 //! a leg cylinder's frame sits at B_i with its z axis along the leg (its body spans
 //! z in [0, length]); a piston's frame sits at its tip A_i (its body spans z in [-length, 0]);
 //! the central cylinder's frame is the base origin and the central piston's and the platform's

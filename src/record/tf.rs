@@ -7,15 +7,15 @@
 //!
 //! The tree is read from the URDF text itself (the one published on `/robot_description`), so
 //! the two cannot disagree. The links' world poses come from the plant
-//! ([`crate::robot::kinematics::link_poses`] for the bodies) and
-//! [`crate::robot::kinematics::intermediate_link_poses`] (the massless links of the S and U
+//! ([`crate::robot::link_poses::link_poses`] for the bodies) and
+//! [`crate::robot::link_poses::intermediate_link_poses`] (the massless links of the S and U
 //! joints); each transform is parent^-1 * child. The loop-closing `<loop_joint>`s are not part
 //! of the tree (robot_state_publisher ignores them too).
 
 use foxglove::messages::{FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3};
 use nalgebra::Isometry3;
 
-use crate::robot::kinematics::intermediate_link_poses;
+use crate::robot::link_poses::intermediate_link_poses;
 use crate::robot::names::{INTERMEDIATE_LINK_NAMES, LINK_NAMES, ROOT_LINK};
 use crate::robot::{RobotModel, RobotParams, Variant};
 

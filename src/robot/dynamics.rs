@@ -9,6 +9,10 @@
 //! M = sum J_b^T m_b J_b + J_wb^T I_b J_wb (Eq. 28), C the velocity-product terms, and
 //! G = -sum J_b^T m_b g (Eq. 30). External wrenches enter as Q_ext = J_c^T [f; n] (Eq. 34 with
 //! J_c of Eq. 29; the paper's tau_B is -Q_ext).
+//!
+//! [`update_dynamics`] fills `data.mass`, `data.coriolis` and `data.gravity` after
+//! [`super::kinematics::update_kinematics`] ([`evaluate`] runs both); [`inverse_dynamics`] and
+//! [`forward_dynamics`] then solve Eq. 27 for tau or x_dd and return it.
 
 use nalgebra::{Matrix3x4, Matrix4, Vector3, Vector4};
 
@@ -165,8 +169,7 @@ pub fn potential_energy(model: &RobotModel, data: &ModelData) -> f64 {
     let g = model.gravity;
     let p = Vector3::new(0.0, 0.0, data.x[0]);
     let mut v = -model.platform_mass * g.dot(&(p + data.r_com));
-    v -= model.central_piston_mass
-        * g.dot(&(p - Vector3::z() * model.params.central.piston_com_offset));
+    v -= model.central_piston_mass * g.dot(&(p - Vector3::z() * model.central_piston_offset));
     for (i, leg) in data.legs.iter().enumerate() {
         let cyl = model.b[i] + leg.w * model.cyl_offset;
         let pis = p + leg.r - leg.w * model.pis_offset;

@@ -1,6 +1,8 @@
 //! The immutable robot model (as MuJoCo's `mjModel`, Pinocchio's `Model`) and the per-evaluation
-//! workspace (`mjData`, `Data`). [`RobotModel`] is built once from [`RobotParams`]; [`ModelData`]
-//! is sized at construction (fixed-size nalgebra types, no heap) and reused every step.
+//! workspace (`mjData`, `Data`). [`RobotModel`] is compiled once from [`RobotParams`] and keeps
+//! the one copy of the parameters the algorithms read; [`ModelData`] is sized at construction
+//! (fixed-size nalgebra types, no heap) and reused every step, its fields grouped by the stage
+//! that fills them.
 
 use nalgebra::{Matrix3, Matrix3x4, Matrix4, RowVector4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
@@ -38,10 +40,10 @@ pub struct State {
 /// Default limit on cond(J) above which a pose counts as singular.
 pub const DEFAULT_COND_LIMIT: f64 = 1.0e6;
 
-/// Everything derived from the parameters that the model needs at run time.
+/// Everything the algorithms need of the parameters, in the form they use it: the model keeps
+/// no second copy of the parameter file.
 #[derive(Debug, Clone)]
 pub struct RobotModel {
-    pub params: RobotParams,
     pub variant: Variant,
     pub gravity: Vector3<f64>,
     /// B_i (base frame).
@@ -54,6 +56,8 @@ pub struct RobotModel {
     pub platform_com: Vector3<f64>,
     pub platform_inertia: Matrix3<f64>,
     pub central_piston_mass: f64,
+    /// Distance of the central piston's centre of mass below A0, along w0 (m).
+    pub central_piston_offset: f64,
     pub cyl_mass: f64,
     pub cyl_offset: f64,
     pub pis_mass: f64,
@@ -74,7 +78,6 @@ impl RobotModel {
         let lc = &params.leg_cylinder;
         let lp = &params.leg_piston;
         Self {
-            params: params.clone(),
             variant,
             gravity: params.gravity(),
             b: std::array::from_fn(|i| v3(params.legs[i].base)),
@@ -84,6 +87,7 @@ impl RobotModel {
             platform_com: v3(params.platform.com),
             platform_inertia: params.platform_inertia(),
             central_piston_mass: params.central.piston_mass,
+            central_piston_offset: params.central.piston_com_offset,
             cyl_mass: lc.mass,
             cyl_offset: lc.com_offset,
             pis_mass: lp.mass,
@@ -143,8 +147,11 @@ pub struct LegData {
 /// The workspace of one model evaluation; reused, never reallocated.
 #[derive(Debug, Clone, Default)]
 pub struct ModelData {
+    // --- the state, set by `kinematics::update_kinematics` ---
     pub x: Vector4<f64>,
     pub xd: Vector4<f64>,
+
+    // --- computed by `kinematics::update_kinematics` (Eqs. 1, 5-23) ---
     /// Platform rotation R (Eq. 1) and the Euler-rate map E: omega = E phi_dot.
     pub rot: Matrix3<f64>,
     pub e_map: Matrix3<f64>,
@@ -161,6 +168,8 @@ pub struct ModelData {
     pub qd: Vector4<f64>,
     /// The limb Jacobian J = dq/dx (Eq. 8, with the Euler-rate map in the exact variant).
     pub jac: Matrix4<f64>,
+
+    // --- computed by `dynamics::update_dynamics` (Eqs. 27-30) ---
     /// M(x), C(x, x_dot), G(x) of Eq. 27.
     pub mass: Matrix4<f64>,
     pub coriolis: Vector4<f64>,

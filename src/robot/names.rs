@@ -13,7 +13,7 @@ pub const LIMB_NAMES: [&str; 4] = ["central limb q0", "leg 1 q1", "leg 2 q2", "l
 /// The URDF's root link: the fixed frame of the transform tree.
 pub const ROOT_LINK: &str = "base";
 
-/// The links whose poses [`crate::robot::kinematics::link_poses`] returns, in order; these are
+/// The links whose poses [`crate::robot::link_poses::link_poses`] returns, in order; these are
 /// the URDF link names of the bodies.
 pub const LINK_NAMES: [&str; 10] = [
     "central_cylinder",
@@ -29,7 +29,7 @@ pub const LINK_NAMES: [&str; 10] = [
 ];
 
 /// The URDF's massless intermediate links, in the order of
-/// [`crate::robot::kinematics::intermediate_link_poses`]: the two links between the revolutes of
+/// [`crate::robot::link_poses::intermediate_link_poses`]: the two links between the revolutes of
 /// the central S joint (about z, then y, then x) and the cross of each leg's U joint.
 pub const INTERMEDIATE_LINK_NAMES: [&str; 5] = [
     "central_s_link1",

@@ -24,7 +24,7 @@ pub struct StepSample {
     pub control: ControlOutput,
     /// The plant's measurements (of the period that ended at t).
     pub telemetry: Telemetry,
-    /// World poses of the links ([`crate::robot::kinematics::LINK_NAMES`]); `None` when the
+    /// World poses of the links ([`crate::robot::names::LINK_NAMES`]); `None` when the
     /// recorder does not want them ([`Recorder::wants_link_poses`]).
     pub link_poses: Option<[Isometry3<f64>; 10]>,
 }

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector4;
 
+use upsps_twin::robot::checks::check_pose;
 use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
-use upsps_twin::robot::kinematics::check_pose;
 use upsps_twin::robot::names::AXIS_NAMES;
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
 

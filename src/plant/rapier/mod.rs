@@ -32,10 +32,10 @@ use self::urdf_model::{JointKind, UrdfModel};
 use super::imperfections::{Disturbance, Friction};
 use super::{Plant, PlantError, Telemetry};
 use crate::export::urdf::{joint_positions, urdf};
-use crate::robot::kinematics::{
-    check_finite, check_strokes, euler_rate_map, update_kinematics, LINK_NAMES,
-};
+use crate::robot::checks::{check_finite, check_strokes};
+use crate::robot::kinematics::{euler_rate_map, update_kinematics};
 use crate::robot::names::LIMB_NAMES;
+use crate::robot::names::LINK_NAMES;
 use crate::robot::ModelError;
 use crate::robot::{ModelData, RobotModel, RobotParams, State, Variant};
 use nalgebra::{Isometry3, Vector3, Vector4};
