@@ -5,39 +5,9 @@
 //! - [`ga`]: the same law with gains tuned online by a genetic algorithm (Section 3.2).
 //! - [`feedforward`]: open-loop inverse-dynamics forces along the reference (validation).
 
+pub mod controller;
 pub mod ctc;
 pub mod feedforward;
 pub mod ga;
 
-use nalgebra::Vector4;
-
-use crate::robot::ModelError;
-use crate::robot::State;
-use crate::trajectory::Reference;
-
-/// What a controller emits each control period.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ControlOutput {
-    /// Actuator forces tau = [tau0..tau3] (N), after any force limit.
-    pub tau: Vector4<f64>,
-    /// The PD gains in force this period (per axis z, phi_x, phi_y, phi_z).
-    pub kp: Vector4<f64>,
-    pub kd: Vector4<f64>,
-    /// cond(J) at the measured pose.
-    pub jacobian_condition: f64,
-    /// True when a force limit clipped tau this period.
-    pub saturated: bool,
-}
-
-/// A feedback controller run at a fixed period with zero-order hold.
-pub trait Controller {
-    /// Short name used in files and tables (`ctc`, `ga-ctc`).
-    fn name(&self) -> &'static str;
-    /// Forces for this period from the reference at time t and the measured state.
-    fn compute(
-        &mut self,
-        t: f64,
-        reference: &Reference,
-        measured: &State,
-    ) -> Result<ControlOutput, ModelError>;
-}
+pub use controller::{ControlOutput, Controller};

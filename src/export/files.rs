@@ -1,0 +1,25 @@
+//! Writing the generated description files into a models directory.
+
+use std::path::Path;
+
+use super::{mjcf, urdf};
+use crate::robot::RobotParams;
+
+/// File names inside the models directory.
+pub const URDF_FILE: &str = "upsps.urdf";
+pub const MJCF_FILE: &str = "upsps.xml";
+
+/// Writes the URDF and the MJCF into `dir`; returns the paths written.
+pub fn write_all(params: &RobotParams, dir: &Path) -> std::io::Result<Vec<std::path::PathBuf>> {
+    std::fs::create_dir_all(dir)?;
+    let mut out = Vec::new();
+    for (name, text) in [
+        (URDF_FILE, urdf::urdf(params)),
+        (MJCF_FILE, mjcf::mjcf(params)),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text)?;
+        out.push(path);
+    }
+    Ok(out)
+}

@@ -1,0 +1,424 @@
+//! [`RapierPlant`]: the rapier3d world of one run, stepped at the control period; see the
+//! module doc of [`crate::plant::rapier`] for how it is built and what it measures.
+
+use super::build::{self, from_pose, from_vec, to_vec, Damper, LoopProbe, SliderDamping};
+use super::settings::RapierSettings;
+use super::urdf_model::{JointKind, UrdfModel};
+use crate::export::urdf::{joint_positions, urdf};
+use crate::plant::imperfections::{Disturbance, Friction};
+use crate::plant::{Plant, PlantError, Telemetry};
+use crate::robot::checks::{check_finite, check_strokes};
+use crate::robot::kinematics::{euler_rate_map, update_kinematics};
+use crate::robot::names::LIMB_NAMES;
+use crate::robot::names::LINK_NAMES;
+use crate::robot::ModelError;
+use crate::robot::{ModelData, RobotModel, RobotParams, State, Variant};
+use nalgebra::{Isometry3, Vector3, Vector4};
+use rapier3d_f64::prelude::{PhysicsWorld, RigidBodyHandle};
+
+/// An actuated prismatic joint: the limb length is the child link origin's coordinate along
+/// the joint axis in the parent link frame (for the generated URDF: |A_i - B_i|, and z).
+#[derive(Debug, Clone, Copy)]
+struct Slider {
+    parent: RigidBodyHandle,
+    child: RigidBodyHandle,
+    /// Axis in the parent body frame (unit).
+    axis_parent: Vector3<f64>,
+    /// Limb length stroke [min, max] (m), from the URDF limits.
+    stroke: [f64; 2],
+    /// Where the implicit part of the limb friction goes.
+    damping: Option<SliderDamping>,
+}
+
+/// The links whose parent prismatic joints are the actuators q0..q3.
+const ACTUATED_LINKS: [&str; 4] = [
+    "central_piston",
+    "leg1_piston",
+    "leg2_piston",
+    "leg3_piston",
+];
+const PLATFORM: &str = "platform";
+
+/// Everything the plant needs to be built, besides the URDF text.
+pub struct RapierConfig<'a> {
+    /// The plant's robot (after any mismatch): gravity, and the analytic inverse kinematics
+    /// that gives the URDF joint coordinates of the initial state.
+    pub params: &'a RobotParams,
+    pub settings: &'a RapierSettings,
+    pub friction: Friction,
+    pub disturbance: Disturbance,
+    pub initial: State,
+    /// Control period (s).
+    pub dt: f64,
+    /// Largest allowed loop-closure error (m).
+    pub closure_bound: f64,
+}
+
+pub struct RapierPlant {
+    world: PhysicsWorld,
+    platform: RigidBodyHandle,
+    sliders: [Slider; 4],
+    dampers: Vec<Damper>,
+    loops: Vec<LoopProbe>,
+    /// Bodies in the order of [`LINK_NAMES`].
+    link_bodies: [RigidBodyHandle; 10],
+    /// Every body with its URDF link name, for messages.
+    body_names: Vec<(RigidBodyHandle, String)>,
+    friction: Friction,
+    /// Implicitness of the limb friction ([`RapierSettings::friction_theta`]).
+    theta: f64,
+    disturbance: Disturbance,
+    closure_bound: f64,
+    /// Leg (1..3) of the largest closure error of the last measurement.
+    worst_leg: usize,
+    state: State,
+    t: f64,
+    dt: f64,
+    substeps: usize,
+    telemetry: Telemetry,
+}
+
+impl RapierPlant {
+    /// The plant for `cfg.params`, from `cfg.settings.urdf` or else from the URDF generated
+    /// from the parameters.
+    pub fn new(cfg: RapierConfig) -> Result<Self, PlantError> {
+        let (text, origin) = match &cfg.settings.urdf {
+            Some(path) => (
+                std::fs::read_to_string(path).map_err(|e| {
+                    PlantError::Build(format!("{}: cannot read: {e}", path.display()))
+                })?,
+                path.display().to_string(),
+            ),
+            None => (
+                urdf(cfg.params),
+                "<URDF generated from the robot parameters>".into(),
+            ),
+        };
+        Self::from_urdf(&text, &origin, cfg)
+    }
+
+    /// The plant built from a URDF text (`origin` names it in errors).
+    pub fn from_urdf(text: &str, origin: &str, cfg: RapierConfig) -> Result<Self, PlantError> {
+        let m = UrdfModel::parse(text, origin).map_err(|e| PlantError::Build(e.to_string()))?;
+        let fail = |msg: String| PlantError::Build(format!("{origin}: {msg}"));
+        check_finite(&cfg.initial)?;
+
+        // Assemble at the initial state: URDF joint coordinates from the analytic inverse
+        // kinematics, their rates by central differences along x_dot.
+        let model = RobotModel::new(cfg.params, Variant::Exact);
+        let coords_at = |x: &Vector4<f64>| -> Result<Vec<f64>, PlantError> {
+            let mut data = ModelData::new();
+            update_kinematics(&model, &mut data, x, &Vector4::zeros());
+            check_strokes(&model, &data.q)?;
+            m.coordinates(&joint_positions(&model, &data)).map_err(fail)
+        };
+        let (x0, xd0) = (cfg.initial.x, cfg.initial.xd);
+        let q = coords_at(&x0)?;
+        let mut qd = vec![0.0; q.len()];
+        if xd0 != Vector4::zeros() {
+            let h = 1e-6;
+            let (plus, minus) = (coords_at(&(x0 + xd0 * h))?, coords_at(&(x0 - xd0 * h))?);
+            for (v, (p, n)) in qd.iter_mut().zip(plus.iter().zip(&minus)) {
+                *v = (p - n) / (2.0 * h);
+            }
+        }
+
+        let theta = cfg.settings.friction_theta;
+        let implicit = cfg.friction.enabled && theta > 0.0;
+        let start = build::Start { q: &q, qd: &qd };
+        let built = build::build(&m, &start, cfg.settings.articulation, implicit).map_err(fail)?;
+        let body_of = |name: &str| -> Result<RigidBodyHandle, PlantError> {
+            m.link_index(name)
+                .and_then(|l| built.link_body[l])
+                .ok_or_else(|| fail(format!("has no link `{name}` with a body")))
+        };
+        let mut sliders = Vec::with_capacity(4);
+        for (i, name) in ACTUATED_LINKS.iter().enumerate() {
+            let l = m
+                .link_index(name)
+                .ok_or_else(|| fail(format!("has no link `{name}`")))?;
+            let j = &m.joints[m.links[l]
+                .parent_joint
+                .ok_or_else(|| fail(format!("`{name}` is the root")))?];
+            if j.kind != JointKind::Prismatic || built.link_body[j.parent].is_none() {
+                return Err(fail(format!(
+                    "the joint `{}` driving limb {} must be prismatic between two links with bodies",
+                    j.name, LIMB_NAMES[i]
+                )));
+            }
+            let axis = j.axis_in_parent();
+            let offset = j.origin.translation.vector.dot(&axis);
+            let [lo, hi] = j
+                .limits
+                .ok_or_else(|| fail(format!("joint `{}` has no stroke limits", j.name)))?;
+            sliders.push(Slider {
+                parent: built.link_body[j.parent].unwrap(),
+                child: built.link_body[l].unwrap(),
+                axis_parent: axis,
+                stroke: [offset + lo, offset + hi],
+                damping: built.slider_damping[m.links[l].parent_joint.unwrap()],
+            });
+        }
+        let mut link_bodies = [body_of(LINK_NAMES[0])?; 10];
+        for (k, name) in LINK_NAMES.iter().enumerate() {
+            link_bodies[k] = body_of(name)?;
+        }
+        if built.loops.len() != 3 {
+            return Err(fail(format!(
+                "declares {} loop joints; the 3UPS-PS robot has 3",
+                built.loops.len()
+            )));
+        }
+
+        let body_names = m
+            .links
+            .iter()
+            .zip(&built.link_body)
+            .filter_map(|(l, b)| b.map(|b| (b, l.name.clone())))
+            .collect();
+        let mut world = built.world;
+        world.gravity = to_vec(&cfg.params.gravity());
+        let s = cfg.settings;
+        let ip = &mut world.integration_parameters;
+        ip.dt = cfg.dt / s.substeps as f64;
+        ip.num_solver_iterations = s.solver_iterations;
+        ip.num_internal_pgs_iterations = s.pgs_iterations;
+        ip.num_internal_stabilization_iterations = s.stabilization_iterations;
+        ip.max_ccd_substeps = 0;
+
+        let mut plant = Self {
+            platform: body_of(PLATFORM)?,
+            world,
+            sliders: sliders.try_into().expect("four sliders"),
+            dampers: built.dampers,
+            loops: built.loops,
+            link_bodies,
+            body_names,
+            friction: cfg.friction,
+            theta,
+            disturbance: cfg.disturbance,
+            closure_bound: cfg.closure_bound,
+            worst_leg: 1,
+            state: cfg.initial,
+            t: 0.0,
+            dt: cfg.dt,
+            substeps: s.substeps,
+            telemetry: Telemetry::default(),
+        };
+        plant.measure()?;
+        if plant.telemetry.closure_error > 1e-9 {
+            return Err(fail(format!(
+                "its loops do not close at the initial state (error {:.3e} m): it does not describe the robot parameters",
+                plant.telemetry.closure_error
+            )));
+        }
+        plant.check()?;
+        Ok(plant)
+    }
+
+    /// Limb length and rate of a slider.
+    fn slide(&self, s: &Slider) -> (f64, f64) {
+        let (p, c) = (&self.world.bodies[s.parent], &self.world.bodies[s.child]);
+        let axis = p.rotation() * to_vec(&s.axis_parent);
+        let origin = c.translation();
+        let q = p
+            .position()
+            .inverse_transform_point(origin)
+            .dot(to_vec(&s.axis_parent));
+        let qd = (c.velocity_at_point(origin) - p.velocity_at_point(origin)).dot(axis);
+        (q, qd)
+    }
+
+    /// Forces of one rapier step: actuators, friction, passive damping, disturbance.
+    fn apply_forces(&mut self, tau: &Vector4<f64>, t: f64, friction: &mut Vector4<f64>) {
+        for h in self.link_bodies {
+            if let Some(b) = self.world.bodies.get_mut(h) {
+                b.reset_forces(false);
+                b.reset_torques(false);
+            }
+        }
+        for i in 0..4 {
+            let s = self.sliders[i];
+            let (_, qd) = self.slide(&s);
+            friction[i] = self.friction.limb_force(qd);
+            // The theta method on the law's secant d = -f(v) / v at this step's rate: rapier
+            // applies -theta d v_end implicitly, the rest is an explicit force.
+            let explicit = match s.damping {
+                Some(h) if self.theta > 0.0 => {
+                    let secant = if qd.abs() > 1e-12 {
+                        -friction[i] / qd
+                    } else {
+                        self.friction.coulomb / self.friction.coulomb_velocity
+                            + self.friction.viscous
+                    };
+                    h.set(&mut self.world, self.theta * secant);
+                    (1.0 - self.theta) * friction[i]
+                }
+                _ => friction[i],
+            };
+            let axis = self.world.bodies[s.parent].rotation() * to_vec(&s.axis_parent);
+            let f = axis * (tau[i] + explicit);
+            self.world.bodies[s.child].add_force(f, false);
+            self.world.bodies[s.parent].add_force(-f, false);
+        }
+        let b = self.friction.passive();
+        if b > 0.0 {
+            for d in &self.dampers {
+                let (w1, w2) = (
+                    self.world.bodies[d.body1].angvel(),
+                    self.world.bodies[d.body2].angvel(),
+                );
+                let mut rel = w2 - w1;
+                if let Some(a) = d.axis1 {
+                    let a = self.world.bodies[d.body1].rotation() * to_vec(&a);
+                    rel = a * rel.dot(a);
+                }
+                self.world.bodies[d.body2].add_torque(-rel * b, false);
+                self.world.bodies[d.body1].add_torque(rel * b, false);
+            }
+        }
+        let w = self.disturbance.wrench(t);
+        let pl = &mut self.world.bodies[self.platform];
+        let a0 = pl.translation();
+        pl.add_force_at_point(to_vec(&Vector3::new(0.0, 0.0, w[0])), a0, false);
+        pl.add_torque(to_vec(&Vector3::new(w[1], w[2], w[3])), false);
+    }
+
+    /// State, limb lengths and closure error from the bodies (fails only on non-finite values).
+    fn measure(&mut self) -> Result<(), PlantError> {
+        let pl = &self.world.bodies[self.platform];
+        let pose = from_pose(pl.position());
+        let (roll, pitch, yaw) = pose.rotation.euler_angles();
+        let x = Vector4::new(pose.translation.z, roll, pitch, yaw);
+        let v = from_vec(pl.velocity_at_point(pl.translation()));
+        let omega = from_vec(pl.angvel());
+        let (e, _) = euler_rate_map(Variant::Exact, &x, &Vector4::zeros());
+        let phid = e
+            .try_inverse()
+            .map(|ei| ei * omega)
+            .unwrap_or(Vector3::repeat(f64::NAN));
+        let state = State {
+            x,
+            xd: Vector4::new(v.z, phid.x, phid.y, phid.z),
+        };
+        if let Err(ModelError::NonFinite { what, axis, .. }) = check_finite(&state) {
+            return Err(PlantError::Diverged {
+                what: format!("platform {what} {axis}"),
+                t: self.t,
+            });
+        }
+        self.state = state;
+        for i in 0..4 {
+            let (q, qd) = self.slide(&self.sliders[i]);
+            self.telemetry.q[i] = q;
+            self.telemetry.qd[i] = qd;
+        }
+        let mut worst = (0.0, 0);
+        for (k, lp) in self.loops.iter().enumerate() {
+            let p1 = self.world.bodies[lp.body1]
+                .position()
+                .transform_point(to_vec(&lp.point1));
+            let p2 = self.world.bodies[lp.body2]
+                .position()
+                .transform_point(to_vec(&lp.point2));
+            let e = (p1 - p2).length();
+            if !e.is_finite() {
+                return Err(PlantError::Diverged {
+                    what: format!("loop-closure error of leg {}", k + 1),
+                    t: self.t,
+                });
+            }
+            if e > worst.0 {
+                worst = (e, k);
+            }
+        }
+        self.telemetry.closure_error = worst.0;
+        self.worst_leg = worst.1 + 1;
+        Ok(())
+    }
+
+    /// Integrity of the last measurement: loop closure within its bound, limbs within strokes.
+    fn check(&self) -> Result<(), PlantError> {
+        if self.telemetry.closure_error > self.closure_bound {
+            return Err(PlantError::Closure {
+                leg: self.worst_leg,
+                error: self.telemetry.closure_error,
+                bound: self.closure_bound,
+            });
+        }
+        for (i, s) in self.sliders.iter().enumerate() {
+            let q = self.telemetry.q[i];
+            if !(q >= s.stroke[0] && q <= s.stroke[1]) {
+                return Err(PlantError::Model(ModelError::StrokeLimit {
+                    limb: LIMB_NAMES[i],
+                    length: q,
+                    min: s.stroke[0],
+                    max: s.stroke[1],
+                }));
+            }
+        }
+        Ok(())
+    }
+
+    /// Rapier's integration parameters (for benchmarks and reports).
+    pub fn integration_parameters(&self) -> &rapier3d_f64::prelude::IntegrationParameters {
+        &self.world.integration_parameters
+    }
+}
+
+impl Plant for RapierPlant {
+    fn name(&self) -> &'static str {
+        "rapier"
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> State {
+        self.state
+    }
+
+    fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
+        if let Some(i) = (0..4).find(|&i| !tau[i].is_finite()) {
+            return Err(PlantError::Diverged {
+                what: format!("actuator force tau{i} = {}", tau[i]),
+                t: self.t,
+            });
+        }
+        let h = self.dt / self.substeps as f64;
+        let mut fr = Vector4::zeros();
+        self.telemetry.disturbance = self.disturbance.wrench(self.t);
+        for k in 0..self.substeps {
+            self.apply_forces(tau, self.t + k as f64 * h, &mut fr);
+            if k == 0 {
+                self.telemetry.friction = fr;
+            }
+            self.world.step();
+            // Rapier disables (and rolls back) a body whose state went non-finite.
+            if let Some(&b) = self.world.quarantine().bodies().first() {
+                let name = self
+                    .body_names
+                    .iter()
+                    .find(|(h, _)| *h == b)
+                    .map_or("?", |(_, n)| n.as_str());
+                return Err(PlantError::Diverged {
+                    what: format!("the state of link `{name}` (rapier quarantined it)"),
+                    t: self.t + (k + 1) as f64 * h,
+                });
+            }
+        }
+        self.t += self.dt;
+        self.telemetry.tau = *tau;
+        self.measure()?;
+        self.check()
+    }
+
+    fn telemetry(&self) -> Telemetry {
+        self.telemetry
+    }
+
+    fn link_poses(&self) -> [Isometry3<f64>; 10] {
+        std::array::from_fn(|k| from_pose(self.world.bodies[self.link_bodies[k]].position()))
+    }
+}
