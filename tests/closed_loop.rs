@@ -1,30 +1,10 @@
 //! CTC on the analytic plant (issue 2): with a perfect model the tracking error obeys the
 //! closed-loop error equation (44), e_dd + Kd e_dot + Kp e = 0.
 
-use nalgebra::Vector4;
-
+use upsps_twin::record::series::SeriesRecorder;
 use upsps_twin::robot::RobotParams;
 use upsps_twin::run::build::run_scenario;
-use upsps_twin::run::outcome::Summary;
-use upsps_twin::run::recorder::{RecordError, Recorder, StepSample};
 use upsps_twin::run::scenario::Scenario;
-
-/// Keeps the error of every period.
-#[derive(Default)]
-struct Errors(Vec<(f64, Vector4<f64>)>);
-
-impl Recorder for Errors {
-    fn wants_link_poses(&self) -> bool {
-        false
-    }
-    fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
-        self.0.push((s.t, s.error));
-        Ok(())
-    }
-    fn finish(&mut self, _: &Summary) -> Result<(), RecordError> {
-        Ok(())
-    }
-}
 
 fn ideal_scenario() -> Scenario {
     let mut s = Scenario::default();
@@ -57,19 +37,20 @@ fn continuous_eq44(kp: f64, kd: f64, e0: f64, t: f64) -> f64 {
 #[test]
 fn ctc_error_follows_the_closed_loop_error_equation() {
     let scenario = ideal_scenario();
-    let mut rec = Errors::default();
+    let mut rec = SeriesRecorder::default();
     let result = run_scenario(&scenario, &RobotParams::default(), &mut rec).unwrap();
     assert!(result.completed(), "{:?}", result.error());
-    let n = rec.0.len();
+    let n = rec.samples.len();
     let (kp, kd, dt) = (5000.0, 2000.0, scenario.control_period);
     for axis in 0..4 {
         let e0 = scenario.initial.error[axis];
         let sampled = sampled_eq44(kp, kd, e0, dt, n);
         let mut worst_sampled = 0.0f64;
         let mut worst_cont = 0.0f64;
-        for (k, (t, e)) in rec.0.iter().enumerate() {
+        for (k, p) in rec.samples.iter().enumerate() {
+            let (t, e) = (p.t, p.error());
             worst_sampled = worst_sampled.max((e[axis] - sampled[k]).abs());
-            worst_cont = worst_cont.max((e[axis] - continuous_eq44(kp, kd, e0, *t)).abs());
+            worst_cont = worst_cont.max((e[axis] - continuous_eq44(kp, kd, e0, t)).abs());
         }
         // The plant integrates the full nonlinear dynamics with RK4; only the variation of
         // M(x), C, G within one period separates it from the sampled error equation.
@@ -84,7 +65,7 @@ fn ctc_error_follows_the_closed_loop_error_equation() {
         );
     }
     // The slow mode decays as exp(s1 t), s1 = -2.5 1/s: after 3 s, e ~ 5.5e-4 e0.
-    let last = rec.0.last().unwrap().1;
+    let last = rec.samples.last().unwrap().error();
     assert!(
         last.amax() < 1e-3 * 1e-3 && last.amax() > 1e-4 * 1e-3,
         "{last}"
@@ -96,13 +77,13 @@ fn disturbance_and_friction_make_the_error_larger() {
     let ideal = run_scenario(
         &ideal_scenario(),
         &RobotParams::default(),
-        &mut Errors::default(),
+        &mut SeriesRecorder::default(),
     )
     .unwrap();
     let mut s = ideal_scenario();
     s.friction.enabled = true;
     s.disturbance.enabled = true;
-    let real = run_scenario(&s, &RobotParams::default(), &mut Errors::default()).unwrap();
+    let real = run_scenario(&s, &RobotParams::default(), &mut SeriesRecorder::default()).unwrap();
     for axis in 0..4 {
         let (a, b) = (ideal.axes.get(axis), real.axes.get(axis));
         // The slow mode of Eq. 44 (time constant 0.4 s) dominates early; compare at the end.
@@ -117,11 +98,11 @@ fn disturbance_and_friction_make_the_error_larger() {
 fn mismatch_reaches_the_plant_only() {
     let mut s = ideal_scenario();
     s.mismatch.platform_mass_scale = 1.2;
-    let r = run_scenario(&s, &RobotParams::default(), &mut Errors::default()).unwrap();
+    let r = run_scenario(&s, &RobotParams::default(), &mut SeriesRecorder::default()).unwrap();
     let ideal = run_scenario(
         &ideal_scenario(),
         &RobotParams::default(),
-        &mut Errors::default(),
+        &mut SeriesRecorder::default(),
     )
     .unwrap();
     // A heavier platform than the model: gravity is under-compensated along z.
@@ -134,13 +115,13 @@ fn same_scenario_same_summary() {
     let a = run_scenario(
         &Scenario::default(),
         &RobotParams::default(),
-        &mut Errors::default(),
+        &mut SeriesRecorder::default(),
     )
     .unwrap();
     let b = run_scenario(
         &Scenario::default(),
         &RobotParams::default(),
-        &mut Errors::default(),
+        &mut SeriesRecorder::default(),
     )
     .unwrap();
     assert_eq!(

@@ -1,25 +1,33 @@
-"""MuJoCo's side of `upsps-twin bench` (issue 8): speed and accuracy on the generated MJCF.
+"""MuJoCo's side of `upsps-twin bench`: a long-lived server with the model loaded.
 
-    python validation/bench_mujoco.py --model upsps.xml --exact trace.csv [--repeats 15] [--calls 5000]
+    python validation/bench_mujoco.py --model upsps.xml
 
-Prints one JSON object:
-- `mj_inverse`, `mj_step_rk4`, `mj_step_implicitfast`: median wall and CPU microseconds per call,
-  timed like validation/mj_bench.py (its model state and its C loop compiled against the wheel's
-  libmujoco, so there is no per-call Python overhead), after one warm-up sample; CPU time is this
-  thread's (time.thread_time around the C loop), which a loaded machine inflates far less than
-  wall time. mj_step also through mujoco.rollout, for reference.
-- `accuracy`: for RK4 and implicitfast at the MJCF's 1-ms step, the per-axis max |x - x_exact|
-  and |x_dot - x_dot_exact| over the trace's horizon, replaying the exact trace's forces from its
-  first state (mjchain.replay, the forward-agreement check's replay); `exact` is the analytic model
-  integrated at a tiny step, written by the bench.
-The C compiler is required (a Python-loop fallback would not measure the same thing).
+Loads the MJCF, puts it in the bench's holding state (the assembled keyframe, ctrl = the forces
+that hold it still), compiles the C loop, prints one JSON line `{"ready": true, "mujoco": ...}`
+and then answers each request line on stdin with one JSON line on stdout:
+
+    time inverse|rk4|implicitfast N   one sample: N calls of mj_inverse, or N mj_step from the
+                                      holding state with that integrator, in the C loop
+                                      -> {"calls": N, "wall_s": ..., "cpu_s": ...}
+    rollout rk4|implicitfast N        N mj_step through mujoco.rollout -> {"calls": N, "wall_s": ...}
+    accuracy TRACE                    replay the trace's forces with RK4 and implicitfast
+                                      -> {"rk4": {"max_abs_x": [4], "max_abs_xd": [4],
+                                          "max_closure_error": ...}, "implicitfast": {...}}
+    quit
+
+A request that fails answers `{"error": "..."}` and the server goes on. The C loop (compiled with
+the system C compiler against the very libmujoco the Python package loads) means no Python per
+call; CPU time is this thread's (time.thread_time around the loop). The bench interleaves these
+samples with its own, so both sides of a ratio see the same machine load.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
-import statistics
+import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -30,7 +38,6 @@ import numpy as np
 from mujoco import rollout
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mj_bench import c_loop_library, holding_state  # noqa: E402
 from mjchain import ClosedChain, replay  # noqa: E402
 
 INTEGRATORS = {
@@ -38,108 +45,177 @@ INTEGRATORS = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
 TRACE_HEADER = "t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3"
+# The bench's plant state: the trajectory's start pose at rest.
+START_POSE = np.array([0.313, 0.0, 0.0, np.radians(-10.0)])
+
+C_LOOP = r"""
+#include <time.h>
+void mj_inverse(const void* m, void* d);
+void mj_step(const void* m, void* d);
+static double now(void) {
+  struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+double loop_inverse(const void* m, void* d, long n) {
+  double t0 = now(); for (long i = 0; i < n; i++) mj_inverse(m, d); return now() - t0;
+}
+double loop_step(const void* m, void* d, long n) {
+  double t0 = now(); for (long i = 0; i < n; i++) mj_step(m, d); return now() - t0;
+}
+"""
 
 
-def stats(wall: list[float], cpu: list[float], n: int, method: str) -> dict:
-    """Medians per call in microseconds of samples of n calls each."""
-    return {
-        "wall_us": statistics.median(wall) / n * 1e6,
-        "cpu_us": statistics.median(cpu) / n * 1e6,
-        "samples": len(wall),
-        "calls_per_sample": n,
-        "method": method,
-    }
+def c_loop_library(workdir: Path):
+    """The C loop as a ctypes library, or None without a compiler or libmujoco.so."""
+    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    pkg = Path(mujoco.__file__).parent
+    libs = sorted(pkg.glob("libmujoco.so*"))
+    if cc is None or not libs:
+        return None
+    src, out = workdir / "loop.c", workdir / "libloop.so"
+    src.write_text(C_LOOP)
+    cmd = [cc, "-O2", "-shared", "-fPIC", str(src), "-o", str(out), str(libs[0]), f"-Wl,-rpath,{pkg}"]
+    if subprocess.run(cmd, capture_output=True).returncode != 0:
+        return None
+    lib = ctypes.CDLL(str(out))
+    for f in (lib.loop_inverse, lib.loop_step):
+        f.restype = ctypes.c_double
+        f.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long]
+    return lib
 
 
-def c_timed(loop, m, d, n: int, repeats: int, reset=None) -> dict:
-    wall, cpu = [], []
-    for k in range(repeats + 1):  # sample 0 warms up
-        if reset is not None:
-            reset()
-        c0 = time.thread_time()
-        w = loop(m._address, d._address, n)
-        c = time.thread_time() - c0
-        if k > 0:
-            wall.append(w)
-            cpu.append(c)
-    return stats(wall, cpu, n, "C loop")
-
-
-def bench_step(m, d, integrator, lib, repeats: int, n: int) -> dict:
-    m.opt.integrator = integrator
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.zeros(mujoco.mj_stateSize(m, spec))
-    mujoco.mj_getState(m, d, state, spec)
-    work = mujoco.MjData(m)
-
-    def reset():
-        mujoco.mj_setState(m, work, state, spec)
-        work.ctrl[:] = d.ctrl
-
-    out = c_timed(lib.loop_step, m, work, n, repeats, reset)
-    ctrl = np.tile(d.ctrl, (n, 1))
-    with rollout.Rollout(nthread=0) as r:
-        wall = []
-        for k in range(repeats + 1):
-            t0 = time.perf_counter()
-            r.rollout(m, d, state[None], ctrl[None], nstep=n)
-            if k > 0:
-                wall.append(time.perf_counter() - t0)
-    out["rollout_wall_us"] = statistics.median(wall) / n * 1e6
-    return out
+def holding_state(model_path: Path):
+    """Model and data at the assembled keyframe, ctrl = the forces that hold it still."""
+    chain = ClosedChain(model_path)
+    tau = chain.inverse_dynamics(START_POSE, np.zeros(4), np.zeros(4))
+    m, d = chain.m, chain.d
+    mujoco.mj_resetDataKeyframe(m, d, chain.key)
+    d.ctrl[chain.actuators] = tau
+    mujoco.mj_forward(m, d)
+    return m, d
 
 
 def read_trace(path: Path):
     with open(path) as f:
         header = f.readline().strip()
     if header != TRACE_HEADER:
-        raise SystemExit(f"{path}: header is {header!r}; expected {TRACE_HEADER!r}")
+        raise ValueError(f"{path}: header is {header!r}; expected {TRACE_HEADER!r}")
     a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     return a[:, 0], a[:, 1:5], a[:, 5:9], a[:, 9:13]
 
 
-def accuracy(model: Path, exact: Path) -> dict:
-    t, x, xd, tau = read_trace(exact)
-    period = float(t[1] - t[0])
-    out = {"horizon_s": float(t[-1] - t[0]), "periods": len(t) - 1}
-    for name, integ in INTEGRATORS.items():
-        chain = ClosedChain(model)
-        chain.m.opt.integrator = integ
-        xm, xdm, closure = replay(chain, x[0], xd[0], tau[:-1], period)
-        out[name] = {
-            "max_abs_x": np.max(np.abs(xm - x), axis=0).tolist(),
-            "max_abs_xd": np.max(np.abs(xdm - xd), axis=0).tolist(),
-            "max_closure_error": closure,
-        }
-    return out
+class Bench:
+    """The model in its holding state and the C loop; one method per request."""
+
+    def __init__(self, model: Path, lib):
+        self.model, self.lib = model, lib
+        self.m, self.d = holding_state(model)
+        if abs(self.m.opt.timestep - 1e-3) > 1e-15:
+            raise ValueError(f"{model}: timestep {self.m.opt.timestep}; the bench compares at 1 ms")
+        self.own_integrator = self.m.opt.integrator
+        self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.state = np.zeros(mujoco.mj_stateSize(self.m, self.spec))
+        mujoco.mj_getState(self.m, self.d, self.state, self.spec)
+        self.work = mujoco.MjData(self.m)
+        self.rollout = rollout.Rollout(nthread=0)
+
+    def info(self) -> dict:
+        m = self.m
+        return {"ready": True, "mujoco": mujoco.__version__, "nq": m.nq, "nv": m.nv, "timestep": m.opt.timestep}
+
+    def _reset(self, integrator: str) -> None:
+        self.m.opt.integrator = INTEGRATORS[integrator]
+        mujoco.mj_setState(self.m, self.work, self.state, self.spec)
+        self.work.ctrl[:] = self.d.ctrl
+
+    def time(self, what: str, n: int) -> dict:
+        m = self.m
+        if what == "inverse":
+            m.opt.integrator = self.own_integrator
+            loop, data = self.lib.loop_inverse, self.d
+        elif what in INTEGRATORS:
+            self._reset(what)
+            loop, data = self.lib.loop_step, self.work
+        else:
+            raise ValueError(f"time {what!r}: expected inverse, rk4 or implicitfast")
+        c0 = time.thread_time()
+        wall = loop(m._address, data._address, n)
+        return {"calls": n, "wall_s": wall, "cpu_s": time.thread_time() - c0}
+
+    def time_rollout(self, integrator: str, n: int) -> dict:
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"rollout {integrator!r}: expected rk4 or implicitfast")
+        self.m.opt.integrator = INTEGRATORS[integrator]
+        ctrl = np.tile(self.d.ctrl, (n, 1))
+        t0 = time.perf_counter()
+        self.rollout.rollout(self.m, self.d, self.state[None], ctrl[None], nstep=n)
+        return {"calls": n, "wall_s": time.perf_counter() - t0}
+
+    def accuracy(self, exact: Path) -> dict:
+        """Per integrator at the MJCF's 1-ms step: max |x - x_exact| and |x_dot - x_dot_exact|
+        per axis, replaying the exact trace's forces from its first state (mjchain.replay)."""
+        t, x, xd, tau = read_trace(exact)
+        period = float(t[1] - t[0])
+        out = {"horizon_s": float(t[-1] - t[0]), "periods": len(t) - 1}
+        for name, integ in INTEGRATORS.items():
+            chain = ClosedChain(self.model)
+            chain.m.opt.integrator = integ
+            xm, xdm, closure = replay(chain, x[0], xd[0], tau[:-1], period)
+            out[name] = {
+                "max_abs_x": np.max(np.abs(xm - x), axis=0).tolist(),
+                "max_abs_xd": np.max(np.abs(xdm - xd), axis=0).tolist(),
+                "max_closure_error": closure,
+            }
+        return out
+
+    def answer(self, line: str) -> dict | None:
+        """The answer to one request line; None for `quit`."""
+        words = line.split(maxsplit=1)
+        if not words:
+            raise ValueError("empty request")
+        cmd, rest = words[0], (words[1] if len(words) > 1 else "")
+        if cmd == "quit":
+            return None
+        if cmd == "accuracy":
+            return self.accuracy(Path(rest.strip()))
+        if cmd in ("time", "rollout"):
+            what, n = rest.split()
+            n = int(n)
+            if n < 1:
+                raise ValueError(f"{cmd}: {n} calls")
+            return self.time(what, n) if cmd == "time" else self.time_rollout(what, n)
+        raise ValueError(f"unknown request {cmd!r}: expected time, rollout, accuracy or quit")
+
+
+def send(obj: dict) -> None:
+    sys.stdout.write(json.dumps(obj) + "\n")
+    sys.stdout.flush()
+
+
+def serve(bench: Bench, stdin) -> None:
+    send(bench.info())
+    for line in iter(stdin.readline, ""):
+        try:
+            reply = bench.answer(line)
+        except Exception as e:  # a bad request is answered, not fatal
+            reply = {"error": f"{type(e).__name__}: {e}"}
+        if reply is None:
+            return
+        send(reply)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", type=Path, required=True)
-    ap.add_argument("--exact", type=Path, required=True, help="trace of the exact solution")
-    ap.add_argument("--repeats", type=int, default=15)
-    ap.add_argument("--calls", type=int, default=5000, help="calls per timing sample")
     args = ap.parse_args()
-
-    m, d = holding_state(args.model)
-    if abs(m.opt.timestep - 1e-3) > 1e-15:
-        raise SystemExit(f"{args.model}: timestep {m.opt.timestep}; the bench compares at 1 ms")
     with tempfile.TemporaryDirectory() as tmp:
         lib = c_loop_library(Path(tmp))
         if lib is None:
             raise SystemExit("no C compiler (cc, gcc or clang) or no libmujoco.so: cannot time MuJoCo without Python overhead")
-        result = {
-            "mujoco": mujoco.__version__,
-            "nq": m.nq,
-            "nv": m.nv,
-            "timestep": m.opt.timestep,
-            "mj_inverse": c_timed(lib.loop_inverse, m, d, args.calls, args.repeats),
-            "mj_step_rk4": bench_step(m, d, INTEGRATORS["rk4"], lib, args.repeats, args.calls),
-            "mj_step_implicitfast": bench_step(m, d, INTEGRATORS["implicitfast"], lib, args.repeats, args.calls),
-        }
-    result["accuracy"] = accuracy(args.model, args.exact)
-    print(json.dumps(result))
+        bench = Bench(args.model, lib)
+        try:
+            serve(bench, sys.stdin)
+        finally:
+            bench.rollout.close()
 
 
 if __name__ == "__main__":

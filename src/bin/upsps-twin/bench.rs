@@ -1,5 +1,7 @@
-//! `upsps-twin bench [--json F] [--quick]`: the twin's speed beside MuJoCo's, in one run. The work is in `upsps_twin::experiments::bench`; this finds the Python environment, writes the
-//! MJCF of the benchmarked robot, prints the table and writes the JSON.
+//! `upsps-twin bench [--json F] [--quick]`: the twin's speed beside MuJoCo's, in one run. The
+//! work is in `upsps_twin::experiments::bench`; this finds the Python environment and the
+//! MuJoCo server script, writes the MJCF of the benchmarked robot, prints the table and writes
+//! the JSON.
 
 use std::path::{Path, PathBuf};
 
@@ -25,8 +27,9 @@ pub struct BenchArgs {
     venv: Option<PathBuf>,
 }
 
-pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
-    let python = venv_python(&args.venv)?;
+/// The MuJoCo server script (the only place the bench looks for it). It imports
+/// `validation/mjchain.py` from its own directory.
+fn mujoco_server_script() -> Result<PathBuf> {
     let script = Path::new(SOURCE_DIR).join("validation/bench_mujoco.py");
     if !script.is_file() {
         bail!(
@@ -34,6 +37,12 @@ pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
             script.display()
         );
     }
+    Ok(script)
+}
+
+pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
+    let python = venv_python(&args.venv)?;
+    let script = mujoco_server_script()?;
     let dir = tempfile::tempdir().context("creating a temporary directory")?;
     write_all(robot, dir.path())
         .with_context(|| format!("writing the models into {}", dir.path().display()))?;
@@ -59,13 +68,14 @@ pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
         if cfg.quick {
             "QUICK mode: rough figures"
         } else {
-            "medians of repeated batches after warm-up"
+            "medians of repeated batches after warm-up, MuJoCo's interleaved with the twin's"
         }
     );
     print!("{}", bench::format_table(&report));
     println!(
         "errors: max |x - x_exact| over {} s of open-loop forces (open_loop_fast), exact = analytic \
-         RK4 x{} per ms; ratios and targets on CPU time",
+         RK4 x{} per ms; ratios: MuJoCo's time over the twin's per interleaved pair (CPU), median \
+         [interquartile range]; targets on CPU time",
         bench::ACCURACY_HORIZON,
         bench::EXACT_SUBSTEPS
     );

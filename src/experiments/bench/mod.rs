@@ -1,27 +1,48 @@
-//! `upsps-twin bench`: the twin's speed beside MuJoCo's, measured in one invocation on
-//! one machine, with the accuracy of every timed plant setting beside its speed.
+//! `upsps-twin bench`: the twin's speed beside MuJoCo's, measured in one invocation on one
+//! machine, with the accuracy of every timed plant setting beside its speed.
 //!
-//! The Rust side is timed in-process by [`Harness`] (criterion's scheme without its statistics:
-//! warm-up, batches sized to a target duration, the median of repeated batches), in wall-clock
-//! and in this thread's CPU time: on a shared machine wall time also counts the time spent
-//! waiting for a core, CPU time does not, so ratios and targets are judged on CPU time and both
-//! are reported. The MuJoCo side is `validation/bench_mujoco.py` (a C loop against the wheel's
-//! libmujoco: no Python per call) run with the tests' virtual environment.
+//! The twin is timed in-process ([`Harness`]: warm-up, batches sized to a target duration), in
+//! wall-clock and in this thread's CPU time (ratios and targets use CPU time, which counts no
+//! waiting for a core). MuJoCo runs in `validation/bench_mujoco.py`, a server kept alive with
+//! the model loaded (a C loop against the wheel's libmujoco, no Python per call), and each row
+//! compared with MuJoCo alternates a twin batch and a MuJoCo batch: the ratio is taken per pair
+//! and reported as the median with its spread, so that it does not move with the machine's
+//! load. Method, figures and the commands that regenerate them: docs/performance.md.
 //!
-//! Accuracy: the open-loop forces of models/scenarios/open_loop_fast.toml (the paper's move in
-//! 1 s, feedforward inverse dynamics, no friction, no disturbance) drive every plant setting for
-//! 0.5 s; the reference "exact" solution is the analytic plant at [`EXACT_SUBSTEPS`] RK4 steps per
-//! millisecond. The feedforward controller ignores the measured state, so every plant receives
-//! the same force history.
+//! Modules, in dependency order: [`config`](BenchConfig) and the [`harness`](Harness), the
+//! interleaved [`pairs`](PairRatio), the [`mujoco`](MujocoServer) server; the groups of rows
+//! ([`accuracy`](twin_accuracy), [`model`](compare_model_eval),
+//! [`plant_periods`](compare_plant), [`controllers`](time_controller), [`runs`](time_run));
+//! the [`report`](BenchReport), its [`targets`] and [`table`](format_table); the [`suite`](run)
+//! that runs them all.
 
+mod accuracy;
+mod config;
+mod controllers;
 mod harness;
+mod model;
 mod mujoco;
+mod pairs;
+mod plant_periods;
+mod report;
+mod runs;
 mod suite;
 mod table;
 mod targets;
 
-pub use harness::{median, thread_cpu_seconds, Batch, Harness, Timing};
-pub use mujoco::{MujocoResult, MujocoSide};
-pub use suite::*;
+pub use accuracy::{
+    twin_accuracy, Accuracy, TwinAccuracy, ACCURACY_HORIZON, ACCURACY_SCENARIO_TOML,
+    EXACT_SUBSTEPS,
+};
+pub use config::{BenchConfig, BenchError};
+pub use controllers::{time_controller, time_tuning_event, TuningEvent};
+pub use harness::{median, thread_cpu_seconds, Batch, Harness, Sample, Sampler, Timing};
+pub use model::{compare_model_eval, holding};
+pub use mujoco::{MjCall, MujocoResult, MujocoServer, MujocoSide};
+pub use pairs::{interleave, Comparison, PairRatio, Pairs};
+pub use plant_periods::{compare_plant, time_plant, PlantRow};
+pub use report::*;
+pub use runs::{time_run, RunTiming};
+pub use suite::run;
 pub use table::{format_table, format_targets};
 pub use targets::targets;

@@ -1,6 +1,8 @@
 //! The printed table and target lines.
 
-use super::{BenchReport, Timing};
+use super::harness::Timing;
+use super::pairs::PairRatio;
+use super::report::*;
 
 fn us(t: Option<&Timing>) -> String {
     t.map_or("unavailable".into(), |t| {
@@ -17,15 +19,24 @@ fn speed_word(mj_over_twin: f64) -> String {
     }
 }
 
-fn ratio(twin: Option<&Timing>, mj: Option<&Timing>) -> String {
-    match (twin, mj) {
-        (Some(a), Some(b)) => format!(
-            "{} ({} wall)",
-            speed_word(b.cpu_us / a.cpu_us),
-            speed_word(b.wall_us / a.wall_us)
-        ),
-        _ => String::new(),
-    }
+/// The interquartile range in the same words as the median: "[3.1, 3.3]".
+fn spread(r: &PairRatio) -> String {
+    let (lo, hi) = if r.median >= 1.0 {
+        (r.q1, r.q3)
+    } else {
+        (1.0 / r.q3, 1.0 / r.q1)
+    };
+    format!("[{lo:.2}, {hi:.2}]")
+}
+
+/// The CPU pair ratio with its interquartile range, and the wall pair ratio.
+fn ratio(cpu: &PairRatio, wall: &PairRatio) -> String {
+    format!(
+        "{} {} ({} wall)",
+        speed_word(cpu.median),
+        spread(cpu),
+        speed_word(wall.median)
+    )
 }
 
 fn aligned(rows: &[[String; 6]]) -> String {
@@ -49,116 +60,75 @@ fn aligned(rows: &[[String; 6]]) -> String {
     out
 }
 
-/// The one table: each figure (wall / CPU), MuJoCo's beside it, the ratio (CPU time; wall in
-/// brackets) and the accuracy of each timed plant setting.
-pub fn format_table(r: &BenchReport) -> String {
-    let t = |k: &str| r.timings.get(k).and_then(|v| v.as_ref());
+/// (label, comparison key) of the rows timed against MuJoCo.
+const COMPARED: [(&str, &str, &str, &str); 5] = [
+    ("1 model M,C,G,J vs mj_inverse", MODEL_VS_INVERSE, "", ""),
+    (
+        "2 analytic period (RK4) vs mj_step RK4",
+        ANALYTIC_VS_RK4,
+        "analytic_rk4",
+        "mj_rk4",
+    ),
+    (
+        "  analytic period vs mj_step implicitfast",
+        ANALYTIC_VS_IMPLICITFAST,
+        "analytic_rk4",
+        "mj_implicitfast",
+    ),
+    (
+        "3 rapier period vs mj_step implicitfast",
+        RAPIER_VS_IMPLICITFAST,
+        "rapier",
+        "mj_implicitfast",
+    ),
+    (
+        "  rapier period, multibody 1x3x2",
+        MULTIBODY_VS_IMPLICITFAST,
+        "rapier_multibody",
+        "mj_implicitfast",
+    ),
+];
+
+/// (label, timing key) of the twin's rows without a MuJoCo counterpart.
+const OWN: [(&str, &str); 4] = [
+    (
+        "  analytic period, default friction + disturbance",
+        "analytic_period_imperfect",
+    ),
+    (
+        "  rapier period, default friction + disturbance",
+        "rapier_period_imperfect",
+    ),
+    ("4 CTC step", "ctc_step"),
+    ("  GA-CTC step, amortised per period", "ga_ctc_period"),
+];
+
+fn row(cells: [&str; 6]) -> [String; 6] {
+    cells.map(str::to_string)
+}
+
+fn compared_rows(r: &BenchReport, rows: &mut Vec<[String; 6]>) {
     let err = |k: &str| {
         r.accuracy.get(k).map_or(String::new(), |a| {
             a.as_ref()
                 .map_or("unavailable".into(), |a| format!("{:.1e}", a.max_x))
         })
     };
-    let mut rows: Vec<[String; 6]> = vec![[
-        "figure".into(),
-        "twin (wall / CPU)".into(),
-        "MuJoCo (wall / CPU)".into(),
-        "twin vs MuJoCo (CPU)".into(),
-        "twin error".into(),
-        "MuJoCo error".into(),
-    ]];
-    // (label, twin timing, MuJoCo timing, twin accuracy, MuJoCo accuracy)
-    let spec = [
-        (
-            "1 model M,C,G,J vs mj_inverse",
-            "model_eval",
-            "mj_inverse",
-            "",
-            "",
-        ),
-        (
-            "2 analytic period (RK4) vs mj_step RK4",
-            "analytic_period",
-            "mj_step_rk4",
-            "analytic_rk4",
-            "mj_rk4",
-        ),
-        (
-            "  analytic period vs mj_step implicitfast",
-            "analytic_period",
-            "mj_step_implicitfast",
-            "analytic_rk4",
-            "mj_implicitfast",
-        ),
-        (
-            "  analytic period, default friction + disturbance",
-            "analytic_period_imperfect",
-            "",
-            "",
-            "",
-        ),
-        (
-            "3 rapier period vs mj_step implicitfast",
-            "rapier_period",
-            "mj_step_implicitfast",
-            "rapier",
-            "mj_implicitfast",
-        ),
-        (
-            "  rapier period, default friction + disturbance",
-            "rapier_period_imperfect",
-            "",
-            "",
-            "",
-        ),
-        (
-            "  rapier period, multibody 1x3x2",
-            "rapier_multibody_period",
-            "mj_step_implicitfast",
-            "rapier_multibody",
-            "mj_implicitfast",
-        ),
-        ("4 CTC step", "ctc_step", "", "", ""),
-        (
-            "  GA-CTC step, amortised per period",
-            "ga_ctc_period",
-            "",
-            "",
-            "",
-        ),
-    ];
-    for (label, tw, mj, ea, em) in spec {
-        let mj_t = t(mj);
+    for (label, key, ea, em) in COMPARED {
+        let c = r.comparison(key);
         rows.push([
             label.into(),
-            us(t(tw)),
-            mj_t.map_or(String::new(), |m| us(Some(m))),
-            ratio(t(tw), mj_t),
+            us(c.map(|c| &c.twin)),
+            c.map_or(String::new(), |c| us(Some(&c.mujoco))),
+            c.map_or(String::new(), |c| ratio(&c.ratio_cpu, &c.ratio_wall)),
             err(ea),
             err(em),
         ]);
     }
-    rows.push([
-        "  GA tuning event (4 axes)".into(),
-        r.ga_tuning_event.map_or("unavailable".into(), |e| {
-            format!(
-                "{:.1} / {:.1} us = {:.1} % of {} ms",
-                e.wall_us,
-                e.cpu_us,
-                100.0 * e.period_fraction_cpu,
-                e.tuning_period_ms
-            )
-        }),
-        String::new(),
-        String::new(),
-        String::new(),
-        String::new(),
-    ]);
-    // A whole run beside the same number of bare mj_step calls (implicitfast, no controller).
-    let mj = r.mujoco.mj_step_implicitfast;
+}
+
+fn run_rows(r: &BenchReport, rows: &mut Vec<[String; 6]>) {
     for run in &r.runs {
-        let steps = (run.duration_s * 1e3).round();
-        let (mj_wall, mj_cpu) = (mj.wall_us * steps * 1e-3, mj.cpu_us * steps * 1e-3);
         let twin = match (run.wall_ms, run.cpu_ms, run.real_time_factor_cpu) {
             (Some(w), Some(c), Some(f)) => format!(
                 "{w:.1} / {c:.1} ms: {f:.0}x real time, {:.1} runs/s/core",
@@ -166,22 +136,57 @@ pub fn format_table(r: &BenchReport) -> String {
             ),
             _ => "unavailable".into(),
         };
+        let mj = match (run.mj_wall_ms, run.mj_cpu_ms) {
+            (Some(w), Some(c)) => format!("{w:.1} / {c:.1} ms ({} mj_step)", run.mj_steps),
+            _ => String::new(),
+        };
+        let label = format!("5 {}-s run {} + {}", run.duration_s, run.plant, run.controller);
+        let ratio = match (&run.ratio_cpu, &run.ratio_wall) {
+            (Some(c), Some(w)) => ratio(c, w),
+            _ => String::new(),
+        };
+        rows.push([label, twin, mj, ratio, String::new(), String::new()]);
+    }
+}
+
+/// The one table: each figure (wall / CPU), MuJoCo's beside it, the ratio (the median of the
+/// interleaved pairs' CPU-time ratios with their interquartile range; wall in brackets) and the
+/// accuracy of each timed plant setting.
+pub fn format_table(r: &BenchReport) -> String {
+    let mut rows = vec![row([
+        "figure",
+        "twin (wall / CPU)",
+        "MuJoCo (wall / CPU)",
+        "twin vs MuJoCo (CPU, median of pairs [IQR])",
+        "twin error",
+        "MuJoCo error",
+    ])];
+    compared_rows(r, &mut rows);
+    for (label, key) in OWN {
         rows.push([
-            format!(
-                "5 {}-s run {} + {}",
-                run.duration_s, run.plant, run.controller
-            ),
-            twin,
-            format!("{mj_wall:.1} / {mj_cpu:.1} ms (mj_step only)"),
-            run.cpu_ms.map_or(String::new(), |c| speed_word(mj_cpu / c)),
+            label.into(),
+            us(r.timing(key)),
+            String::new(),
+            String::new(),
             String::new(),
             String::new(),
         ]);
     }
+    let tuning = r.ga_tuning_event.map_or("unavailable".into(), |e| {
+        format!(
+            "{:.1} / {:.1} us = {:.1} % of {} ms",
+            e.wall_us,
+            e.cpu_us,
+            100.0 * e.period_fraction_cpu,
+            e.tuning_period_ms
+        )
+    });
+    rows.push(row(["  GA tuning event (4 axes)", &tuning, "", "", "", ""]));
+    run_rows(r, &mut rows);
     aligned(&rows)
 }
 
-/// The targets, one line each: "issue N: target -- measured -> met".
+/// The targets, one line each: "area: target -- measured -> met".
 pub fn format_targets(r: &BenchReport) -> String {
     r.targets
         .iter()
@@ -191,10 +196,7 @@ pub fn format_targets(r: &BenchReport) -> String {
                 Some(false) => "NOT met",
                 None => "unavailable",
             };
-            format!(
-                "issue {}: {} -- {} -> {met}\n",
-                t.issue, t.target, t.measured
-            )
+            format!("{}: {} -- {} -> {met}\n", t.area, t.target, t.measured)
         })
         .collect()
 }

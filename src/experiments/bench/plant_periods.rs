@@ -1,0 +1,119 @@
+//! The plant-period rows: one control period of the analytic and the rapier plant from the
+//! holding state, beside `mj_step` (RK4, implicitfast), and with the default friction and
+//! disturbance on (what a closed-loop run pays; no MuJoCo counterpart).
+
+use std::hint::black_box;
+
+use nalgebra::Vector4;
+
+use super::config::{run_err, BenchConfig, BenchError};
+use super::harness::{Batch, Harness, Sample, Sampler, Timing};
+use super::model::holding;
+use super::mujoco::{MjCall, MujocoServer};
+use super::pairs::Comparison;
+use crate::plant::rapier::RapierSettings;
+use crate::plant::Plant;
+use crate::robot::RobotParams;
+use crate::run::build::build_plant;
+use crate::run::scenario::{PlantKind, Scenario};
+
+/// Periods one plant runs from the start pose (1 s: the platform stays put) before a fresh one.
+const PERIODS_PER_PLANT: usize = 1000;
+
+/// One timed plant setting.
+#[derive(Debug, Clone, Copy)]
+pub struct PlantRow<'a> {
+    pub kind: PlantKind,
+    /// With the scenario's default friction and disturbance (else without: the MJCF has neither).
+    pub imperfect: bool,
+    /// Rapier settings other than the default.
+    pub rapier: Option<&'a RapierSettings>,
+}
+
+impl PlantRow<'_> {
+    /// The paper's scenario from rest at the start pose.
+    fn scenario(&self) -> Scenario {
+        let mut s = Scenario::default();
+        s.plant.kind = self.kind;
+        if let Some(r) = self.rapier {
+            s.rapier = r.clone();
+        }
+        s.initial.error = [0.0; 4];
+        s.initial.velocity = [0.0; 4];
+        if !self.imperfect {
+            s.friction.enabled = false;
+            s.disturbance.enabled = false;
+        }
+        s
+    }
+}
+
+/// A warmed-up sampler of one period held by the static forces (a fresh plant per batch,
+/// untimed); Ok(Err) when the plant does not build.
+#[allow(clippy::type_complexity)]
+fn plant_sampler<'a>(
+    h: &Harness,
+    s: &'a Scenario,
+    robot: &'a RobotParams,
+    tau: Vector4<f64>,
+) -> Result<
+    Result<
+        Sampler<
+            Box<dyn Plant>,
+            impl FnMut() -> Result<Box<dyn Plant>, BenchError> + 'a,
+            impl FnMut(&mut Box<dyn Plant>, usize) -> Result<(), BenchError> + 'a,
+        >,
+        String,
+    >,
+    BenchError,
+> {
+    if let Err(e) = build_plant(s, robot) {
+        return Ok(Err(e.to_string()));
+    }
+    let what = format!("{} plant period", s.plant.kind.as_str());
+    let sampler = h.prepare(
+        move || build_plant(s, robot).map_err(|e| run_err("plant build", e)),
+        move |p: &mut Box<dyn Plant>, _| p.step(black_box(&tau)).map_err(|e| run_err(&what, e)),
+        Batch::Auto(PERIODS_PER_PLANT),
+    )?;
+    Ok(Ok(sampler))
+}
+
+/// The period's medians on its own (rows without a MuJoCo counterpart).
+pub fn time_plant(
+    cfg: &BenchConfig,
+    row: PlantRow,
+    robot: &RobotParams,
+) -> Result<Result<Timing, String>, BenchError> {
+    let s = row.scenario();
+    let (_, tau) = holding(&s, robot)?;
+    let h = Harness::from_config(cfg);
+    let mut sampler = match plant_sampler(&h, &s, robot, tau)? {
+        Ok(v) => v,
+        Err(e) => return Ok(Err(e)),
+    };
+    let samples = (0..cfg.samples.max(1))
+        .map(|_| sampler.sample())
+        .collect::<Result<Vec<Sample>, _>>()?;
+    Ok(Ok(Timing::from_samples(&samples, sampler.calls())))
+}
+
+/// The period interleaved with MuJoCo's `call`.
+pub fn compare_plant(
+    cfg: &BenchConfig,
+    server: &mut MujocoServer,
+    row: PlantRow,
+    call: MjCall,
+    robot: &RobotParams,
+) -> Result<Result<Comparison, String>, BenchError> {
+    let s = row.scenario();
+    let (_, tau) = holding(&s, robot)?;
+    let mut sampler = match plant_sampler(&Harness::from_config(cfg), &s, robot, tau)? {
+        Ok(v) => v,
+        Err(e) => return Ok(Err(e)),
+    };
+    let calls = sampler.calls();
+    server
+        .compare(cfg, call, calls, || sampler.sample())
+        .map(Ok)
+}
