@@ -66,7 +66,7 @@ fn tuning_event(c: &mut Criterion) {
     c.bench_function("ga/tuning_event_4_axes", |b| {
         b.iter(|| tuner.tune(black_box(&p), &mut kp, &mut kd))
     });
-    // The ratio the issue asks for, from a plain timing loop.
+    // The event's share of the tuning period, from a plain timing loop.
     let reps = 2000;
     let (wall, cpu) = timed(|| {
         for _ in 0..reps {

@@ -1,4 +1,4 @@
-//! Speed of the analytic twin (issue 2): one evaluation of M, C, G and J, one CTC step, one
+//! Speed of the analytic twin: one evaluation of M, C, G and J, one CTC step, one
 //! analytic-plant period, and a whole 10-s closed-loop run. `cargo bench --bench model`.
 
 use std::hint::black_box;

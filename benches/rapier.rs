@@ -1,7 +1,7 @@
-//! Speed of the rapier plant (issue 3): one control period (1 ms) of the plant alone, and a
+//! Speed of the rapier plant: one control period (1 ms) of the plant alone, and a
 //! 10-s closed-loop CTC run of the paper scenario on it (target: >= 30x real time, <= 333 ms).
 //! Each is measured with the default solver settings and with the cheaper/dearer variants the
-//! settings docs compare.
+//! trade-off table of docs/performance.md compares.
 //!
 //! `cargo bench --bench rapier` (add `-- period` or `-- closed_loop` to pick one group).
 

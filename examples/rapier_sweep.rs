@@ -1,8 +1,9 @@
 //! Solver-settings sweep for the rapier plant: runs each scenario file given on the command
 //! line on the rapier plant, without recording, and prints one line per file: wall time per
 //! control period, whether the run completed (and why not), max |e| after 1 s per axis, peak
-//! |tau| and the largest loop-closure error. The table in `src/plant/rapier/settings.rs` was
-//! measured with it (and with callgrind on a 1-s run for the instruction counts):
+//! |tau| and the largest loop-closure error. The table "Rapier solver settings" of
+//! docs/performance.md was measured with it (and with callgrind on a 1-s run for the
+//! instruction counts):
 //!
 //! ```text
 //! cargo build --release --example rapier_sweep
