@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Instructions per call (valgrind --tool=callgrind), the load-independent complement of
 # `upsps-twin bench`: the analytic model vs mj_inverse, one plant period vs mj_step (RK4 and
-# implicitfast), a CTC step. Counts only the workload loops (--toggle-collect), divided by the
-# number of calls; the whole-run row counts the whole process, start-up included. Needs
-# valgrind, a C compiler and the tests' Python environment (MuJoCo).
+# implicitfast), a CTC step; the table "Instruction counts" of docs/performance.md. Counts only
+# the workload loops (--toggle-collect), divided by the number of calls; the whole-run row
+# counts the whole process, start-up included. Needs valgrind, a C compiler and the tests'
+# Python environment (MuJoCo).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${UPSPS_VENV:-target/venv}

@@ -113,7 +113,11 @@ pub fn time_tuning_event(
         let (t0, c0) = (Instant::now(), thread_cpu_seconds());
         replay(c.as_mut(), p, "ga-ctc")?;
         let (w, cpu) = (t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0);
-        let into = if i % period == 0 { &mut tune } else { &mut plain };
+        let into = if i % period == 0 {
+            &mut tune
+        } else {
+            &mut plain
+        };
         into.0.push(w * 1e6);
         into.1.push(cpu * 1e6);
     }

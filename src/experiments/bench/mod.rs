@@ -31,8 +31,7 @@ mod table;
 mod targets;
 
 pub use accuracy::{
-    twin_accuracy, Accuracy, TwinAccuracy, ACCURACY_HORIZON, ACCURACY_SCENARIO_TOML,
-    EXACT_SUBSTEPS,
+    twin_accuracy, Accuracy, TwinAccuracy, ACCURACY_HORIZON, ACCURACY_SCENARIO_TOML, EXACT_SUBSTEPS,
 };
 pub use config::{BenchConfig, BenchError};
 pub use controllers::{time_controller, time_tuning_event, TuningEvent};

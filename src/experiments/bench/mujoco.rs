@@ -160,7 +160,11 @@ impl MujocoServer {
 
     /// Warms up (doubling batches until `cfg.warmup_s` has passed) and returns the calls per
     /// sample that fill `cfg.batch_s`.
-    pub fn calls_per_sample(&mut self, call: MjCall, cfg: &BenchConfig) -> Result<usize, BenchError> {
+    pub fn calls_per_sample(
+        &mut self,
+        call: MjCall,
+        cfg: &BenchConfig,
+    ) -> Result<usize, BenchError> {
         let (start, mut n, mut per_call_us) = (Instant::now(), 1usize, f64::NAN);
         while start.elapsed().as_secs_f64() < cfg.warmup_s || per_call_us.is_nan() {
             per_call_us = self.sample(call, n)?.wall_us;
@@ -187,7 +191,9 @@ impl MujocoServer {
     pub fn rollout_wall_us(&mut self, call: MjCall, calls: usize, samples: usize) -> Option<f64> {
         let mut v = Vec::new();
         for _ in 0..=samples {
-            let r = self.request(&format!("rollout {} {calls}", call.as_str())).ok()?;
+            let r = self
+                .request(&format!("rollout {} {calls}", call.as_str()))
+                .ok()?;
             v.push(json_f64(&r, &["wall_s"])? / calls as f64 * 1e6);
         }
         v.remove(0); // warm-up

@@ -140,7 +140,10 @@ mod tests {
         let r = PairRatio::from_ratios(&[1.0, 2.0, 3.0, 4.0]);
         assert_eq!((r.median, r.q1, r.q3), (2.5, 1.75, 3.25));
         let one = PairRatio::from_ratios(&[7.0]);
-        assert_eq!((one.median, one.q1, one.q3, one.relative_iqr), (7.0, 7.0, 7.0, 0.0));
+        assert_eq!(
+            (one.median, one.q1, one.q3, one.relative_iqr),
+            (7.0, 7.0, 7.0, 0.0)
+        );
     }
 
     #[test]
@@ -158,9 +161,15 @@ mod tests {
             mujoco: vec![s(2.0), s(4.0), s(3.0)],
         };
         let c = Comparison::new(&p, 10, 20);
-        assert_eq!((c.ratio_cpu.median, c.ratio_cpu.min, c.ratio_cpu.max), (3.0, 2.0, 4.0));
+        assert_eq!(
+            (c.ratio_cpu.median, c.ratio_cpu.min, c.ratio_cpu.max),
+            (3.0, 2.0, 4.0)
+        );
         assert_eq!(c.ratio_wall.median, 3.0);
-        assert_eq!((c.twin.cpu_us, c.mujoco.cpu_us, c.mujoco.wall_us), (1.0, 3.0, 6.0));
+        assert_eq!(
+            (c.twin.cpu_us, c.mujoco.cpu_us, c.mujoco.wall_us),
+            (1.0, 3.0, 6.0)
+        );
         assert_eq!((c.twin.calls_per_sample, c.mujoco.samples), (10, 3));
     }
 

@@ -4,10 +4,8 @@
 
 use std::hint::black_box;
 
-use nalgebra::Vector4;
-
 use super::config::{run_err, BenchConfig, BenchError};
-use super::harness::{Batch, Harness, Sample, Sampler, Timing};
+use super::harness::{Batch, Harness, Sample, Timing};
 use super::model::holding;
 use super::mujoco::{MjCall, MujocoServer};
 use super::pairs::Comparison;
@@ -48,35 +46,31 @@ impl PlantRow<'_> {
     }
 }
 
-/// A warmed-up sampler of one period held by the static forces (a fresh plant per batch,
-/// untimed); Ok(Err) when the plant does not build.
-#[allow(clippy::type_complexity)]
-fn plant_sampler<'a>(
-    h: &Harness,
-    s: &'a Scenario,
-    robot: &'a RobotParams,
-    tau: Vector4<f64>,
-) -> Result<
-    Result<
-        Sampler<
-            Box<dyn Plant>,
-            impl FnMut() -> Result<Box<dyn Plant>, BenchError> + 'a,
-            impl FnMut(&mut Box<dyn Plant>, usize) -> Result<(), BenchError> + 'a,
-        >,
-        String,
-    >,
-    BenchError,
-> {
-    if let Err(e) = build_plant(s, robot) {
+/// One sample of `calls` periods (wall and CPU per period).
+type SampleFn<'a> = dyn FnMut() -> Result<Sample, BenchError> + 'a;
+
+/// Warms up a sampler of one period held by the static forces (a fresh plant per batch,
+/// untimed) and hands it to `use_it` with its calls per sample; Ok(Err) when the plant does not
+/// build.
+fn with_plant_sampler<T>(
+    cfg: &BenchConfig,
+    row: PlantRow,
+    robot: &RobotParams,
+    use_it: impl FnOnce(usize, &mut SampleFn) -> Result<T, BenchError>,
+) -> Result<Result<T, String>, BenchError> {
+    let s = row.scenario();
+    let (_, tau) = holding(&s, robot)?;
+    if let Err(e) = build_plant(&s, robot) {
         return Ok(Err(e.to_string()));
     }
     let what = format!("{} plant period", s.plant.kind.as_str());
-    let sampler = h.prepare(
-        move || build_plant(s, robot).map_err(|e| run_err("plant build", e)),
-        move |p: &mut Box<dyn Plant>, _| p.step(black_box(&tau)).map_err(|e| run_err(&what, e)),
+    let mut sampler = Harness::from_config(cfg).prepare(
+        || build_plant(&s, robot).map_err(|e| run_err(&what, e)),
+        |p: &mut Box<dyn Plant>, _| p.step(black_box(&tau)).map_err(|e| run_err(&what, e)),
         Batch::Auto(PERIODS_PER_PLANT),
     )?;
-    Ok(Ok(sampler))
+    let calls = sampler.calls();
+    use_it(calls, &mut || sampler.sample()).map(Ok)
 }
 
 /// The period's medians on its own (rows without a MuJoCo counterpart).
@@ -85,17 +79,12 @@ pub fn time_plant(
     row: PlantRow,
     robot: &RobotParams,
 ) -> Result<Result<Timing, String>, BenchError> {
-    let s = row.scenario();
-    let (_, tau) = holding(&s, robot)?;
-    let h = Harness::from_config(cfg);
-    let mut sampler = match plant_sampler(&h, &s, robot, tau)? {
-        Ok(v) => v,
-        Err(e) => return Ok(Err(e)),
-    };
-    let samples = (0..cfg.samples.max(1))
-        .map(|_| sampler.sample())
-        .collect::<Result<Vec<Sample>, _>>()?;
-    Ok(Ok(Timing::from_samples(&samples, sampler.calls())))
+    with_plant_sampler(cfg, row, robot, |calls, sample| {
+        let samples = (0..cfg.samples.max(1))
+            .map(|_| sample())
+            .collect::<Result<Vec<Sample>, _>>()?;
+        Ok(Timing::from_samples(&samples, calls))
+    })
 }
 
 /// The period interleaved with MuJoCo's `call`.
@@ -106,14 +95,7 @@ pub fn compare_plant(
     call: MjCall,
     robot: &RobotParams,
 ) -> Result<Result<Comparison, String>, BenchError> {
-    let s = row.scenario();
-    let (_, tau) = holding(&s, robot)?;
-    let mut sampler = match plant_sampler(&Harness::from_config(cfg), &s, robot, tau)? {
-        Ok(v) => v,
-        Err(e) => return Ok(Err(e)),
-    };
-    let calls = sampler.calls();
-    server
-        .compare(cfg, call, calls, || sampler.sample())
-        .map(Ok)
+    with_plant_sampler(cfg, row, robot, |calls, sample| {
+        server.compare(cfg, call, calls, sample)
+    })
 }

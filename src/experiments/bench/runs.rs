@@ -110,7 +110,11 @@ pub fn time_run(
     let pairs = interleave(
         cfg.runs,
         || run_once(&s, robot).map_err(|e| run_err(&what, e)),
-        || Ok(server.sample(MjCall::StepImplicitfast, steps)?.scaled(steps as f64)),
+        || {
+            Ok(server
+                .sample(MjCall::StepImplicitfast, steps)?
+                .scaled(steps as f64))
+        },
     )?;
     out.fill(&pairs);
     Ok(out)

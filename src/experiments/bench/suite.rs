@@ -21,6 +21,7 @@ use crate::robot::RobotParams;
 use crate::run::scenario::{ControllerKind, PlantKind};
 
 type Unavailable = BTreeMap<String, String>;
+type AccuracyMap = BTreeMap<String, Option<Accuracy>>;
 
 /// Ok(v) as Some(v); an Err as None, with its reason noted under `key`.
 fn ok_or_note<T>(r: Result<T, String>, key: &str, unavailable: &mut Unavailable) -> Option<T> {
@@ -34,16 +35,23 @@ fn measure_accuracy(
     workdir: &Path,
     server: &mut MujocoServer,
     unavailable: &mut Unavailable,
-) -> Result<(BTreeMap<String, Option<Accuracy>>, Accuracy, Accuracy), BenchError> {
+) -> Result<(AccuracyMap, Accuracy, Accuracy), BenchError> {
     let exact_trace = workdir.join("exact.csv");
     let twin = twin_accuracy(robot, &exact_trace)?;
     let (rk4, implicitfast) = server.accuracy(&exact_trace)?;
     let map = [
         ("analytic_rk4", Some(twin.analytic)),
-        ("rapier", ok_or_note(twin.rapier, "rapier_accuracy", unavailable)),
+        (
+            "rapier",
+            ok_or_note(twin.rapier, "rapier_accuracy", unavailable),
+        ),
         (
             "rapier_multibody",
-            ok_or_note(twin.rapier_multibody, "rapier_multibody_accuracy", unavailable),
+            ok_or_note(
+                twin.rapier_multibody,
+                "rapier_multibody_accuracy",
+                unavailable,
+            ),
         ),
         ("mj_rk4", Some(rk4.clone())),
         ("mj_implicitfast", Some(implicitfast.clone())),
@@ -73,9 +81,21 @@ fn measure_compared(
         Some(compare_model_eval(robot, cfg, server)?),
     );
     for (key, r, call) in [
-        (ANALYTIC_VS_RK4, row(PlantKind::Analytic, None), MjCall::StepRk4),
-        (ANALYTIC_VS_IMPLICITFAST, row(PlantKind::Analytic, None), MjCall::StepImplicitfast),
-        (RAPIER_VS_IMPLICITFAST, row(PlantKind::Rapier, None), MjCall::StepImplicitfast),
+        (
+            ANALYTIC_VS_RK4,
+            row(PlantKind::Analytic, None),
+            MjCall::StepRk4,
+        ),
+        (
+            ANALYTIC_VS_IMPLICITFAST,
+            row(PlantKind::Analytic, None),
+            MjCall::StepImplicitfast,
+        ),
+        (
+            RAPIER_VS_IMPLICITFAST,
+            row(PlantKind::Rapier, None),
+            MjCall::StepImplicitfast,
+        ),
         (
             MULTIBODY_VS_IMPLICITFAST,
             row(PlantKind::Rapier, Some(&multibody)),
@@ -124,7 +144,11 @@ fn measure_own(
         "ga_ctc_period_us",
         unavailable,
     );
-    let tuning = ok_or_note(time_tuning_event(robot, cfg)?, "ga_tuning_event_us", unavailable);
+    let tuning = ok_or_note(
+        time_tuning_event(robot, cfg)?,
+        "ga_tuning_event_us",
+        unavailable,
+    );
     Ok(OwnRows {
         analytic_imperfect,
         rapier_imperfect,
@@ -172,7 +196,10 @@ fn timings_map(
         ("analytic_period_imperfect", Some(own.analytic_imperfect)),
         ("rapier_period", side(RAPIER_VS_IMPLICITFAST, false)),
         ("rapier_period_imperfect", own.rapier_imperfect),
-        ("rapier_multibody_period", side(MULTIBODY_VS_IMPLICITFAST, false)),
+        (
+            "rapier_multibody_period",
+            side(MULTIBODY_VS_IMPLICITFAST, false),
+        ),
         ("ctc_step", Some(own.ctc)),
         ("ga_ctc_period", own.ga),
         ("mj_inverse", side(MODEL_VS_INVERSE, true)),
@@ -186,7 +213,7 @@ fn timings_map(
 
 /// Everything measured, before the flat keys are derived.
 struct Measured {
-    accuracy: BTreeMap<String, Option<Accuracy>>,
+    accuracy: AccuracyMap,
     comparisons: BTreeMap<String, Option<Comparison>>,
     own: OwnRows,
     runs: Vec<RunTiming>,
@@ -264,7 +291,11 @@ pub fn run(
     let mujoco_result = MujocoResult {
         version: server.version.clone(),
         rollout_rk4_wall_us: server.rollout_wall_us(MjCall::StepRk4, calls, samples),
-        rollout_implicitfast_wall_us: server.rollout_wall_us(MjCall::StepImplicitfast, calls, samples),
+        rollout_implicitfast_wall_us: server.rollout_wall_us(
+            MjCall::StepImplicitfast,
+            calls,
+            samples,
+        ),
         accuracy_rk4: acc_rk4,
         accuracy_implicitfast: acc_implicitfast,
     };

@@ -140,7 +140,10 @@ fn run_rows(r: &BenchReport, rows: &mut Vec<[String; 6]>) {
             (Some(w), Some(c)) => format!("{w:.1} / {c:.1} ms ({} mj_step)", run.mj_steps),
             _ => String::new(),
         };
-        let label = format!("5 {}-s run {} + {}", run.duration_s, run.plant, run.controller);
+        let label = format!(
+            "5 {}-s run {} + {}",
+            run.duration_s, run.plant, run.controller
+        );
         let ratio = match (&run.ratio_cpu, &run.ratio_wall) {
             (Some(c), Some(w)) => ratio(c, w),
             _ => String::new(),

@@ -32,7 +32,9 @@ fn own_targets(r: &BenchReport, add: &mut impl FnMut(&str, &str, String, Option<
         run.and_then(|x| x.cpu_ms.zip(x.real_time_factor_cpu))
             .map(|(ms, rtf)| ms * scale <= 60.0 && rtf >= 150.0),
     );
-    let rapier_run = r.run_of("rapier", "ctc").and_then(|x| x.real_time_factor_cpu);
+    let rapier_run = r
+        .run_of("rapier", "ctc")
+        .and_then(|x| x.real_time_factor_cpu);
     add(
         RAPIER,
         "10-s CTC run on the rapier plant >= 30x real time",
