@@ -9,12 +9,22 @@
 //! and reported as the median with its spread, so that it does not move with the machine's
 //! load. Method, figures and the commands that regenerate them: docs/performance.md.
 //!
-//! Modules, in dependency order: [`config`](BenchConfig) and the [`harness`](Harness), the
-//! interleaved [`pairs`](PairRatio), the [`mujoco`](MujocoServer) server; the groups of rows
-//! ([`accuracy`](twin_accuracy), [`model`](compare_model_eval),
-//! [`plant_periods`](compare_plant), [`controllers`](time_controller), [`runs`](time_run));
-//! the [`report`](BenchReport), its [`targets`] and [`table`](format_table); the [`suite`](run)
-//! that runs them all.
+//! The modules, each using only those above it:
+//!
+//! | module | holds |
+//! |---|---|
+//! | `config` | [`BenchConfig`] (how long and how often), [`BenchError`] |
+//! | `harness` | [`Harness`], [`Sampler`]: warmed-up batches, wall and CPU time, [`Timing`] |
+//! | `pairs` | [`interleave`], [`PairRatio`] (median and spread of per-pair ratios), [`Comparison`] |
+//! | `accuracy` | the open-loop accuracy of the twin's plants against the exact solution |
+//! | `mujoco` | [`MujocoServer`]: the MuJoCo server process, its samples and accuracy |
+//! | `model` | the model row (vs `mj_inverse`) and the [`holding`] state |
+//! | `plant_periods` | the plant-period rows (vs `mj_step`) |
+//! | `controllers` | the CTC and GA-CTC rows, the GA tuning event |
+//! | `runs` | the whole closed-loop runs (vs as many `mj_step`) |
+//! | `report` | [`BenchReport`] (the JSON), [`Machine`], [`Target`] |
+//! | `targets`, `table` | the targets met or not; the printed table |
+//! | `suite` | [`run`]: every group in turn, assembled into the report |
 
 mod accuracy;
 mod config;
