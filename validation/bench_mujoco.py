@@ -10,6 +10,7 @@ and then answers each request line on stdin with one JSON line on stdout:
                                       holding state with that integrator, in the C loop
                                       -> {"calls": N, "wall_s": ..., "cpu_s": ...}
     rollout rk4|implicitfast N        N mj_step through mujoco.rollout -> {"calls": N, "wall_s": ...}
+    pin CPU                           run this process on that CPU only -> {"cpu": CPU}
     accuracy TRACE                    replay the trace's forces with RK4 and implicitfast
                                       -> {"rk4": {"max_abs_x": [4], "max_abs_xd": [4],
                                           "max_closure_error": ...}, "implicitfast": {...}}
@@ -18,7 +19,8 @@ and then answers each request line on stdin with one JSON line on stdout:
 A request that fails answers `{"error": "..."}` and the server goes on. The C loop (compiled with
 the system C compiler against the very libmujoco the Python package loads) means no Python per
 call; CPU time is this thread's (time.thread_time around the loop). The bench interleaves these
-samples with its own, so both sides of a ratio see the same machine load.
+samples with its own, both pinned to one CPU (`pin`), so both sides of a ratio see the same
+machine load.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -175,6 +178,10 @@ class Bench:
         cmd, rest = words[0], (words[1] if len(words) > 1 else "")
         if cmd == "quit":
             return None
+        if cmd == "pin":
+            cpu = int(rest)
+            os.sched_setaffinity(0, {cpu})
+            return {"cpu": cpu}
         if cmd == "accuracy":
             return self.accuracy(Path(rest.strip()))
         if cmd in ("time", "rollout"):

@@ -58,8 +58,11 @@ pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
 
     let m = &report.machine;
     let load = |l: Option<f64>| l.map_or("?".into(), |v| format!("{v:.2}"));
+    let pinned = m
+        .pinned_cpu
+        .map_or("not pinned".into(), |c| format!("both sides on CPU {c}"));
     println!(
-        "{} ({} CPUs), load average {} -> {}; MuJoCo {}; {}",
+        "{} ({} CPUs), load average {} -> {}, {pinned}; MuJoCo {}; {}",
         m.cpu_model,
         m.cpus,
         load(m.load_start),

@@ -14,6 +14,7 @@
 //! | module | holds |
 //! |---|---|
 //! | `config` | [`BenchConfig`] (how long and how often), [`BenchError`] |
+//! | `pin` | the bench's thread and the MuJoCo server on one CPU |
 //! | `harness` | [`Harness`], [`Sampler`]: warmed-up batches, wall and CPU time, [`Timing`] |
 //! | `pairs` | [`interleave`], [`PairRatio`] (median and spread of per-pair ratios), [`Comparison`] |
 //! | `accuracy` | the open-loop accuracy of the twin's plants against the exact solution |
@@ -33,6 +34,7 @@ mod harness;
 mod model;
 mod mujoco;
 mod pairs;
+mod pin;
 mod plant_periods;
 mod report;
 mod runs;

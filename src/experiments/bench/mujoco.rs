@@ -148,6 +148,11 @@ impl MujocoServer {
         self.read_reply()
     }
 
+    /// Pins the server to one CPU; false where it cannot be.
+    pub fn pin(&mut self, cpu: usize) -> bool {
+        self.request(&format!("pin {cpu}")).is_ok()
+    }
+
     /// One sample of `calls` calls: wall and CPU time per call.
     pub fn sample(&mut self, call: MjCall, calls: usize) -> Result<Sample, BenchError> {
         let v = self.request(&format!("time {} {calls}", call.as_str()))?;

@@ -28,6 +28,8 @@ pub struct Machine {
     /// 1-minute load average at the start and the end of the bench.
     pub load_start: Option<f64>,
     pub load_end: Option<f64>,
+    /// The CPU the bench's thread and the MuJoCo server were pinned to (None: not pinned).
+    pub pinned_cpu: Option<usize>,
 }
 
 impl Machine {
@@ -40,6 +42,7 @@ impl Machine {
                 .unwrap_or(1),
             load_start: load_average(),
             load_end: None,
+            pinned_cpu: None,
         }
     }
 

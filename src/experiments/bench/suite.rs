@@ -12,6 +12,7 @@ use super::harness::Timing;
 use super::model::compare_model_eval;
 use super::mujoco::{MjCall, MujocoResult, MujocoServer, MujocoSide};
 use super::pairs::Comparison;
+use super::pin::pin_to_current_cpu;
 use super::plant_periods::{compare_plant, time_plant, PlantRow};
 use super::report::*;
 use super::runs::{time_run, RunTiming};
@@ -274,10 +275,15 @@ pub fn run(
     mut progress: impl FnMut(&str),
 ) -> Result<BenchReport, BenchError> {
     let start = Instant::now();
-    let machine = Machine::start();
+    let mut machine = Machine::start();
     let mut unavailable = Unavailable::new();
     progress("MuJoCo: starting its server (model, C loop)");
     let mut server = MujocoServer::start(mujoco)?;
+    let pinned = pin_to_current_cpu();
+    machine.pinned_cpu = match &pinned {
+        Some(p) if server.pin(p.cpu) => Some(p.cpu),
+        _ => None,
+    };
     progress("accuracy: exact solution, analytic and rapier plants, MuJoCo's replay");
     let (accuracy, acc_rk4, acc_implicitfast) =
         measure_accuracy(robot, workdir, &mut server, &mut unavailable)?;
@@ -307,6 +313,7 @@ pub fn run(
         unavailable,
         mujoco: mujoco_result,
     };
+    drop(pinned);
     let mut report = assemble(measured, machine.end(), cfg);
     report.elapsed_s = start.elapsed().as_secs_f64();
     report.targets = targets(&report);
