@@ -265,6 +265,27 @@ fn assemble(m: Measured, machine: Machine, cfg: &BenchConfig) -> BenchReport {
     }
 }
 
+/// MuJoCo's version, its rollout figures (for reference) and its accuracy.
+fn mujoco_result(
+    server: &mut MujocoServer,
+    cfg: &BenchConfig,
+    accuracy_rk4: Accuracy,
+    accuracy_implicitfast: Accuracy,
+) -> MujocoResult {
+    let (calls, samples) = if cfg.quick { (100, 1) } else { (2000, 5) };
+    MujocoResult {
+        version: server.version.clone(),
+        rollout_rk4_wall_us: server.rollout_wall_us(MjCall::StepRk4, calls, samples),
+        rollout_implicitfast_wall_us: server.rollout_wall_us(
+            MjCall::StepImplicitfast,
+            calls,
+            samples,
+        ),
+        accuracy_rk4,
+        accuracy_implicitfast,
+    }
+}
+
 /// Runs the whole bench: accuracy, the rows compared with MuJoCo, the twin's own rows, whole
 /// runs, targets. `workdir` receives the exact trace.
 pub fn run(
@@ -279,11 +300,9 @@ pub fn run(
     let mut unavailable = Unavailable::new();
     progress("MuJoCo: starting its server (model, C loop)");
     let mut server = MujocoServer::start(mujoco)?;
-    let pinned = pin_to_current_cpu();
-    machine.pinned_cpu = match &pinned {
-        Some(p) if server.pin(p.cpu) => Some(p.cpu),
-        _ => None,
-    };
+    // Both sides on one CPU, or neither pinned (dropping the guard restores this thread).
+    let pinned = pin_to_current_cpu().filter(|p| server.pin(p.cpu));
+    machine.pinned_cpu = pinned.as_ref().map(|p| p.cpu);
     progress("accuracy: exact solution, analytic and rapier plants, MuJoCo's replay");
     let (accuracy, acc_rk4, acc_implicitfast) =
         measure_accuracy(robot, workdir, &mut server, &mut unavailable)?;
@@ -293,25 +312,13 @@ pub fn run(
     let own = measure_own(robot, cfg, &mut unavailable)?;
     progress("whole closed-loop runs, interleaved with mj_step");
     let runs = measure_runs(robot, cfg, &mut server, &mut unavailable)?;
-    let (calls, samples) = if cfg.quick { (100, 1) } else { (2000, 5) };
-    let mujoco_result = MujocoResult {
-        version: server.version.clone(),
-        rollout_rk4_wall_us: server.rollout_wall_us(MjCall::StepRk4, calls, samples),
-        rollout_implicitfast_wall_us: server.rollout_wall_us(
-            MjCall::StepImplicitfast,
-            calls,
-            samples,
-        ),
-        accuracy_rk4: acc_rk4,
-        accuracy_implicitfast: acc_implicitfast,
-    };
     let measured = Measured {
         accuracy,
         comparisons,
         own,
         runs,
         unavailable,
-        mujoco: mujoco_result,
+        mujoco: mujoco_result(&mut server, cfg, acc_rk4, acc_implicitfast),
     };
     drop(pinned);
     let mut report = assemble(measured, machine.end(), cfg);
