@@ -1,5 +1,7 @@
-//! `upsps-twin bench [--json F] [--quick]`: the twin's speed beside MuJoCo's, in one run. The work is in `upsps_twin::experiments::bench`; this finds the Python environment, writes the
-//! MJCF of the benchmarked robot, prints the table and writes the JSON.
+//! `upsps-twin bench [--json F] [--quick]`: the twin's speed beside MuJoCo's, in one run. The
+//! work is in `upsps_twin::experiments::bench`; this finds the Python environment and the
+//! MuJoCo server script, writes the MJCF of the benchmarked robot, prints the table and writes
+//! the JSON.
 
 use std::path::PathBuf;
 
@@ -45,8 +47,11 @@ pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
 
     let m = &report.machine;
     let load = |l: Option<f64>| l.map_or("?".into(), |v| format!("{v:.2}"));
+    let pinned = m
+        .pinned_cpu
+        .map_or("not pinned".into(), |c| format!("both sides on CPU {c}"));
     println!(
-        "{} ({} CPUs), load average {} -> {}; MuJoCo {}; {}",
+        "{} ({} CPUs), load average {} -> {}, {pinned}; MuJoCo {}; {}",
         m.cpu_model,
         m.cpus,
         load(m.load_start),
@@ -55,13 +60,14 @@ pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
         if cfg.quick {
             "QUICK mode: rough figures"
         } else {
-            "medians of repeated batches after warm-up"
+            "medians of repeated batches after warm-up, MuJoCo's interleaved with the twin's"
         }
     );
     print!("{}", bench::format_table(&report));
     println!(
         "errors: max |x - x_exact| over {} s of open-loop forces (open_loop_fast), exact = analytic \
-         RK4 x{} per ms; ratios and targets on CPU time",
+         RK4 x{} per ms; ratios: MuJoCo's time over the twin's per interleaved pair (CPU), median \
+         [interquartile range]; targets on CPU time",
         bench::ACCURACY_HORIZON,
         bench::EXACT_SUBSTEPS
     );
