@@ -1,4 +1,4 @@
-//! CTC on the analytic plant (issue 2): with a perfect model the tracking error obeys the
+//! CTC on the analytic plant: with a perfect model the tracking error obeys the
 //! closed-loop error equation (44), e_dd + Kd e_dot + Kp e = 0.
 
 use upsps_twin::record::series::SeriesRecorder;

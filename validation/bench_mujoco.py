@@ -42,14 +42,12 @@ from mujoco import rollout
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from mjchain import ClosedChain, replay  # noqa: E402
+from trace_csv import read_trace  # noqa: E402
 
 INTEGRATORS = {
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
-TRACE_HEADER = "t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3"
-# The bench's plant state: the trajectory's start pose at rest.
-START_POSE = np.array([0.313, 0.0, 0.0, np.radians(-10.0)])
 
 C_LOOP = r"""
 #include <time.h>
@@ -86,24 +84,30 @@ def c_loop_library(workdir: Path):
     return lib
 
 
+def keyframe_pose(chain: ClosedChain) -> np.ndarray:
+    """x = [z, phi_x, phi_y, phi_z] of the MJCF's keyframe `assembled` (the trajectory's start,
+    which the generator writes): the central slide's qpos is z, the platform ball's quaternion
+    is R = Rz Ry Rx of Eq. 1."""
+    q = chain.m.key_qpos[chain.key]
+    w, x, y, z = q[1:5]
+    return np.array([
+        q[0],
+        np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+        np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0)),
+        np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
+    ])
+
+
 def holding_state(model_path: Path):
-    """Model and data at the assembled keyframe, ctrl = the forces that hold it still."""
+    """Model and data at the assembled keyframe (the bench's plant state: the trajectory's
+    start pose at rest), ctrl = the forces that hold it still."""
     chain = ClosedChain(model_path)
-    tau = chain.inverse_dynamics(START_POSE, np.zeros(4), np.zeros(4))
+    tau = chain.inverse_dynamics(keyframe_pose(chain), np.zeros(4), np.zeros(4))
     m, d = chain.m, chain.d
     mujoco.mj_resetDataKeyframe(m, d, chain.key)
     d.ctrl[chain.actuators] = tau
     mujoco.mj_forward(m, d)
     return m, d
-
-
-def read_trace(path: Path):
-    with open(path) as f:
-        header = f.readline().strip()
-    if header != TRACE_HEADER:
-        raise ValueError(f"{path}: header is {header!r}; expected {TRACE_HEADER!r}")
-    a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return a[:, 0], a[:, 1:5], a[:, 5:9], a[:, 9:13]
 
 
 class Bench:
@@ -156,7 +160,8 @@ class Bench:
     def accuracy(self, exact: Path) -> dict:
         """Per integrator at the MJCF's 1-ms step: max |x - x_exact| and |x_dot - x_dot_exact|
         per axis, replaying the exact trace's forces from its first state (mjchain.replay)."""
-        t, x, xd, tau = read_trace(exact)
+        tr = read_trace(exact)
+        t, x, xd, tau = tr.t, tr.x, tr.xd, tr.tau
         period = float(t[1] - t[0])
         out = {"horizon_s": float(t[-1] - t[0]), "periods": len(t) - 1}
         for name, integ in INTEGRATORS.items():

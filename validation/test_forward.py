@@ -16,7 +16,6 @@ Hooks for the other plants (no pytest machinery, so they can be called from anyw
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,10 +23,9 @@ import pytest
 
 from paths import OPEN_LOOP_FAST_SCENARIO, OPEN_LOOP_SCENARIO
 from mjchain import ClosedChain, replay
+from trace_csv import read_trace
 from report import REPORT
 
-TRACE_HEADER = "t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3"
-AXES = ("z", "phi_x", "phi_y", "phi_z")
 HORIZON = 0.5  # s
 # Bounds on max |x_analytic - x_mujoco| (m for z, rad for the angles) and on MuJoCo's connect
 # error over 0.5 s. Measured on this machine (MuJoCo 4.0.1, the committed MJCF): open_loop
@@ -39,30 +37,6 @@ BOUND_MUJOCO_CLOSURE = 1e-7
 # other two is set by its integrator, not by the model.
 BOUND_RAPIER = np.array([2e-5, 2e-4, 2e-4, 2e-4])  # measured (open_loop_fast): 2.0e-6 m, <= 5.2e-5 rad
 SCENARIOS = {"open_loop": OPEN_LOOP_SCENARIO, "open_loop_fast": OPEN_LOOP_FAST_SCENARIO}
-
-
-@dataclass
-class Trace:
-    t: np.ndarray  # n
-    x: np.ndarray  # n x 4
-    xd: np.ndarray  # n x 4
-    tau: np.ndarray  # n x 4, held over [t_k, t_k+1); the last row is zero
-
-    @property
-    def period(self) -> float:
-        return float(self.t[1] - self.t[0])
-
-
-def read_trace(path: Path) -> Trace:
-    with open(path) as f:
-        header = f.readline().strip()
-    if header != TRACE_HEADER:
-        raise ValueError(f"{path}: header is {header!r}; expected {TRACE_HEADER!r}")
-    a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    tr = Trace(t=a[:, 0], x=a[:, 1:5], xd=a[:, 5:9], tau=a[:, 9:13])
-    if len(tr.t) < 2 or np.max(np.abs(np.diff(tr.t) - tr.period)) > 1e-9:
-        raise ValueError(f"{path}: rows are not one per control period (record.decimation must be 1)")
-    return tr
 
 
 def mujoco_divergence(trace_path: Path, mjcf_path: Path, horizon: float = HORIZON) -> dict:
@@ -104,6 +78,7 @@ def test_analytic_and_mujoco_agree_open_loop(name, twin, mjcf_path, tmp_path):
     trace = tmp_path / f"{name}.csv"
     twin("simulate", "--scenario", SCENARIOS[name], "--trace", trace, "--out", tmp_path / f"{name}.mcap")
     tr = read_trace(trace)
+    AXES = tr.axes
     # The forces must actually move the robot for the comparison to mean something.
     travel = np.max(np.abs(tr.x - tr.x[0]), axis=0)
     assert np.all(travel > 1e-7), f"the open-loop run barely moves: travel {travel}"

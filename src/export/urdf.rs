@@ -29,6 +29,7 @@ use nalgebra::{Matrix3, Rotation3, Unit, Vector3, Vector4};
 use super::{num, vec3};
 use crate::robot::kinematics::update_kinematics;
 use crate::robot::link_poses::u_joint_angles;
+use crate::robot::names::INTERMEDIATE_LINK_NAMES;
 use crate::robot::{ModelData, RobotModel, RobotParams, Variant};
 use crate::trajectory::Septic;
 
@@ -49,9 +50,14 @@ pub const U_ALPHA: [&str; 3] = ["leg1_u_alpha", "leg2_u_alpha", "leg3_u_alpha"];
 pub const U_BETA: [&str; 3] = ["leg1_u_beta", "leg2_u_beta", "leg3_u_beta"];
 /// The loop-closing spherical joints (leg piston tip to platform point A_i).
 pub const LOOP_S: [&str; 3] = ["leg1_s", "leg2_s", "leg3_s"];
-/// Intermediate (massless) links.
-pub const CENTRAL_S_LINKS: [&str; 2] = ["central_s_link1", "central_s_link2"];
-pub const U_CROSS: [&str; 3] = ["leg1_u_cross", "leg2_u_cross", "leg3_u_cross"];
+/// Intermediate (massless) links, named in [`INTERMEDIATE_LINK_NAMES`]: the central S joint's
+/// two, then each leg's U-joint cross.
+pub const CENTRAL_S_LINKS: [&str; 2] = [INTERMEDIATE_LINK_NAMES[0], INTERMEDIATE_LINK_NAMES[1]];
+pub const U_CROSS: [&str; 3] = [
+    INTERMEDIATE_LINK_NAMES[2],
+    INTERMEDIATE_LINK_NAMES[3],
+    INTERMEDIATE_LINK_NAMES[4],
+];
 
 /// `robot.toml` gives no actuator limits, but URDF requires `effort` and `velocity` on every
 /// limited joint: the actuated joints get these large, never-binding values (N, m/s).

@@ -186,13 +186,6 @@ mod tests {
         }
         let tf = TfTree::new(&urdf, &p).unwrap();
         assert_eq!(tf.msg.transforms.len(), tree.len());
-        // The export's names of the intermediate links are the ones here.
-        let export: Vec<&str> = crate::export::urdf::CENTRAL_S_LINKS
-            .iter()
-            .chain(crate::export::urdf::U_CROSS.iter())
-            .copied()
-            .collect();
-        assert_eq!(export, INTERMEDIATE_LINK_NAMES);
     }
 
     #[test]

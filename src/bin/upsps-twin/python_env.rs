@@ -28,6 +28,7 @@ pub const VALIDATION_FILES: &[(&str, &str)] = embed![
     "validation/report.py",
     "validation/robot.py",
     "validation/mjchain.py",
+    "validation/trace_csv.py",
     "validation/test_model_files.py",
     "validation/test_inverse_dynamics.py",
     "validation/test_forward.py",
@@ -43,6 +44,7 @@ pub const BENCH_FILES: &[(&str, &str)] = embed![
     "validation/mj_bench.py",
     "validation/mjchain.py",
     "validation/robot.py",
+    "validation/trace_csv.py",
 ];
 
 /// The pinned Python packages both need (`upsps-twin validate --print-requirements`).
