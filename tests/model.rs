@@ -135,6 +135,25 @@ fn forward_kinematics_reports_what_it_cannot_do() {
 }
 
 #[test]
+fn inverse_dynamics_with_a_rank_deficient_jacobian_says_so_without_a_made_up_limit() {
+    let m = model(Variant::Exact);
+    let mut d = ModelData::new();
+    evaluate(
+        &m,
+        &mut d,
+        &Vector4::new(0.313, 0.05, 0.05, -0.1),
+        &Vector4::zeros(),
+    );
+    // Two equal rows: limb 3 moves exactly as limb 2, and J^T has no inverse.
+    let row = d.jac.row(2).into_owned();
+    d.jac.set_row(3, &row);
+    let msg = inverse_dynamics(&d, &Vector4::zeros(), &Vector4::zeros())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("singular") && !msg.contains("limit"), "{msg}");
+}
+
+#[test]
 fn mass_matrix_is_symmetric_positive_definite_and_c_vanishes_at_rest() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     for variant in [Variant::Exact, Variant::Paper] {
