@@ -43,8 +43,5 @@ pub mod scene;
 pub mod tf;
 
 pub use self::mcap::{McapRecorder, RunInfo, SourceFile};
-
-/// In-memory time series of a run (plots, comparisons).
 pub mod series;
-/// CSV trace of a run (`upsps-twin simulate --trace`).
 pub mod trace;

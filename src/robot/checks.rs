@@ -95,7 +95,7 @@ pub fn condition_number(jac: &Matrix4<f64>) -> f64 {
 }
 
 /// Validates a state for the model: finite, within the strokes, U joints regular, J regular.
-/// Returns cond(J). Call after [`update_kinematics`].
+/// Returns cond(J). Call after [`super::kinematics::update_kinematics`].
 pub fn check_pose(model: &RobotModel, data: &ModelData) -> Result<f64, ModelError> {
     check_finite(&State {
         x: data.x,

@@ -52,7 +52,7 @@ impl PairRatio {
     }
 }
 
-/// The samples of both sides, pair k = (twin[k], mujoco[k]).
+/// The samples of both sides, pair k = (`twin[k]`, `mujoco[k]`).
 #[derive(Debug, Clone, Default)]
 pub struct Pairs {
     pub twin: Vec<Sample>,
