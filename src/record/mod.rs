@@ -40,8 +40,8 @@ pub mod inspect;
 pub mod mcap;
 pub mod proto;
 pub mod scene;
+pub mod series;
 pub mod tf;
+pub mod trace;
 
 pub use self::mcap::{McapRecorder, RunInfo, SourceFile};
-pub mod series;
-pub mod trace;
