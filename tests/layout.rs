@@ -368,3 +368,25 @@ fn readme_is_a_short_orientation_whose_links_resolve() {
     }
     assert!(broken.is_empty(), "broken links: {broken:#?}");
 }
+
+#[test]
+fn module_indexes_only_list_and_re_export() {
+    let mut items = Vec::new();
+    for f in rust_sources().iter().filter(|f| f.ends_with("mod.rs")) {
+        let text = std::fs::read_to_string(f).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            let l = line.trim_start();
+            let l = l
+                .strip_prefix("pub ")
+                .or(l.strip_prefix("pub(crate) "))
+                .unwrap_or(l);
+            let item = [
+                "fn ", "struct ", "enum ", "trait ", "impl", "const ", "static ", "type ",
+            ];
+            if item.iter().any(|k| l.starts_with(k)) {
+                items.push(format!("{}:{}: {}", f.display(), n + 1, line.trim()));
+            }
+        }
+    }
+    assert!(items.is_empty(), "mod.rs files that hold code: {items:#?}");
+}
