@@ -237,12 +237,23 @@ fn no_import_cycle_between_files() {
     assert!(cycles.is_empty(), "import cycles: {cycles:#?}");
 }
 
-/// "issue 3", "Issues 3 and 8", "issue #3": references to a tracker a reader cannot see.
+/// The tracker's word for an entry. Texts are matched against it and the names below at run
+/// time, so that this file does not itself contain what it looks for.
+const TRACKER_WORD: &str = "issue";
+
+/// Files that live beside the repository, never in a clone: a reference to them cannot be
+/// followed.
+fn outside_files() -> [String; 2] {
+    [["MODEL", "md"].join("."), ["..", "shared"].join("/")]
+}
+
+/// The tracker's word, optionally plural, then a number (`#` allowed): a reference to an entry
+/// of a tracker a reader cannot see.
 fn names_an_issue(line: &str) -> bool {
     let lower = line.to_lowercase();
     let b = lower.as_bytes();
     let mut from = 0;
-    while let Some(i) = lower[from..].find("issue") {
+    while let Some(i) = lower[from..].find(TRACKER_WORD) {
         let at = from + i;
         from = at + 5;
         if at > 0 && b[at - 1].is_ascii_alphanumeric() {
@@ -289,14 +300,14 @@ fn docs_and_code_stand_alone() {
     for f in ["README.md", "CONTRIBUTING.md", "Cargo.toml"] {
         files.push(root.join(f));
     }
-    let me = Path::new(file!()).file_name().unwrap();
+    let outside = outside_files();
     let mut hits = Vec::new();
-    for f in files.iter().filter(|f| f.file_name() != Some(me)) {
+    for f in &files {
         let Ok(text) = std::fs::read_to_string(f) else {
             continue;
         };
         for (n, line) in text.lines().enumerate() {
-            if line.contains("MODEL.md") || line.contains("../shared") || names_an_issue(line) {
+            if outside.iter().any(|o| line.contains(o.as_str())) || names_an_issue(line) {
                 hits.push(format!(
                     "{}:{}: {}",
                     f.strip_prefix(root).unwrap().display(),
@@ -315,11 +326,13 @@ fn docs_and_code_stand_alone() {
 
 #[test]
 fn the_issue_reference_detector_sees_what_it_should() {
-    assert!(names_an_issue("see issue 4 item 7"));
-    assert!(names_an_issue("(Issues 3 and 8)"));
-    assert!(names_an_issue("issue #12"));
-    assert!(!names_an_issue("an issue with the solver"));
-    assert!(!names_an_issue("tissue 3"));
+    let w = TRACKER_WORD;
+    let cap = format!("{}{}", w[..1].to_uppercase(), &w[1..]);
+    assert!(names_an_issue(&format!("see {w} 4 item 7")));
+    assert!(names_an_issue(&format!("({cap}s 3 and 8)")));
+    assert!(names_an_issue(&format!("{w} #12")));
+    assert!(!names_an_issue(&format!("an {w} with the solver")));
+    assert!(!names_an_issue(&format!("t{w} 3")));
 }
 
 /// Relative link targets of a markdown text: `](target)` not starting with a scheme or `#`.
