@@ -8,7 +8,7 @@ use std::path::Path;
 use foxglove::messages::FrameTransforms;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector4};
 use upsps_twin::export::urdf::{home_pose, joint_positions, urdf};
-use upsps_twin::plant::rapier::urdf_model::UrdfModel;
+use upsps_twin::export::urdf_model::UrdfModel;
 use upsps_twin::record::inspect::read_run;
 use upsps_twin::record::mcap::RUN_EPOCH_NS;
 use upsps_twin::record::tf::TfTree;

@@ -3,8 +3,8 @@
 
 use nalgebra::{Isometry3, Point3, Vector3, Vector4};
 use upsps_twin::export::urdf::{home_pose, joint_positions, urdf, PRISMATIC};
+use upsps_twin::export::urdf_model::{JointKind, UrdfModel};
 use upsps_twin::plant::imperfections::Mismatch;
-use upsps_twin::plant::rapier::urdf_model::{JointKind, UrdfModel};
 use upsps_twin::robot::kinematics::update_kinematics;
 use upsps_twin::robot::link_poses::link_poses;
 use upsps_twin::robot::names::LINK_NAMES;

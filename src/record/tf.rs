@@ -5,8 +5,8 @@
 //! has none. A viewer that draws the URDF from the transform tree (Rerun) or frame-locks shapes
 //! in link frames (Foxglove's 3D panel, `/scene`) finds every frame it needs.
 //!
-//! The tree is read from the URDF text itself (the one published on `/robot_description`), so
-//! the two cannot disagree. The links' world poses come from the plant
+//! The tree is read from the URDF text itself (the one published on `/robot_description`) by the
+//! project's URDF reader ([`crate::export::urdf_model`]), so the two cannot disagree. The links' world poses come from the plant
 //! ([`crate::robot::link_poses::link_poses`] for the bodies) and
 //! [`crate::robot::link_poses::intermediate_link_poses`] (the massless links of the S and U
 //! joints); each transform is parent^-1 * child. The loop-closing `<loop_joint>`s are not part
@@ -15,6 +15,7 @@
 use foxglove::messages::{FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3};
 use nalgebra::Isometry3;
 
+use crate::export::urdf_model::UrdfModel;
 use crate::robot::link_poses::intermediate_link_poses;
 use crate::robot::names::{INTERMEDIATE_LINK_NAMES, LINK_NAMES, ROOT_LINK};
 use crate::robot::{RobotModel, RobotParams, Variant};
@@ -39,68 +40,6 @@ fn pose_index(link: &str) -> Option<usize> {
         .position(|n| *n == link)
 }
 
-/// One URDF joint of the tree.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Edge {
-    pub joint: String,
-    pub parent: String,
-    pub child: String,
-}
-
-/// The URDF's kinematic tree: its `<joint>`s in file order (no `<loop_joint>`), checked to be a
-/// tree over all its `<link>`s with the single root [`ROOT_LINK`].
-pub fn urdf_tree(urdf: &str) -> Result<Vec<Edge>, String> {
-    let doc = roxmltree::Document::parse(urdf).map_err(|e| format!("the URDF: {e}"))?;
-    let robot = doc.root_element();
-    let links: Vec<&str> = robot
-        .children()
-        .filter(|n| n.has_tag_name("link"))
-        .map(|n| n.attribute("name").unwrap_or(""))
-        .collect();
-    let mut edges = Vec::new();
-    for j in robot.children().filter(|n| n.has_tag_name("joint")) {
-        let link = |tag: &str| {
-            j.children()
-                .find(|n| n.has_tag_name(tag))
-                .and_then(|n| n.attribute("link"))
-                .map(str::to_string)
-        };
-        let joint = j.attribute("name").unwrap_or("").to_string();
-        let (Some(parent), Some(child)) = (link("parent"), link("child")) else {
-            return Err(format!(
-                "URDF joint `{joint}` lacks its parent or child link"
-            ));
-        };
-        for l in [&parent, &child] {
-            if !links.contains(&l.as_str()) {
-                return Err(format!("URDF joint `{joint}` names the unknown link `{l}`"));
-            }
-        }
-        if let Some(e) = edges.iter().find(|e: &&Edge| e.child == child) {
-            return Err(format!(
-                "URDF link `{child}` has two parents (joints `{}` and `{joint}`)",
-                e.joint
-            ));
-        }
-        edges.push(Edge {
-            joint,
-            parent,
-            child,
-        });
-    }
-    let roots: Vec<&str> = links
-        .iter()
-        .copied()
-        .filter(|l| !edges.iter().any(|e| e.child == *l))
-        .collect();
-    if roots != [ROOT_LINK] {
-        return Err(format!(
-            "the URDF's tree must have the one root `{ROOT_LINK}`, it has {roots:?}"
-        ));
-    }
-    Ok(edges)
-}
-
 /// A reusable `/tf` message over the URDF tree, updated in place each period so that recording
 /// allocates nothing.
 pub struct TfTree {
@@ -116,18 +55,25 @@ impl TfTree {
     /// The tree of `urdf` (the file published with the run) for the robot `params`. Errors when
     /// the URDF is not a tree rooted at `base` or names a link without a pose.
     pub fn new(urdf: &str, params: &RobotParams) -> Result<Self, String> {
-        let tree = urdf_tree(urdf)?;
-        let mut edges = Vec::with_capacity(tree.len());
-        let mut transforms = Vec::with_capacity(tree.len());
-        for e in &tree {
+        let tree = UrdfModel::parse(urdf, "the URDF").map_err(|e| e.to_string())?;
+        let root = &tree.links[tree.root].name;
+        if root != ROOT_LINK {
+            return Err(format!(
+                "the URDF's tree must have the root `{ROOT_LINK}`, it has `{root}`"
+            ));
+        }
+        let mut edges = Vec::with_capacity(tree.joints.len());
+        let mut transforms = Vec::with_capacity(tree.joints.len());
+        for j in &tree.joints {
+            let (parent, child) = (&tree.links[j.parent].name, &tree.links[j.child].name);
             let index = |l: &str| {
                 pose_index(l).ok_or_else(|| format!("URDF link `{l}` has no pose in the twin"))
             };
-            edges.push((index(&e.parent)?, index(&e.child)?));
+            edges.push((index(parent)?, index(child)?));
             transforms.push(FrameTransform {
                 timestamp: Some(timestamp(0)),
-                parent_frame_id: e.parent.clone(),
-                child_frame_id: e.child.clone(),
+                parent_frame_id: parent.clone(),
+                child_frame_id: child.clone(),
                 translation: Some(Vector3::default()),
                 rotation: Some(Quaternion {
                     w: 1.0,
@@ -177,15 +123,14 @@ mod tests {
     fn the_generated_urdf_is_a_tree_over_every_link_with_a_pose() {
         let p = RobotParams::default();
         let urdf = crate::export::urdf::urdf(&p);
-        let tree = urdf_tree(&urdf).unwrap();
+        let tf = TfTree::new(&urdf, &p).unwrap();
         // Every link but the root is a child exactly once; every pose-table link is in the URDF.
-        assert_eq!(tree.len(), POSES - 1);
+        let t = &tf.msg.transforms;
+        assert_eq!(t.len(), POSES - 1);
         for name in LINK_NAMES.iter().chain(INTERMEDIATE_LINK_NAMES.iter()) {
-            let n = tree.iter().filter(|e| e.child == *name).count();
+            let n = t.iter().filter(|e| e.child_frame_id == *name).count();
             assert_eq!(n, usize::from(*name != ROOT_LINK), "{name}");
         }
-        let tf = TfTree::new(&urdf, &p).unwrap();
-        assert_eq!(tf.msg.transforms.len(), tree.len());
     }
 
     #[test]
@@ -193,11 +138,16 @@ mod tests {
         let two_parents = r#"<robot name="r"><link name="base"/><link name="a"/><link name="b"/>
             <joint name="j1" type="fixed"><parent link="base"/><child link="a"/></joint>
             <joint name="j2" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#;
-        let err = urdf_tree(two_parents).unwrap_err();
-        assert!(err.contains("two parents"), "{err}");
+        let p = RobotParams::default();
+        let err = TfTree::new(two_parents, &p).err().unwrap();
+        assert!(err.contains("already has the parent joint `j1`"), "{err}");
         let two_roots = r#"<robot name="r"><link name="base"/><link name="a"/></robot>"#;
-        let err = urdf_tree(two_roots).unwrap_err();
+        let err = TfTree::new(two_roots, &p).err().unwrap();
         assert!(err.contains("one root"), "{err}");
+        let other_root = r#"<robot name="r"><link name="world"/><link name="base"/>
+            <joint name="j" type="fixed"><parent link="world"/><child link="base"/></joint></robot>"#;
+        let err = TfTree::new(other_root, &p).err().unwrap();
+        assert!(err.contains("root `base`"), "{err}");
         let unknown = r#"<robot name="r"><link name="base"/><link name="wheel"/>
             <joint name="j" type="fixed"><parent link="base"/><child link="wheel"/></joint></robot>"#;
         let err = TfTree::new(unknown, &RobotParams::default()).err().unwrap();

@@ -33,7 +33,7 @@ use rapier3d_f64::prelude::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::urdf_model::{JointKind, UrdfModel};
+use crate::export::urdf_model::{JointKind, UrdfModel};
 
 /// Inertia of a U-joint cross about its free axis, relative to its solver inertia about the
 /// locked axes (which equals the mean principal inertia of the leg body it carries).
@@ -379,7 +379,7 @@ fn impulse_tree(
 /// coincide at joint coordinate 0 and differ by the free motion otherwise. A prismatic joint
 /// with `motor` gets a force-based velocity motor model, off until [`SliderDamping::set`].
 fn single_joint(
-    joint: &super::urdf_model::Joint,
+    joint: &crate::export::urdf_model::Joint,
     kind: JointKind,
     motor: bool,
 ) -> GenericJointBuilder {

@@ -1,5 +1,5 @@
 //! The rapier3d "true" plant (docs/rapier.md): rigid bodies and impulse joints built at run
-//! time from the URDF ([`urdf_model`] reads it, [`build`] turns it into rapier objects), so
+//! time from the URDF ([`crate::export::urdf_model`] reads it, [`build`] turns it into rapier objects), so
 //! that the controller is tested against dynamics it did not derive.
 //!
 //! - **Which URDF.** By default the plant generates the URDF in memory from the parameters it is
@@ -24,7 +24,6 @@
 pub mod build;
 pub mod plant;
 pub mod settings;
-pub mod urdf_model;
 
 pub use build::Articulation;
 pub use plant::{RapierConfig, RapierPlant};

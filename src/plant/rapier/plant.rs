@@ -3,8 +3,8 @@
 
 use super::build::{self, from_pose, from_vec, to_vec, Damper, LoopProbe, SliderDamping};
 use super::settings::RapierSettings;
-use super::urdf_model::{JointKind, UrdfModel};
 use crate::export::urdf::{joint_positions, urdf};
+use crate::export::urdf_model::{JointKind, UrdfModel};
 use crate::plant::imperfections::{Disturbance, Friction};
 use crate::plant::{Plant, PlantError, Telemetry};
 use crate::robot::checks::{check_finite, check_strokes};

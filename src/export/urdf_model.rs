@@ -1,4 +1,4 @@
-//! The URDF as the rapier plant reads it: links with their inertials, the joint tree, and the
+//! The URDF read back (the rapier plant builds from it; the recorder's `/tf` follows its tree): links with their inertials, the joint tree, and the
 //! loop-closing joints. `urdf-rs` reads the standard elements (it drops unknown ones), and
 //! `roxmltree` reads the `<loop_joint>` elements of the Isaac Sim form. Everything is f64 and
 //! in nalgebra types; nothing here knows about rapier, so the forward kinematics is testable on
