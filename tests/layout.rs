@@ -10,7 +10,7 @@ const MAX_LINES: usize = 600;
 
 /// The library's top-level modules in dependency order: a module may use only modules of a
 /// lower or equal layer (equal: siblings that do not use each other).
-const LAYERS: [(&str, u8); 9] = [
+const LAYERS: [(&str, u8); 10] = [
     ("config", 0),
     ("robot", 1),
     ("trajectory", 1),
@@ -19,7 +19,8 @@ const LAYERS: [(&str, u8); 9] = [
     ("plant", 3),
     ("run", 4),
     ("record", 5),
-    ("experiments", 6),
+    ("identify", 6),
+    ("experiments", 7),
 ];
 
 fn files_under(dir: &Path, ext: &[&str], out: &mut Vec<PathBuf>) {
@@ -160,7 +161,7 @@ fn the_src_root_holds_the_pipeline_and_little_else() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
         .collect();
-    assert!(entries.len() <= 11, "src/ has {entries:?}");
+    assert!(entries.len() <= 12, "src/ has {entries:?}");
     for e in &entries {
         let m = e.trim_end_matches(".rs");
         assert!(
