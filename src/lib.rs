@@ -15,8 +15,8 @@
 //! | [`plant`] | the analytic plant (RK4) and the rapier3d plant; friction, disturbance, mismatch |
 //! | [`run`] | scenario files, assembly, the closed loop, sensor, recorder trait, metrics, outcome |
 //! | [`record`] | recorders: MCAP for Foxglove and Rerun, CSV trace, in-memory series; `inspect` |
-//! //! | [`identify`] | measured runs in: inertial and friction parameters identified, runs replayed against the model |
-| [`experiments`] | CTC vs GA-CTC (paper Section 4) with plots, studies, the bench |
+//! | [`identify`] | measured runs in: inertial and friction parameters identified, runs replayed against the model |
+//! | [`experiments`] | CTC vs GA-CTC (paper Section 4) with plots, studies, the bench |
 //!
 //! The command line (`src/bin/upsps-twin/`) parses, calls these, and prints.
 
