@@ -23,8 +23,8 @@
 pub mod config;
 pub mod control;
 pub mod experiments;
-pub mod identify;
 pub mod export;
+pub mod identify;
 pub mod plant;
 pub mod record;
 pub mod robot;
