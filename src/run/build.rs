@@ -138,8 +138,19 @@ pub fn run_scenario(
     nominal: &RobotParams,
     recorder: &mut dyn Recorder,
 ) -> Result<Summary, BuildError> {
+    run_scenario_with(scenario, nominal, nominal, recorder)
+}
+
+/// [`run_scenario`] with the plant built on other parameters than the controller's model
+/// (studies drawing the true robot from an identification report).
+pub fn run_scenario_with(
+    scenario: &Scenario,
+    nominal: &RobotParams,
+    plant_robot: &RobotParams,
+    recorder: &mut dyn Recorder,
+) -> Result<Summary, BuildError> {
     let mut controller = build_controller(scenario, nominal)?;
-    let mut plant = build_plant(scenario, nominal)?;
+    let mut plant = build_plant(scenario, plant_robot)?;
     let mut sensor = Sensor::new(&scenario.sensor, scenario.seed);
     let end = run(
         &loop_config(scenario),

@@ -155,7 +155,7 @@ fn main() {
             Command::Simulate(a) => simulate(&robot, &cli.robot, a),
             Command::Compare(a) => compare::run(&robot, a),
             Command::InverseDynamics(a) => inverse_dynamics::run(&robot, a),
-            Command::Study(a) => study::run(&robot, a),
+            Command::Study(a) => study::run(cli.robot.as_deref(), a),
             Command::Inspect(a) => inspect::run(a),
             Command::Validate(a) => validate::run(&robot, cli.robot.as_deref(), a),
             Command::Bench(a) => bench::run(&robot, a),

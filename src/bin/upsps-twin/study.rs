@@ -4,12 +4,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::experiments::study::spec::RunSpec;
+use upsps_twin::experiments::study::expand::{RunSetup, RunSpec};
 use upsps_twin::experiments::study::{
-    report::report, run_study, table::merge, Shard, Study, StudyOptions,
+    merge::merge, report::report, run_study, Shard, Study, StudyOptions,
 };
 use upsps_twin::record::{McapRecorder, RunInfo};
-use upsps_twin::robot::RobotParams;
 use upsps_twin::run::recorder::{NullRecorder, Recorder};
 
 #[derive(clap::Args)]
@@ -29,9 +28,12 @@ struct RunArgs {
     /// Output directory (resumed when it holds the same study).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Worker threads (default: all cores).
+    /// Worker threads, [1, 256] (default: all cores).
     #[arg(long)]
     jobs: Option<usize>,
+    /// Stop after this many new runs (a later `study run` resumes the rest).
+    #[arg(long)]
+    max_runs: Option<u64>,
     /// Run only slice I of N (0 <= I < N); default from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT
     /// or JOB_COMPLETION_INDEX/UPSPS_SHARD_COUNT.
     #[arg(long)]
@@ -58,16 +60,20 @@ enum StudyAction {
         out: PathBuf,
     },
     /// Distribution of each metric per plant and controller, with plots.
-    Report { dir: PathBuf },
+    Report {
+        dir: PathBuf,
+        /// Tracking bound B: each plant/controller's probability that every axis's max
+        /// |error| after 1 s stays below B, with its 95 % Wilson interval.
+        #[arg(long)]
+        bound: Option<f64>,
+    },
 }
 
 /// The recorder of one study run: its MCAP, or nothing with --no-mcap. A file that cannot be
 /// created makes the run record nothing rather than stop the study; the row still lands.
-fn recorder_for(
-    robot: &RobotParams,
-) -> impl Fn(&RunSpec, Option<&Path>) -> Box<dyn Recorder> + Sync + '_ {
-    move |run, mcap| match mcap {
-        Some(path) => match McapRecorder::create(path, RunInfo::new(&run.scenario, robot)) {
+fn recorder_for(run: &RunSpec, setup: &RunSetup, mcap: Option<&Path>) -> Box<dyn Recorder> {
+    match mcap {
+        Some(path) => match McapRecorder::create(path, RunInfo::new(&setup.scenario, &setup.plant_robot)) {
             Ok(r) => Box::new(r),
             Err(e) => {
                 eprintln!("run {}: no MCAP: {e}", run.run_id);
@@ -78,7 +84,7 @@ fn recorder_for(
     }
 }
 
-pub fn run(robot: &RobotParams, args: &StudyArgs) -> Result<()> {
+pub fn run(robot: Option<&Path>, args: &StudyArgs) -> Result<()> {
     match &args.action {
         Some(StudyAction::Merge { dirs, out }) => {
             let dirs: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
@@ -90,8 +96,8 @@ pub fn run(robot: &RobotParams, args: &StudyArgs) -> Result<()> {
             );
             Ok(())
         }
-        Some(StudyAction::Report { dir }) => {
-            let (md, files) = report(dir)?;
+        Some(StudyAction::Report { dir, bound }) => {
+            let (md, files) = report(dir, *bound)?;
             print!("{md}");
             println!(
                 "wrote {} plots and {}",
@@ -105,7 +111,7 @@ pub fn run(robot: &RobotParams, args: &StudyArgs) -> Result<()> {
             let (Some(config), Some(out)) = (&a.config, &a.out) else {
                 bail!("study: --config F and --out DIR are required (or use `study merge` / `study report`)");
             };
-            let study = Study::load(config)?;
+            let study = Study::load(config, robot)?;
             let shard = match &a.shard {
                 Some(s) => Shard::parse(s).map_err(anyhow::Error::msg)?,
                 None => Shard::from_env()
@@ -115,11 +121,15 @@ pub fn run(robot: &RobotParams, args: &StudyArgs) -> Result<()> {
             if a.mcap_decimation == 0 {
                 bail!("--mcap-decimation 0: allowed range [1, inf)");
             }
+            if a.max_runs == Some(0) {
+                bail!("--max-runs 0: allowed range [1, inf)");
+            }
             let opts = StudyOptions {
                 out: out.clone(),
                 jobs: a.jobs,
                 shard,
                 force: a.force,
+                max_runs: a.max_runs,
                 mcap_decimation: (!a.no_mcap).then_some(a.mcap_decimation),
                 progress: true,
             };
@@ -134,15 +144,16 @@ pub fn run(robot: &RobotParams, args: &StudyArgs) -> Result<()> {
                 shard.count
             );
             let t0 = std::time::Instant::now();
-            let o = run_study(&study, robot, &opts, &recorder_for(robot))
+            let o = run_study(&study, &opts, &recorder_for)
                 .with_context(|| format!("study {}", config.display()))?;
             let dt = t0.elapsed().as_secs_f64();
             println!(
-                "{} runs in this shard: {} ran, {} already done; {} failed; {:.1} runs/s; table {}",
+                "{} runs in this shard: {} ran, {} already done; {} of {} rows failed; {:.1} runs/s; table {}",
                 o.total_in_shard,
                 o.ran,
                 o.skipped,
                 o.failed_runs,
+                o.rows,
                 o.ran as f64 / dt.max(1e-9),
                 o.table.display()
             );

@@ -1,27 +1,36 @@
-//! Running a study: parallel (rayon), resumable (one atomically written result file per run),
-//! shardable (deterministic slices of the expansion), with progress.
+//! Running a study: worker threads claiming run indices in order, resumable (one atomically
+//! written row file per run, the run's commit point), shardable (run index mod N), locked
+//! against a second process, with progress. No run list is held: memory does not grow with
+//! the study's size.
 //!
-//! Output directory layout:
-//! - `study.toml`: the study text; `study.sha256`: its hash (a changed study is refused).
+//! Output directory layout (docs/studies.md):
+//! - `study.lock`: the lock (holder's pid); `study.json`: fingerprint and shard;
+//!   `resolved/`: the study, base scenario, robot and report files as read.
 //! - `runs/<run_id>.json`: one finished run's row; `runs/<run_id>.mcap`: its recording.
 //! - `results.csv`: every finished row of this directory, in expansion order.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Mutex;
 
-use rayon::prelude::*;
+use super::budget::{available_memory_bytes, free_disk_bytes, Budget};
+use super::expand::{run_id, RunSetup, RunSpec};
+use super::files::{io_err, write_atomic, StudyError};
+use super::lock::StudyLock;
+use super::progress::Progress;
+use super::resolved::{DirMeta, Fingerprint};
+use super::spec::Study;
+use super::table::{read_row, RunRow, TableWriter};
+use crate::run::build::run_scenario_with;
 
-use super::files::{io_err, sha256_hex, write_atomic, StudyError};
-use super::spec::{RunSpec, Study};
-use super::table::{write_table, RunRow};
-use crate::robot::RobotParams;
-use crate::run::build::run_scenario;
+/// Most worker threads (`--jobs`).
+pub const MAX_JOBS: usize = 256;
 
-/// Slice I of N of the expansion.
+/// Slice I of N of the expansion: the runs whose index is I mod N.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
-    pub index: usize,
-    pub count: usize,
+    pub index: u64,
+    pub count: u64,
 }
 
 impl Shard {
@@ -32,7 +41,7 @@ impl Shard {
         let (i, n) = s
             .split_once('/')
             .ok_or(format!("--shard `{s}`: expected I/N, e.g. 0/4"))?;
-        let (i, n): (usize, usize) = (
+        let (i, n): (u64, u64) = (
             i.trim()
                 .parse()
                 .map_err(|_| format!("--shard `{s}`: I is not a whole number"))?,
@@ -48,81 +57,65 @@ impl Shard {
 
     /// From the batch system: Slurm array (`SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_COUNT`) or a
     /// Kubernetes indexed Job (`JOB_COMPLETION_INDEX`, with the count in `UPSPS_SHARD_COUNT`).
+    /// An index without its count is refused: running everything in every task would repeat
+    /// the whole study N times.
     pub fn from_env() -> Result<Option<Self>, String> {
-        let get = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
-        let pair = match (get("SLURM_ARRAY_TASK_ID"), get("SLURM_ARRAY_TASK_COUNT")) {
-            (Some(i), Some(n)) => Some((i, n, "SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT")),
-            _ => match (get("JOB_COMPLETION_INDEX"), get("UPSPS_SHARD_COUNT")) {
-                (Some(i), Some(n)) => Some((i, n, "JOB_COMPLETION_INDEX/UPSPS_SHARD_COUNT")),
-                (Some(_), None) => return Err("JOB_COMPLETION_INDEX is set but UPSPS_SHARD_COUNT (the Job's completions) is not".into()),
-                _ => None,
-            },
-        };
-        match pair {
-            None => Ok(None),
-            Some((i, n, src)) => Self::parse(&format!("{i}/{n}"))
-                .map(Some)
-                .map_err(|e| format!("{src}: {e}")),
-        }
+        Self::from_vars(|k| std::env::var(k).ok())
     }
 
-    pub fn contains(&self, run: &RunSpec) -> bool {
-        run.index % self.count == self.index
-    }
-}
-
-/// A bar on a terminal; elsewhere (CI logs) a line at every tenth of the runs.
-struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-    done: AtomicUsize,
-    total: usize,
-    start: std::time::Instant,
-}
-
-impl Progress {
-    fn new(on: bool, total: usize) -> Self {
-        use std::io::IsTerminal;
-        let bar = (on && std::io::stderr().is_terminal()).then(|| {
-            let pb = indicatif::ProgressBar::new(total as u64);
-            pb.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}",
-                )
-                .expect("a valid template"),
-            );
-            pb
-        });
-        let total = if on { total } else { 0 };
-        Self {
-            bar,
-            done: AtomicUsize::new(0),
-            total,
-            start: std::time::Instant::now(),
-        }
-    }
-
-    fn inc(&self) {
-        let n = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        match &self.bar {
-            Some(b) => b.inc(1),
-            None if self.total > 0
-                && (n * 10 / self.total != (n - 1) * 10 / self.total || n == self.total) =>
-            {
-                let rate = n as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
-                let eta = (self.total - n) as f64 / rate;
-                eprintln!(
-                    "study: {n}/{} runs done, {rate:.1} runs/s, ETA {eta:.0} s",
-                    self.total
-                );
+    pub fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<Option<Self>, String> {
+        let get = |k: &str| get(k).filter(|v| !v.trim().is_empty());
+        for (id, count) in [
+            ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
+            ("JOB_COMPLETION_INDEX", "UPSPS_SHARD_COUNT"),
+        ] {
+            match (get(id), get(count)) {
+                (Some(i), Some(n)) => {
+                    let num = |k: &str, v: &str| {
+                        v.trim().parse::<u64>().map_err(|_| {
+                            format!("{k}=`{v}`: not a whole number; allowed range [0, inf)")
+                        })
+                    };
+                    let (i, n) = (num(id, &i)?, num(count, &n)?);
+                    if n == 0 || i >= n {
+                        return Err(format!(
+                            "{id}={i} with {count}={n}: need 0 <= {id} < {count}"
+                        ));
+                    }
+                    return Ok(Some(Self { index: i, count: n }));
+                }
+                (Some(_), None) => {
+                    return Err(format!(
+                        "{id} is set but {count} is not; set both (or pass --shard I/N)"
+                    ))
+                }
+                (None, Some(_)) => {
+                    return Err(format!(
+                        "{count} is set but {id} is not; set both (or pass --shard I/N)"
+                    ))
+                }
+                (None, None) => {}
             }
-            None => {}
         }
+        Ok(None)
     }
 
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
-        }
+    /// Runs of a study of `total` runs in this shard.
+    pub fn len(&self, total: u64) -> u64 {
+        total.saturating_sub(self.index).div_ceil(self.count)
+    }
+
+    pub fn is_empty(&self, total: u64) -> bool {
+        self.len(total) == 0
+    }
+
+    /// The study index of this shard's k-th run.
+    pub fn nth(&self, k: u64) -> u64 {
+        k * self.count + self.index
+    }
+
+    pub fn label(&self) -> String {
+        format!("{}/{}", self.index, self.count)
     }
 }
 
@@ -130,130 +123,268 @@ impl Progress {
 #[derive(Debug, Clone)]
 pub struct StudyOptions {
     pub out: PathBuf,
+    /// Worker threads, [1, MAX_JOBS]; None: all cores.
     pub jobs: Option<usize>,
     pub shard: Shard,
-    /// Accept a changed study file for an existing directory (its old runs are discarded).
+    /// Accept a changed study for an existing directory (its old runs are discarded).
     pub force: bool,
     /// Write an MCAP per run, every n-th control period (None: no MCAP).
     pub mcap_decimation: Option<usize>,
+    /// Stop after this many new runs (the rest resume later).
+    pub max_runs: Option<u64>,
     pub progress: bool,
 }
 
 /// What a finished `study run` did.
 #[derive(Debug)]
 pub struct StudyOutcome {
-    pub total_in_shard: usize,
-    pub skipped: usize,
-    pub ran: usize,
-    pub failed_runs: usize,
+    pub total_in_shard: u64,
+    pub skipped: u64,
+    pub ran: u64,
+    pub failed_runs: u64,
+    /// Rows in the table (fewer than the shard's runs after --max-runs).
+    pub rows: u64,
+    pub budget: Budget,
     pub table: PathBuf,
 }
 
-/// Prepares the output directory: new, the same study (resume), or refused.
-fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<PathBuf, StudyError> {
-    let runs = opts.out.join("runs");
-    let hash_path = opts.out.join("study.sha256");
-    let hash = sha256_hex(&study.text);
-    if let Ok(old) = std::fs::read_to_string(&hash_path) {
-        if old.trim() != hash {
+/// A factory for each run's recorder, given its MCAP path (None: no MCAP).
+pub type RecorderFactory<'a> = dyn Fn(&RunSpec, &RunSetup, Option<&Path>) -> Box<dyn crate::run::recorder::Recorder>
+    + Sync
+    + 'a;
+
+/// Prepares the locked output directory: new, the same study and shard (resume), or refused.
+fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<(StudyLock, PathBuf), StudyError> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
+    let lock = StudyLock::acquire(out)?;
+    let new = DirMeta {
+        fingerprint: Fingerprint::of(&study.resolved),
+        shard: opts.shard.label(),
+    };
+    let runs = out.join("runs");
+    match DirMeta::read(out)? {
+        Some(old) if old == new => {}
+        Some(old) => {
+            let why = old
+                .fingerprint
+                .difference(&new.fingerprint)
+                .unwrap_or_else(|| format!("it holds shard {}, not {}", old.shard, new.shard));
             if !opts.force {
                 return Err(StudyError::Refused(format!(
-                    "{}: holds results of a different study file (sha256 {} != {}); use another --out, or --force to discard them",
-                    opts.out.display(),
-                    &old.trim()[..12.min(old.trim().len())],
-                    &hash[..12]
+                    "{}: holds results of a different study: {why}; use another --out, or --force to discard them",
+                    out.display()
                 )));
             }
-            let _ = std::fs::remove_dir_all(&runs);
+            for p in [runs.clone(), out.join("report")] {
+                let _ = std::fs::remove_dir_all(p);
+            }
+            let _ = std::fs::remove_file(out.join("results.csv"));
+        }
+        None => {
+            let foreign = std::fs::read_dir(out)
+                .map_err(|e| io_err(out, e))?
+                .flatten()
+                .any(|e| e.file_name() != "study.lock");
+            if foreign {
+                return Err(StudyError::Refused(format!(
+                    "{}: is not empty and holds no study; use an empty or new --out",
+                    out.display()
+                )));
+            }
         }
     }
     std::fs::create_dir_all(&runs).map_err(|e| io_err(&runs, e))?;
-    write_atomic(&opts.out.join("study.toml"), study.text.as_bytes())?;
-    write_atomic(&hash_path, format!("{hash}\n").as_bytes())?;
-    // Partial runs of an interrupted study: their temporary files are dropped and they rerun.
-    for entry in std::fs::read_dir(&runs)
-        .map_err(|e| io_err(&runs, e))?
-        .flatten()
-    {
-        let name = entry.file_name().to_string_lossy().into_owned();
-        if name.contains(".tmp-")
-            || (name.ends_with(".mcap") && !runs.join(name.replace(".mcap", ".json")).exists())
-        {
-            let _ = std::fs::remove_file(entry.path());
-        }
-    }
-    Ok(runs)
+    study.resolved.write(out)?;
+    new.write(out)?;
+    Ok((lock, runs))
 }
 
-/// A factory for each run's recorder, given its MCAP path (None: no MCAP).
-pub type RecorderFactory<'a> =
-    dyn Fn(&RunSpec, Option<&Path>) -> Box<dyn crate::run::recorder::Recorder> + Sync + 'a;
+/// Drops partial files of an interrupted study (temporaries, MCAPs without their row) and
+/// damaged row files (with a warning; the run is redone). Returns (valid rows, highest index).
+fn scan_runs(study: &Study, runs: &Path) -> Result<(u64, Option<u64>), StudyError> {
+    let (mut valid, mut max) = (0u64, None::<u64>);
+    for entry in std::fs::read_dir(runs).map_err(|e| io_err(runs, e))?.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let path = entry.path();
+        if name.contains(".tmp-") {
+            let _ = std::fs::remove_file(&path);
+        } else if let Some(id) = name.strip_suffix(".mcap") {
+            if !runs.join(format!("{id}.json")).exists() {
+                let _ = std::fs::remove_file(&path);
+            }
+        } else if let Some(id) = name.strip_suffix(".json") {
+            let row = std::fs::read(&path)
+                .map_err(|e| e.to_string())
+                .and_then(|b| serde_json::from_slice::<RunRow>(&b).map_err(|e| e.to_string()));
+            match row {
+                Ok(r) if r.index < study.run_count() && run_id(study, r.index) == id => {
+                    valid += 1;
+                    max = max.max(Some(r.index));
+                }
+                other => {
+                    let why = other.err().unwrap_or_else(|| "not a row of this study".into());
+                    eprintln!(
+                        "warning: {} is damaged ({}); redoing run {id}",
+                        path.display(),
+                        why.lines().next().unwrap_or("")
+                    );
+                    let _ = std::fs::remove_file(&path);
+                    let _ = std::fs::remove_file(runs.join(format!("{id}.mcap")));
+                }
+            }
+        }
+    }
+    Ok((valid, max))
+}
+
+/// Runs one run into its files: the MCAP through a temporary renamed into place, then the
+/// row, written last and atomically: the run's commit point.
+fn execute(
+    run: &RunSpec,
+    runs: &Path,
+    opts: &StudyOptions,
+    recorder: &RecorderFactory,
+) -> Result<RunRow, StudyError> {
+    let row = match &run.setup {
+        Err(msg) => RunRow::new(run, None, Some(msg.clone())),
+        Ok(setup) => {
+            let mcap = runs.join(format!("{}.mcap", run.run_id));
+            let tmp = runs.join(format!("{}.mcap.tmp-{}", run.run_id, std::process::id()));
+            let mut scenario = setup.scenario.clone();
+            if let Some(d) = opts.mcap_decimation {
+                scenario.record.decimation = d;
+            }
+            let mut rec = recorder(run, setup, opts.mcap_decimation.map(|_| tmp.as_path()));
+            let result = run_scenario_with(
+                &scenario,
+                &setup.controller_robot,
+                &setup.plant_robot,
+                rec.as_mut(),
+            );
+            drop(rec);
+            let row = match result {
+                Ok(summary) => RunRow::new(run, Some(summary), None),
+                Err(e) => RunRow::new(run, None, Some(e.to_string())),
+            };
+            if row.summary.is_some() && tmp.exists() {
+                std::fs::rename(&tmp, &mcap).map_err(|e| io_err(&mcap, e))?;
+            } else {
+                let _ = std::fs::remove_file(&tmp);
+            }
+            row
+        }
+    };
+    let json = serde_json::to_vec_pretty(&row).expect("a row serialises");
+    write_atomic(&runs.join(format!("{}.json", run.run_id)), &json)?;
+    Ok(row)
+}
 
 /// Runs (or resumes) the study's slice `opts.shard` into `opts.out`.
 pub fn run_study(
     study: &Study,
-    robot: &RobotParams,
     opts: &StudyOptions,
     recorder: &RecorderFactory,
 ) -> Result<StudyOutcome, StudyError> {
-    let runs_dir = prepare_dir(study, opts)?;
-    let all = study.expand()?;
-    let mine: Vec<&RunSpec> = all.iter().filter(|r| opts.shard.contains(r)).collect();
-    let pending: Vec<&RunSpec> = mine
-        .iter()
-        .copied()
-        .filter(|r| !runs_dir.join(format!("{}.json", r.run_id)).exists())
-        .collect();
-    let skipped = mine.len() - pending.len();
-
-    if opts.progress && skipped > 0 {
-        eprintln!("resuming: {skipped} of {} runs already done", mine.len());
-    }
-    let progress = Progress::new(opts.progress, pending.len());
-    let failed = AtomicUsize::new(0);
-    let work = || -> Result<(), StudyError> {
-        pending.par_iter().try_for_each(|run| {
-            let mcap = opts
-                .mcap_decimation
-                .map(|_| runs_dir.join(format!("{}.mcap", run.run_id)));
-            let mut scenario = run.scenario.clone();
-            if let Some(d) = opts.mcap_decimation {
-                scenario.record.decimation = d;
-            }
-            let mut rec = recorder(run, mcap.as_deref());
-            let summary = match run_scenario(&scenario, robot, rec.as_mut()) {
-                Ok(r) => r,
-                Err(e) => return Err(StudyError::Refused(format!("run {}: {e}", run.run_id))),
-            };
-            if !summary.completed() {
-                failed.fetch_add(1, Ordering::Relaxed);
-            }
-            let row = RunRow::new(run, study, summary);
-            let json = serde_json::to_vec_pretty(&row).expect("a row serialises");
-            // The row is the run's commit point: written last, atomically.
-            write_atomic(&runs_dir.join(format!("{}.json", run.run_id)), &json)?;
-            progress.inc();
-            Ok(())
-        })
+    let jobs = match opts.jobs {
+        Some(n) if !(1..=MAX_JOBS).contains(&n) => {
+            return Err(StudyError::Refused(format!(
+                "--jobs {n}: allowed range [1, {MAX_JOBS}]"
+            )))
+        }
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
-    match opts.jobs {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|e| StudyError::Refused(format!("--jobs {n}: {e}")))?
-            .install(work)?,
-        None => work()?,
+    let total = opts.shard.len(study.run_count());
+    let planned = opts.max_runs.map_or(total, |m| m.min(total));
+    let budget = Budget::estimate(study, planned, opts.mcap_decimation, jobs);
+    budget.check(free_disk_bytes(&opts.out), available_memory_bytes())?;
+    if opts.progress {
+        eprintln!(
+            "estimate: {:.1} MB of output for {} runs, {:.0} MB of memory with {jobs} workers",
+            budget.output_bytes as f64 / 1e6,
+            budget.runs,
+            budget.memory_bytes as f64 / 1e6
+        );
     }
+    let (_lock, runs) = prepare_dir(study, opts)?;
+    let (valid, scan_max) = scan_runs(study, &runs)?;
+    if opts.progress && valid > 0 {
+        eprintln!("resuming: {valid} of {total} runs already done");
+    }
+    let todo = total.saturating_sub(valid);
+    let progress = Progress::new(opts.progress, opts.max_runs.map_or(todo, |m| m.min(todo)));
+    let next = AtomicU64::new(0);
+    let (claimed, ran, skipped) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
+    let max_index = AtomicU64::new(scan_max.map_or(0, |m| m + 1));
+    let stop = AtomicBool::new(false);
+    let error: Mutex<Option<StudyError>> = Mutex::new(None);
+    let worker = || {
+        while !stop.load(Ordering::Relaxed) {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k >= total {
+                break;
+            }
+            let index = opts.shard.nth(k);
+            let id = run_id(study, index);
+            if runs.join(format!("{id}.json")).exists() {
+                skipped.fetch_add(1, Ordering::Relaxed);
+                continue;
+            }
+            if opts
+                .max_runs
+                .is_some_and(|m| claimed.fetch_add(1, Ordering::Relaxed) >= m)
+            {
+                break;
+            }
+            match execute(&study.run(index), &runs, opts, recorder) {
+                Ok(_) => {
+                    ran.fetch_add(1, Ordering::Relaxed);
+                    max_index.fetch_max(index + 1, Ordering::Relaxed);
+                    progress.inc();
+                }
+                Err(e) => {
+                    stop.store(true, Ordering::Relaxed);
+                    error.lock().expect("not poisoned").get_or_insert(e);
+                }
+            }
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(worker);
+        }
+    });
     progress.finish();
+    if let Some(e) = error.into_inner().expect("not poisoned") {
+        return Err(e);
+    }
 
-    let rows = super::table::read_rows(&runs_dir, mine.iter().map(|r| r.run_id.as_str()))?;
+    // The table, streaming: every row of the shard up to the highest index done.
     let table = opts.out.join("results.csv");
-    write_table(&table, &study.factor_keys(), &rows)?;
+    let mut w = TableWriter::create(&table, &study.factor_keys())?;
+    let end = max_index.load(Ordering::Relaxed);
+    let mut failed_rows = 0;
+    for k in 0..opts.shard.len(end) {
+        let index = opts.shard.nth(k);
+        let id = run_id(study, index);
+        match read_row(&runs, &id, index) {
+            Ok(Some(row)) => {
+                failed_rows += u64::from(!row.completed());
+                w.push(&row)?;
+            }
+            Ok(None) => {}
+            Err(e) => return Err(io_err(&runs.join(format!("{id}.json")), e)),
+        }
+    }
+    let rows = w.finish()?;
     Ok(StudyOutcome {
-        total_in_shard: mine.len(),
-        skipped,
-        ran: pending.len(),
-        failed_runs: rows.iter().filter(|r| !r.summary.completed()).count(),
+        total_in_shard: total,
+        skipped: skipped.into_inner(),
+        ran: ran.into_inner(),
+        failed_runs: failed_rows,
+        rows,
+        budget,
         table,
     })
 }

@@ -1,15 +1,26 @@
-//! Model-mismatch robustness studies: grids and Monte Carlo over any scenario key, run in
-//! parallel, resumable, shardable across machines, with a statistical report.
+//! Model-mismatch robustness studies: grids and Monte Carlo over any scenario key (and robots
+//! drawn from an identification report), run in parallel, resumable after a kill, shardable
+//! across machines, locked against a second process, with a statistical report.
 //!
-//! - [`spec`]: the study file and its expansion into runs with stable ids.
-//! - [`exec`]: running (rayon), resuming, sharding.
-//! - [`files`]: the study error and atomic, hashed output files.
-//! - [`table`]: the results table (CSV) and the merge of shards.
-//! - [`report`]: distributions per plant and controller, and plots.
+//! - [`spec`]: the study file and its checks; [`expand`]: each run from its index.
+//! - [`resolved`]: the study's inputs stored with its results, and their fingerprint.
+//! - [`robot_draw`]: the robot distribution of an identification report.
+//! - [`exec`]: running, resuming, sharding; [`lock`]: the directory lock;
+//!   [`budget`]: output and memory estimates; [`progress`]: the progress line.
+//! - [`files`]: the study error and atomic output files.
+//! - [`table`]: the results table (CSV); [`merge`]: the merge of shards.
+//! - [`report`]: distributions per plant and controller, the bound probability, plots.
 
+pub mod budget;
 pub mod exec;
+pub mod expand;
 pub mod files;
+pub mod lock;
+pub mod merge;
+pub mod progress;
 pub mod report;
+pub mod resolved;
+pub mod robot_draw;
 pub mod spec;
 pub mod table;
 

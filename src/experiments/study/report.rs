@@ -8,9 +8,13 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
+use super::expand::run_id;
 use super::files::{io_err, StudyError};
+use super::merge::LIST_FIRST;
+use super::resolved::{load_dir_study, DirMeta};
 use super::spec::Study;
-use super::table::{read_dir_rows, RunRow};
+use super::table::{read_row, RunRow};
+use super::Shard;
 
 /// Draws the same figure as PNG and SVG: `render!(dir, stem, |root| draw(root, ...))`.
 macro_rules! render {
@@ -78,10 +82,65 @@ fn metric(row: &RunRow, name: &str) -> Option<f64> {
         .and_then(|(_, v)| v)
 }
 
-/// Writes `report.md` and plots into `DIR/report/`; returns the Markdown text.
-pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
-    let rows = read_dir_rows(dir)?;
-    let study = Study::load(&dir.join("study.toml"))?;
+/// The rows of a study directory (its shard), in expansion order, and the missing run ids
+/// (count, the first few).
+fn dir_rows(dir: &Path, study: &Study) -> Result<(Vec<RunRow>, u64, Vec<String>), StudyError> {
+    let meta = DirMeta::read(dir)?.ok_or_else(|| {
+        StudyError::Refused(format!("{}: not a study directory (no study.json)", dir.display()))
+    })?;
+    let shard = Shard::parse(&meta.shard).map_err(StudyError::Refused)?;
+    let runs = dir.join("runs");
+    let (mut rows, mut missing, mut listed) = (Vec::new(), 0u64, Vec::new());
+    for k in 0..shard.len(study.run_count()) {
+        let index = shard.nth(k);
+        let id = run_id(study, index);
+        match read_row(&runs, &id, index) {
+            Ok(Some(r)) => rows.push(r),
+            // A damaged row counts as missing: the next `study run` redoes it.
+            Ok(None) | Err(_) => {
+                missing += 1;
+                if listed.len() < LIST_FIRST {
+                    listed.push(id);
+                }
+            }
+        }
+    }
+    Ok((rows, missing, listed))
+}
+
+/// The 95 % Wilson score interval of k successes in n trials.
+pub fn wilson95(k: u64, n: u64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (z, n, p) = (1.959_963_984_540_054, n as f64, k as f64 / n as f64);
+    let d = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / d;
+    let half = z / d * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// True when the run completed with every axis's max |error| after 1 s below `bound`.
+fn meets(row: &RunRow, bound: f64) -> bool {
+    row.completed()
+        && row
+            .max_abs_error_after_1s()
+            .iter()
+            .all(|e| e.is_some_and(|e| e < bound))
+}
+
+/// Writes `report.md` and plots into `DIR/report/`; returns the Markdown text. With a
+/// `bound`, each plant and controller's probability of meeting it.
+pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), StudyError> {
+    if let Some(b) = bound {
+        if !(b.is_finite() && b > 0.0) {
+            return Err(StudyError::Refused(format!(
+                "--bound {b}: allowed range (0, inf)"
+            )));
+        }
+    }
+    let study = load_dir_study(dir)?;
+    let (rows, missing, listed) = dir_rows(dir, &study)?;
     crate::experiments::plot::register_font().map_err(|e| StudyError::Refused(e.to_string()))?;
     let out = dir.join("report");
     std::fs::create_dir_all(&out).map_err(|e| io_err(&out, e))?;
@@ -93,8 +152,34 @@ pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
             .push(r);
     }
     let mut md = format!("# Study `{}`: {} runs\n\n", study.file.name, rows.len());
+    if missing > 0 {
+        let _ = writeln!(
+            md,
+            "**{missing} runs missing** of {} (first: {}); this report covers the rest.\n",
+            missing + rows.len() as u64,
+            listed.join(", ")
+        );
+    }
+    if let Some(b) = bound {
+        let _ = writeln!(
+            md,
+            "## Probability of max |e| after 1 s < {b:e} on every axis (95 % Wilson interval; failed runs do not meet it)\n"
+        );
+        md += "| plant | controller | met / runs | p | 95 % interval |\n|---|---|---|---|---|\n";
+        for ((plant, ctrl), rs) in &groups {
+            let k = rs.iter().filter(|r| meets(r, b)).count() as u64;
+            let n = rs.len() as u64;
+            let (lo, hi) = wilson95(k, n);
+            let _ = writeln!(
+                md,
+                "| {plant} | {ctrl} | {k} / {n} | {:.3} | [{lo:.3}, {hi:.3}] |",
+                k as f64 / n as f64
+            );
+        }
+        md += "\n";
+    }
     for ((plant, ctrl), rs) in &groups {
-        let failed = rs.iter().filter(|r| !r.summary.completed()).count();
+        let failed = rs.iter().filter(|r| !r.completed()).count();
         let _ = writeln!(
             md,
             "## plant `{plant}`, controller `{ctrl}`: {} runs, failure rate {:.1} %\n",
@@ -102,9 +187,9 @@ pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
             100.0 * failed as f64 / rs.len() as f64
         );
         let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
-        for r in rs.iter().filter(|r| !r.summary.completed()) {
+        for r in rs.iter().filter(|r| !r.completed()) {
             *kinds
-                .entry(r.summary.failure().map(|f| f.as_str()).unwrap_or("other"))
+                .entry(r.failure().unwrap_or("other"))
                 .or_default() += 1;
         }
         if !kinds.is_empty() {
@@ -122,7 +207,7 @@ pub fn report(dir: &Path) -> Result<(String, Vec<PathBuf>), StudyError> {
         for (name, label) in METRICS {
             let mut v: Vec<f64> = rs
                 .iter()
-                .filter(|r| r.summary.completed())
+                .filter(|r| r.completed())
                 .filter_map(|r| metric(r, name))
                 .collect();
             match stats(&mut v) {
@@ -196,7 +281,7 @@ fn box_plot(
             (
                 format!("{p}/{c}"),
                 rs.iter()
-                    .filter(|r| r.summary.completed())
+                    .filter(|r| r.completed())
                     .filter_map(|r| metric(r, name))
                     .filter(|v| *v > 0.0)
                     .collect(),
@@ -285,7 +370,7 @@ fn scatter(
             (
                 format!("{p}/{c}"),
                 rs.iter()
-                    .filter(|r| r.summary.completed())
+                    .filter(|r| r.completed())
                     .filter_map(|r| Some((r.factors[fi], metric(r, name)?)))
                     .filter(|(_, y)| *y > 0.0)
                     .collect(),

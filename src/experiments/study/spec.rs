@@ -1,18 +1,21 @@
-//! Study files: a base scenario, factors (grids or distributions) over any scenario key, the
-//! controllers and plants to compare, and a seed. Expanded into runs with stable ids.
+//! Study files: a base scenario, factors (grids or distributions) over any scenario key, an
+//! optional robot distribution from an identification report, the controllers and plants to
+//! compare, and a seed. Runs are generated one at a time from their index ([`super::expand`]).
 
-use std::path::Path;
-
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use super::resolved::Resolved;
+use super::robot_draw::RobotDistribution;
+use super::table::FIXED_COLUMNS;
 use crate::config::{Checker, ConfigError};
+use crate::robot::RobotParams;
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 
 /// Most Monte Carlo samples per grid point a study may ask for.
 pub const MAX_SAMPLES: usize = 10_000_000;
+/// Most runs a study may expand to (grid points x samples x plants x controllers): run ids
+/// and indices stay well inside 64 bits, and the output estimate stays meaningful.
+pub const MAX_RUNS: u64 = 1_000_000_000;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -23,6 +26,13 @@ pub struct StudyFile {
     /// Base scenario file (relative to the study file); the embedded paper setup if absent.
     #[serde(default)]
     pub base: Option<String>,
+    /// Identification report (JSON, relative to the study file) whose `robot_distribution`
+    /// each sample draws the plant's robot from.
+    #[serde(default)]
+    pub robot_from: Option<String>,
+    /// Who gets the drawn robot: the plant only (default) or the controller's model too.
+    #[serde(default)]
+    pub robot_draw_for: RobotDrawFor,
     /// Overrides of the base scenario, with the keys of a scenario file.
     #[serde(default)]
     pub scenario: Option<toml::Table>,
@@ -35,6 +45,18 @@ pub struct StudyFile {
     pub samples: Option<usize>,
     #[serde(default)]
     pub factors: Vec<Factor>,
+}
+
+/// Who gets the robot drawn from `robot_from`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RobotDrawFor {
+    /// The plant is the drawn robot; the controller keeps the nominal model (robustness of a
+    /// controller designed on the nominal parameters against what identification allows).
+    #[default]
+    Plant,
+    /// Plant and controller both use the drawn robot (a perfectly identified robot).
+    PlantAndController,
 }
 
 fn default_controllers() -> Vec<ControllerKind> {
@@ -75,260 +97,229 @@ pub enum DistributionKind {
     LogUniform,
 }
 
-/// One run of the expanded study.
-#[derive(Debug, Clone)]
-pub struct RunSpec {
-    /// Position in the full expansion (shards slice on it).
-    pub index: usize,
-    /// `{sample:05}-{plant}-{controller}`: stable for a given study file.
-    pub run_id: String,
-    /// The factor combination (shared by every plant and controller).
-    pub sample: usize,
-    pub plant: PlantKind,
-    pub controller: ControllerKind,
-    /// Values of the factors, in the study's order.
-    pub factor_values: Vec<f64>,
-    pub scenario: Scenario,
-}
-
-/// A parsed, validated study.
+/// A parsed, validated study, built from its resolved inputs only.
 #[derive(Debug, Clone)]
 pub struct Study {
     pub file: StudyFile,
-    /// The study text as read (hashed to detect a changed study).
-    pub text: String,
+    /// The study text and every file it depends on, as read.
+    pub resolved: Resolved,
     pub origin: String,
     pub base: Scenario,
-    base_table: toml::Table,
+    /// The nominal robot (the controller's model, and the plant's unless drawn).
+    pub robot: RobotParams,
+    pub(super) base_table: toml::Table,
+    pub(super) robot_table: toml::Table,
+    pub(super) robot_dist: Option<RobotDistribution>,
+    /// Grid points x samples: checked, at most [`MAX_RUNS`].
+    sample_count: u64,
 }
 
 impl Study {
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let origin = path.display().to_string();
-        let text = crate::config::read_config(path)?;
-        let dir = path.parent().unwrap_or(Path::new("."));
-        Self::from_toml_str(&text, &origin, dir)
+    /// Reads a study file and the files it names; `robot` is the robot file (None: embedded).
+    pub fn load(path: &std::path::Path, robot: Option<&std::path::Path>) -> Result<Self, ConfigError> {
+        let resolved = Resolved::read_inputs(path, robot)?;
+        Self::from_resolved(resolved, &path.display().to_string())
     }
 
-    pub fn from_toml_str(text: &str, origin: &str, dir: &Path) -> Result<Self, ConfigError> {
+    /// Builds the study from its resolved inputs; `origin` names the study file in errors.
+    pub fn from_resolved(resolved: Resolved, origin: &str) -> Result<Self, ConfigError> {
         let c = Checker::new(origin);
-        let bad = |field: String, msg: String| c.invalid(&field, msg);
-        let file: StudyFile = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
-        let base_text = match &file.base {
-            Some(rel) => crate::config::read_config(&dir.join(rel))?,
-            None => crate::run::scenario::DEFAULT_SCENARIO_TOML.to_string(),
-        };
-        let base0 = Scenario::from_toml_str(
-            &base_text,
-            file.base.as_deref().unwrap_or("<embedded scenario>"),
-        )?;
+        let bad = |field: &str, msg: String| c.invalid(field, msg);
+        let file: StudyFile =
+            toml::from_str(&resolved.study).map_err(|e| ConfigError::parse(origin, &e))?;
+        let base_origin = file.base.as_deref().unwrap_or("<embedded scenario>");
+        let base_text = resolved
+            .base
+            .as_deref()
+            .unwrap_or(crate::run::scenario::DEFAULT_SCENARIO_TOML);
+        let base0 = Scenario::from_toml_str(base_text, base_origin)?;
         // The base as a complete table (every key present), with the study's overrides merged in.
         let mut table: toml::Table =
             toml::from_str(&base0.to_toml()).expect("a scenario round-trips");
         if let Some(over) = &file.scenario {
-            merge(&mut table, over, "scenario").map_err(|m| bad(m.0, m.1))?;
+            merge(&mut table, over, "scenario").map_err(|m| bad(&m.0, m.1))?;
         }
         let base = scenario_from_table(&table, origin, "scenario")?;
+        let robot = RobotParams::from_toml_str(&resolved.robot, "robot file")?;
+        let robot_table: toml::Table =
+            toml::from_str(&toml::to_string(&robot).expect("robot serialises"))
+                .expect("a robot round-trips");
         if file.controllers.is_empty() {
             return Err(bad(
-                "controllers".into(),
+                "controllers",
                 "is empty; list at least one of \"ctc\", \"ga-ctc\"".into(),
             ));
         }
         if file.plants.is_empty() {
             return Err(bad(
-                "plants".into(),
+                "plants",
                 "is empty; list at least one of \"analytic\", \"rapier\"".into(),
             ));
         }
         let mut any_dist = false;
         for (i, f) in file.factors.iter().enumerate() {
             let field = format!("factors[{i}] ({})", f.key);
+            if FIXED_COLUMNS.contains(&f.key.as_str()) {
+                return Err(bad(
+                    &field,
+                    format!(
+                        "uses a reserved name (a column of every table); reserved: {}",
+                        FIXED_COLUMNS.join(", ")
+                    ),
+                ));
+            }
+            if file.factors[..i].iter().any(|g| g.key == f.key) {
+                return Err(bad(&field, "repeats an earlier factor's key".into()));
+            }
             // The key must name a number in the scenario.
             let mut probe = table.clone();
-            set_path(&mut probe, &f.key, 1.0).map_err(|m| bad(field.clone(), m))?;
-            match (&f.grid, f.distribution) {
-                (Some(_), Some(_)) => {
-                    return Err(bad(
-                        field,
-                        "has both `grid` and `distribution`; give one".into(),
-                    ))
-                }
-                (None, None) => {
-                    return Err(bad(field, "has neither `grid` nor `distribution`".into()))
-                }
-                (Some(g), None) => {
-                    if g.is_empty() {
-                        return Err(bad(
-                            field,
-                            "has an empty grid; give at least one value".into(),
-                        ));
-                    }
-                    for v in g {
-                        check_value(&table, &f.key, *v, origin)
-                            .map_err(|e| bad(field.clone(), e))?;
-                    }
-                }
-                (None, Some(d)) => {
-                    any_dist = true;
-                    match d {
-                        DistributionKind::Uniform | DistributionKind::LogUniform => {
-                            let (Some(lo), Some(hi)) = (f.low, f.high) else {
-                                return Err(bad(field, "needs `low` and `high`".into()));
-                            };
-                            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                                return Err(bad(
-                                    field,
-                                    format!("has an empty range [{lo}, {hi}]; need low < high"),
-                                ));
-                            }
-                            if d == DistributionKind::LogUniform && lo <= 0.0 {
-                                return Err(bad(
-                                    field,
-                                    format!("low = {lo}; a log-uniform range needs 0 < low < high"),
-                                ));
-                            }
-                            for v in [lo, hi] {
-                                check_value(&table, &f.key, v, origin)
-                                    .map_err(|e| bad(field.clone(), e))?;
-                            }
-                        }
-                        DistributionKind::Normal => {
-                            let (Some(m), Some(s)) = (f.mean, f.std) else {
-                                return Err(bad(field, "needs `mean` and `std`".into()));
-                            };
-                            c.finite(&format!("{field}.mean"), m)?;
-                            c.positive(&format!("{field}.std"), s)?;
-                            check_value(&table, &f.key, m, origin)
-                                .map_err(|e| bad(field.clone(), e))?;
-                        }
-                    }
-                }
-            }
+            set_path(&mut probe, &f.key, 1.0).map_err(|m| bad(&field, m))?;
+            any_dist |= check_factor(f, &table, origin).map_err(|m| bad(&field, m))?;
         }
         match (any_dist, file.samples) {
             (true, None) => {
                 return Err(bad(
-                    "samples".into(),
+                    "samples",
                     "is missing; distributions need a sample count".into(),
                 ))
             }
             (_, Some(n)) => c.int_range("samples", n, 1, MAX_SAMPLES)?,
             _ => {}
         }
+        let robot_dist = match (&file.robot_from, &resolved.robot_from) {
+            (Some(name), Some(text)) => {
+                let d = RobotDistribution::parse(text, name)?;
+                d.check_keys(&robot_table, &table, name)?;
+                if let Some(k) = d.keys.iter().find(|k| file.factors.iter().any(|f| &f.key == *k))
+                {
+                    return Err(bad(
+                        "robot_from",
+                        format!("`{k}` is both a factor and in {name}; keep one"),
+                    ));
+                }
+                Some(d)
+            }
+            _ => None,
+        };
+        let sample_count = count_samples(&file, origin)?;
         Ok(Self {
             file,
-            text: text.to_string(),
+            resolved,
             origin: origin.to_string(),
             base,
+            robot,
             base_table: table,
+            robot_table,
+            robot_dist,
+            sample_count,
         })
     }
 
-    /// Factor column names.
+    /// Value columns: the factors' keys, then the drawn robot's keys.
     pub fn factor_keys(&self) -> Vec<String> {
-        self.file.factors.iter().map(|f| f.key.clone()).collect()
+        let mut keys: Vec<String> = self.file.factors.iter().map(|f| f.key.clone()).collect();
+        if let Some(d) = &self.robot_dist {
+            keys.extend(d.keys.iter().cloned());
+        }
+        keys
     }
 
     /// Number of factor combinations (grid points x Monte Carlo samples).
-    pub fn sample_count(&self) -> usize {
-        let grid: usize = self
-            .file
-            .factors
-            .iter()
-            .filter_map(|f| f.grid.as_ref().map(|g| g.len()))
-            .product();
-        grid * self.file.samples.unwrap_or(1)
+    pub fn sample_count(&self) -> u64 {
+        self.sample_count
     }
 
-    pub fn run_count(&self) -> usize {
-        self.sample_count() * self.file.plants.len() * self.file.controllers.len()
+    /// Runs per sample: one per plant and controller.
+    pub fn runs_per_sample(&self) -> u64 {
+        (self.file.plants.len() * self.file.controllers.len()) as u64
     }
 
-    /// Every run, in a fixed order. Scenarios that a factor value makes invalid are reported
-    /// with the run id.
-    pub fn expand(&self) -> Result<Vec<RunSpec>, ConfigError> {
-        let factors = &self.file.factors;
-        let grids: Vec<(usize, &Vec<f64>)> = factors
-            .iter()
-            .enumerate()
-            .filter_map(|(i, f)| f.grid.as_ref().map(|g| (i, g)))
-            .collect();
-        let grid_points: usize = grids.iter().map(|(_, g)| g.len()).product();
-        let mc = self.file.samples.unwrap_or(1);
-        let mut runs = Vec::with_capacity(self.run_count());
-        for sample in 0..grid_points * mc {
-            let (mut gi, m) = (sample / mc, sample % mc);
-            let mut values = vec![0.0; factors.len()];
-            // Grid: the last factor varies fastest.
-            for (fi, g) in grids.iter().rev() {
-                values[*fi] = g[gi % g.len()];
-                gi /= g.len();
+    /// Every run of the study; at most [`MAX_RUNS`] (checked at load).
+    pub fn run_count(&self) -> u64 {
+        self.sample_count * self.runs_per_sample()
+    }
+}
+
+/// Grid points x samples x plants x controllers with checked arithmetic, bounded by
+/// [`MAX_RUNS`]; returns the sample count.
+fn count_samples(file: &StudyFile, origin: &str) -> Result<u64, ConfigError> {
+    let c = Checker::new(origin);
+    let too_many = || {
+        c.invalid(
+            "factors",
+            format!(
+                "expand to more than {MAX_RUNS} runs (grid points x samples x plants x controllers); allowed range [1, {MAX_RUNS}]"
+            ),
+        )
+    };
+    let mut n: u64 = file.samples.unwrap_or(1) as u64;
+    for g in file.factors.iter().filter_map(|f| f.grid.as_ref()) {
+        n = n.checked_mul(g.len() as u64).ok_or_else(too_many)?;
+    }
+    let runs = n
+        .checked_mul((file.plants.len() * file.controllers.len()) as u64)
+        .ok_or_else(too_many)?;
+    if runs > MAX_RUNS {
+        return Err(c.invalid(
+            "factors",
+            format!(
+                "expand to {runs} runs (grid points x samples x plants x controllers); allowed range [1, {MAX_RUNS}]"
+            ),
+        ));
+    }
+    Ok(n)
+}
+
+/// Checks one factor's grid or distribution; true for a distribution.
+fn check_factor(f: &Factor, table: &toml::Table, origin: &str) -> Result<bool, String> {
+    let check = |v: f64| check_value(table, &f.key, v, origin);
+    match (&f.grid, f.distribution) {
+        (Some(_), Some(_)) => Err("has both `grid` and `distribution`; give one".into()),
+        (None, None) => Err("has neither `grid` nor `distribution`".into()),
+        (Some(g), None) => {
+            if g.is_empty() {
+                return Err("has an empty grid; give at least one value".into());
             }
-            for (fi, f) in factors.iter().enumerate() {
-                if let Some(d) = f.distribution {
-                    // One stream per (factor, grid point, sample): adding a factor leaves the others' draws alone.
-                    let mut rng = ChaCha8Rng::seed_from_u64(mix(
-                        self.file.seed,
-                        fi as u64,
-                        (sample / mc * mc + m) as u64,
-                    ));
-                    values[fi] = match d {
-                        DistributionKind::Uniform => {
-                            rng.random_range(f.low.unwrap()..f.high.unwrap())
-                        }
-                        DistributionKind::LogUniform => rng
-                            .random_range(f.low.unwrap().ln()..f.high.unwrap().ln())
-                            .exp(),
-                        DistributionKind::Normal => {
-                            let z: f64 = StandardNormal.sample(&mut rng);
-                            f.mean.unwrap() + f.std.unwrap() * z
-                        }
-                    };
-                }
-            }
-            let mut table = self.base_table.clone();
-            for (f, v) in factors.iter().zip(&values) {
-                set_path(&mut table, &f.key, *v).expect("checked at load");
-            }
-            table.insert(
-                "seed".into(),
-                toml::Value::Integer((mix(self.file.seed, u64::MAX, sample as u64) >> 1) as i64),
-            );
-            for &plant in &self.file.plants {
-                for &controller in &self.file.controllers {
-                    let run_id = format!("{sample:05}-{}-{}", plant.as_str(), controller.as_str());
-                    let mut scenario =
-                        scenario_from_table(&table, &self.origin, &format!("run {run_id}"))?;
-                    scenario.plant.kind = plant;
-                    scenario.controller.kind = controller;
-                    scenario.name = format!("{}/{run_id}", self.file.name);
-                    runs.push(RunSpec {
-                        index: runs.len(),
-                        run_id,
-                        sample,
-                        plant,
-                        controller,
-                        factor_values: values.clone(),
-                        scenario,
-                    });
-                }
-            }
+            g.iter().try_for_each(|v| check(*v))?;
+            Ok(false)
         }
-        Ok(runs)
+        (None, Some(d)) => {
+            match d {
+                DistributionKind::Uniform | DistributionKind::LogUniform => {
+                    let (Some(lo), Some(hi)) = (f.low, f.high) else {
+                        return Err("needs `low` and `high`".into());
+                    };
+                    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                        return Err(format!("has an empty range [{lo}, {hi}]; need low < high"));
+                    }
+                    if d == DistributionKind::LogUniform && lo <= 0.0 {
+                        return Err(format!(
+                            "low = {lo}; a log-uniform range needs 0 < low < high"
+                        ));
+                    }
+                    check(lo)?;
+                    check(hi)?;
+                }
+                DistributionKind::Normal => {
+                    let (Some(m), Some(s)) = (f.mean, f.std) else {
+                        return Err("needs `mean` and `std`".into());
+                    };
+                    if !m.is_finite() {
+                        return Err(format!("mean = {m}; allowed: a finite number"));
+                    }
+                    if !(s.is_finite() && s > 0.0) {
+                        return Err(format!("std = {s}; allowed range (0, inf)"));
+                    }
+                    // The tails may still leave the allowed range: such a draw is a failed row.
+                    check(m)?;
+                }
+            }
+            Ok(true)
+        }
     }
 }
 
-/// SplitMix64-style mixing of a seed with two indices.
-fn mix(seed: u64, a: u64, b: u64) -> u64 {
-    let mut z =
-        seed ^ a.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-fn scenario_from_table(
+pub(super) fn scenario_from_table(
     table: &toml::Table,
     origin: &str,
     what: &str,
@@ -384,7 +375,7 @@ pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String
         parts.push((name.to_string(), idx));
     }
     let unknown = || {
-        format!("unknown factor `{key}`: not a numeric scenario key (e.g. mismatch.platform_mass_scale, friction.coulomb, disturbance.force_amplitude, controller.kp[0])")
+        format!("unknown key `{key}`: not a numeric key (e.g. mismatch.platform_mass_scale, friction.coulomb, disturbance.force_amplitude, controller.kp[0])")
     };
     let mut cur: &mut toml::Value = table.get_mut(&parts[0].0).ok_or_else(unknown)?;
     for (k, (name, idx)) in parts.iter().enumerate() {
@@ -405,7 +396,7 @@ pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String
     match cur {
         toml::Value::Float(f) => *f = v,
         toml::Value::Integer(i) => {
-            if v.fract() != 0.0 {
+            if v.fract() != 0.0 || !v.is_finite() {
                 return Err(format!("`{key}` takes whole numbers; {v} is not"));
             }
             *i = v as i64;

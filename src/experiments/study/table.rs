@@ -1,65 +1,118 @@
 //! The results table: one row per run (run id, factor values, per-axis metrics, failure), as
-//! CSV with round-trip float formatting so that equal runs give equal bytes; and the merge of
-//! shard outputs.
+//! CSV with round-trip float formatting so that equal runs give equal bytes. Written
+//! streaming, row by row, into a temporary file renamed at the end.
 
-use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::files::{io_err, sha256_hex, write_atomic, StudyError};
-use super::spec::{RunSpec, Study};
+use super::expand::RunSpec;
+use super::files::{io_err, StudyError};
 use crate::robot::names::AXIS_NAMES;
 use crate::run::outcome::Summary;
 
+/// Columns of every table: a factor may not take one of these names.
+pub const FIXED_COLUMNS: [&str; 8] = [
+    "run_id",
+    "sample",
+    "plant",
+    "controller",
+    "seed",
+    "completed",
+    "failure",
+    "error",
+];
+
+/// The failure kind of a run whose drawn values are outside the allowed range (never run).
+pub const INVALID: &str = "invalid";
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RunRow {
     pub run_id: String,
-    pub index: usize,
-    pub sample: usize,
+    pub index: u64,
+    pub sample: u64,
     pub plant: String,
     pub controller: String,
     pub seed: u64,
     pub factors: Vec<f64>,
-    pub summary: Summary,
+    /// The run's summary; None when its values were invalid and it did not run.
+    pub summary: Option<Summary>,
+    /// Why the values were invalid.
+    #[serde(default)]
+    pub invalid: Option<String>,
 }
 
 impl RunRow {
-    pub fn new(run: &RunSpec, _study: &Study, summary: Summary) -> Self {
+    pub fn new(run: &RunSpec, summary: Option<Summary>, invalid: Option<String>) -> Self {
         Self {
             run_id: run.run_id.clone(),
             index: run.index,
             sample: run.sample,
             plant: run.plant.as_str().into(),
             controller: run.controller.as_str().into(),
-            seed: run.scenario.seed,
+            seed: run.seed,
             factors: run.factor_values.clone(),
             summary,
+            invalid,
         }
+    }
+
+    pub fn completed(&self) -> bool {
+        self.summary.as_ref().is_some_and(|s| s.completed())
+    }
+
+    /// The failure kind (`invalid` for values outside the allowed range).
+    pub fn failure(&self) -> Option<&'static str> {
+        match &self.summary {
+            Some(s) => s.failure().map(|f| f.as_str()),
+            None => Some(INVALID),
+        }
+    }
+
+    pub fn error(&self) -> Option<&str> {
+        match &self.summary {
+            Some(s) => s.error(),
+            None => self.invalid.as_deref().or(Some("invalid values")),
+        }
+    }
+
+    /// Each axis's max |error| after 1 s (None: not run). Every read of the metric goes here.
+    pub fn max_abs_error_after_1s(&self) -> Vec<Option<f64>> {
+        (0..AXIS_NAMES.len())
+            .map(|i| {
+                self.summary
+                    .as_ref()
+                    .map(|s| s.axes.get(i).max_abs_error_after_1s)
+            })
+            .collect()
     }
 
     /// The named metric columns and their values (None: empty cell).
     pub fn metrics(&self) -> Vec<(String, Option<f64>)> {
+        let s = self.summary.as_ref();
+        let max_after = self.max_abs_error_after_1s();
         let mut out = Vec::new();
         for (i, axis) in AXIS_NAMES.iter().enumerate() {
-            let a = self.summary.axes.get(i);
-            out.push((format!("{axis}_rms_error"), Some(a.rms_error)));
+            let a = s.map(|s| s.axes.get(i));
+            out.push((format!("{axis}_rms_error"), a.map(|a| a.rms_error)));
+            out.push((format!("{axis}_max_abs_error_after_1s"), max_after[i]));
+            out.push((format!("{axis}_final_abs_error"), a.map(|a| a.final_abs_error)));
             out.push((
-                format!("{axis}_max_abs_error_after_1s"),
-                Some(a.max_abs_error_after_1s),
+                format!("{axis}_settle_time_1e4"),
+                a.and_then(|a| a.settle_time_1e4),
             ));
-            out.push((format!("{axis}_final_abs_error"), Some(a.final_abs_error)));
-            out.push((format!("{axis}_settle_time_1e4"), a.settle_time_1e4));
-            out.push((format!("{axis}_std_after_1s"), Some(a.std_after_1s)));
+            out.push((format!("{axis}_std_after_1s"), a.map(|a| a.std_after_1s)));
         }
-        out.push(("max_abs_tau".into(), Some(self.summary.max_abs_tau)));
+        out.push(("max_abs_tau".into(), s.map(|s| s.max_abs_tau)));
         out.push((
             "max_jacobian_condition".into(),
-            Some(self.summary.max_jacobian_condition),
+            s.map(|s| s.max_jacobian_condition),
         ));
         out.push((
             "max_loop_closure_error".into(),
-            Some(self.summary.max_loop_closure_error),
+            s.map(|s| s.max_loop_closure_error),
         ));
         out
     }
@@ -73,25 +126,50 @@ fn cell(v: Option<f64>) -> String {
     }
 }
 
-/// Writes the table atomically: a reader never sees a half-written file.
-pub fn write_table(path: &Path, factor_keys: &[String], rows: &[RunRow]) -> Result<(), StudyError> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let metric_names: Vec<String> = match rows.first() {
-        Some(r) => r.metrics().into_iter().map(|(n, _)| n).collect(),
-        None => Vec::new(),
+/// Metric column names (the same for every row).
+fn metric_names() -> Vec<String> {
+    let probe = RunRow {
+        run_id: String::new(),
+        index: 0,
+        sample: 0,
+        plant: String::new(),
+        controller: String::new(),
+        seed: 0,
+        factors: Vec::new(),
+        summary: None,
+        invalid: None,
     };
-    let mut header = vec![
-        "run_id".to_string(),
-        "sample".into(),
-        "plant".into(),
-        "controller".into(),
-        "seed".into(),
-    ];
-    header.extend(factor_keys.iter().cloned());
-    header.extend(metric_names);
-    header.extend(["completed".to_string(), "failure".into(), "error".into()]);
-    w.write_record(&header).map_err(|e| io_err(path, e))?;
-    for r in rows {
+    probe.metrics().into_iter().map(|(n, _)| n).collect()
+}
+
+/// Streams rows into `path` (a temporary file renamed by [`TableWriter::finish`]), so a
+/// reader never sees a half-written table and memory does not grow with the row count.
+pub struct TableWriter {
+    w: csv::Writer<std::io::BufWriter<std::fs::File>>,
+    tmp: std::path::PathBuf,
+    path: std::path::PathBuf,
+    pub rows: u64,
+}
+
+impl TableWriter {
+    pub fn create(path: &Path, factor_keys: &[String]) -> Result<Self, StudyError> {
+        let tmp = path.with_extension(format!("csv.tmp-{}", std::process::id()));
+        let f = std::fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
+        let mut w = csv::Writer::from_writer(std::io::BufWriter::new(f));
+        let mut header: Vec<String> = FIXED_COLUMNS[..5].iter().map(|s| s.to_string()).collect();
+        header.extend(factor_keys.iter().cloned());
+        header.extend(metric_names());
+        header.extend(FIXED_COLUMNS[5..].iter().map(|s| s.to_string()));
+        w.write_record(&header).map_err(|e| io_err(&tmp, e))?;
+        Ok(Self {
+            w,
+            tmp,
+            path: path.to_path_buf(),
+            rows: 0,
+        })
+    }
+
+    pub fn push(&mut self, r: &RunRow) -> Result<(), StudyError> {
         let mut rec = vec![
             r.run_id.clone(),
             r.sample.to_string(),
@@ -101,128 +179,36 @@ pub fn write_table(path: &Path, factor_keys: &[String], rows: &[RunRow]) -> Resu
         ];
         rec.extend(r.factors.iter().map(|v| cell(Some(*v))));
         rec.extend(r.metrics().into_iter().map(|(_, v)| cell(v)));
-        rec.push(r.summary.completed().to_string());
-        rec.push(
-            r.summary
-                .failure()
-                .map(|f| f.as_str().to_string())
-                .unwrap_or_default(),
-        );
-        rec.push(r.summary.error().map(String::from).unwrap_or_default());
-        w.write_record(&rec).map_err(|e| io_err(path, e))?;
+        rec.push(r.completed().to_string());
+        rec.push(r.failure().unwrap_or_default().to_string());
+        rec.push(r.error().unwrap_or_default().to_string());
+        self.rows += 1;
+        self.w.write_record(&rec).map_err(|e| io_err(&self.tmp, e))
     }
-    let bytes = w.into_inner().map_err(|e| io_err(path, e))?;
-    write_atomic(path, &bytes)
+
+    pub fn finish(self) -> Result<u64, StudyError> {
+        let mut inner = self.w.into_inner().map_err(|e| io_err(&self.tmp, e))?;
+        inner.flush().map_err(|e| io_err(&self.tmp, e))?;
+        drop(inner);
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| io_err(&self.path, e))?;
+        Ok(self.rows)
+    }
 }
 
-/// Reads the rows of the given run ids that exist in `runs_dir`, in the given order.
-pub fn read_rows<'a>(
-    runs_dir: &Path,
-    ids: impl Iterator<Item = &'a str>,
-) -> Result<Vec<RunRow>, StudyError> {
-    let mut rows = Vec::new();
-    for id in ids {
-        let p = runs_dir.join(format!("{id}.json"));
-        if let Ok(text) = std::fs::read(&p) {
-            rows.push(serde_json::from_slice(&text).map_err(|e| io_err(&p, e))?);
-        }
-    }
-    Ok(rows)
-}
-
-/// All rows of a study directory, in expansion order.
-pub fn read_dir_rows(dir: &Path) -> Result<Vec<RunRow>, StudyError> {
-    let runs = dir.join("runs");
-    let mut rows: Vec<RunRow> = Vec::new();
-    for entry in std::fs::read_dir(&runs)
-        .map_err(|e| io_err(&runs, e))?
-        .flatten()
-    {
-        let p = entry.path();
-        if p.extension().is_some_and(|e| e == "json") {
-            let text = std::fs::read(&p).map_err(|e| io_err(&p, e))?;
-            rows.push(serde_json::from_slice(&text).map_err(|e| io_err(&p, e))?);
-        }
-    }
-    rows.sort_by_key(|r| r.index);
-    Ok(rows)
-}
-
-/// Joins shard outputs into one directory, refusing different studies, overlapping runs
-/// and missing runs.
-pub fn merge(dirs: &[&Path], out: &Path) -> Result<usize, StudyError> {
-    let mut text: Option<(String, &Path)> = None;
-    for d in dirs {
-        let p = d.join("study.toml");
-        let t = std::fs::read_to_string(&p).map_err(|e| io_err(&p, e))?;
-        match &text {
-            None => text = Some((t, d)),
-            Some((t0, d0)) if *t0 != t => {
-                return Err(StudyError::Refused(format!(
-                    "{} and {} hold different studies; refusing to merge",
-                    d0.display(),
-                    d.display()
-                )));
-            }
-            _ => {}
-        }
-    }
-    let Some((text, first)) = text else {
-        return Err(StudyError::Refused("no directories to merge".into()));
+/// A run's row file: Ok(None) when absent, Err(why) when damaged.
+pub fn read_row(runs_dir: &Path, run_id: &str, index: u64) -> Result<Option<RunRow>, String> {
+    let p = runs_dir.join(format!("{run_id}.json"));
+    let bytes = match std::fs::read(&p) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e.to_string()),
     };
-    let study = Study::from_toml_str(
-        &text,
-        &first.join("study.toml").display().to_string(),
-        first,
-    )?;
-    let expected = study.expand()?;
-    let mut by_id: BTreeMap<String, (RunRow, &Path)> = BTreeMap::new();
-    for d in dirs {
-        for row in read_dir_rows(d)? {
-            if let Some((_, other)) = by_id.get(&row.run_id) {
-                return Err(StudyError::Refused(format!(
-                    "run {} is in both {} and {}; shards overlap",
-                    row.run_id,
-                    other.display(),
-                    d.display()
-                )));
-            }
-            by_id.insert(row.run_id.clone(), (row, d));
-        }
+    let row: RunRow = serde_json::from_slice(&bytes).map_err(|e| e.to_string())?;
+    if row.run_id != run_id || row.index != index {
+        return Err(format!(
+            "holds run {} (index {}), not {run_id} (index {index})",
+            row.run_id, row.index
+        ));
     }
-    let missing: Vec<&str> = expected
-        .iter()
-        .map(|r| r.run_id.as_str())
-        .filter(|id| !by_id.contains_key(*id))
-        .collect();
-    if !missing.is_empty() {
-        return Err(StudyError::Refused(format!(
-            "{} of {} runs are missing (first: {}); run the missing shards first",
-            missing.len(),
-            expected.len(),
-            missing
-                .iter()
-                .take(3)
-                .cloned()
-                .collect::<Vec<_>>()
-                .join(", ")
-        )));
-    }
-    let runs = out.join("runs");
-    std::fs::create_dir_all(&runs).map_err(|e| io_err(&runs, e))?;
-    write_atomic(&out.join("study.toml"), text.as_bytes())?;
-    write_atomic(
-        &out.join("study.sha256"),
-        format!("{}\n", sha256_hex(&text)).as_bytes(),
-    )?;
-    let mut rows: Vec<RunRow> = by_id.into_values().map(|(r, _)| r).collect();
-    rows.sort_by_key(|r| r.index);
-    for r in &rows {
-        write_atomic(
-            &runs.join(format!("{}.json", r.run_id)),
-            &serde_json::to_vec_pretty(r).expect("serialises"),
-        )?;
-    }
-    write_table(&out.join("results.csv"), &study.factor_keys(), &rows)?;
-    Ok(rows.len())
+    Ok(Some(row))
 }

@@ -1,0 +1,146 @@
+//! `study merge`: joins shard directories of one study (same fingerprint, one directory per
+//! shard, every run present) into one directory, streaming run by run.
+
+use std::path::Path;
+
+use super::expand::run_id;
+use super::files::{io_err, write_atomic, StudyError};
+use super::lock::StudyLock;
+use super::resolved::{load_dir_study, DirMeta};
+use super::table::{read_row, TableWriter};
+use super::Shard;
+
+/// How many missing run ids a message lists.
+pub const LIST_FIRST: usize = 5;
+
+fn meta_of(d: &Path) -> Result<DirMeta, StudyError> {
+    DirMeta::read(d)?.ok_or_else(|| {
+        StudyError::Refused(format!(
+            "{}: not a study directory (no study.json)",
+            d.display()
+        ))
+    })
+}
+
+/// Merges `dirs` into `out`; returns the number of runs.
+pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
+    let Some(first) = dirs.first() else {
+        return Err(StudyError::Refused("no directories to merge".into()));
+    };
+    let meta0 = meta_of(first)?;
+    let mut shards: Vec<Option<&Path>> = Vec::new();
+    for d in dirs {
+        let m = meta_of(d)?;
+        if let Some(why) = meta0.fingerprint.difference(&m.fingerprint) {
+            return Err(StudyError::Refused(format!(
+                "{} and {} hold different studies ({why}); refusing to merge",
+                first.display(),
+                d.display()
+            )));
+        }
+        let s = Shard::parse(&m.shard).map_err(StudyError::Refused)?;
+        if shards.is_empty() {
+            shards = vec![None; s.count as usize];
+        }
+        if s.count as usize != shards.len() {
+            return Err(StudyError::Refused(format!(
+                "{} is shard {} but {} is of {} shards; merge shards of one split",
+                d.display(),
+                m.shard,
+                first.display(),
+                shards.len()
+            )));
+        }
+        if let Some(other) = shards[s.index as usize].replace(d) {
+            return Err(StudyError::Refused(format!(
+                "{} and {} are both shard {}; shards overlap",
+                other.display(),
+                d.display(),
+                m.shard
+            )));
+        }
+    }
+    let study = load_dir_study(first)?;
+    let n = shards.len() as u64;
+    // Every run must be there before anything is written.
+    let (mut missing, mut listed) = (0u64, Vec::new());
+    for index in 0..study.run_count() {
+        let id = run_id(&study, index);
+        let present = match shards[(index % n) as usize] {
+            Some(d) => read_row(&d.join("runs"), &id, index)
+                .map_err(|e| io_err(&d.join(format!("runs/{id}.json")), e))?
+                .is_some(),
+            None => false,
+        };
+        if !present {
+            missing += 1;
+            if listed.len() < LIST_FIRST {
+                listed.push(id);
+            }
+        }
+    }
+    if missing > 0 {
+        return Err(StudyError::Refused(format!(
+            "{missing} of {} runs are missing (first: {}); run the missing shards first",
+            study.run_count(),
+            listed.join(", ")
+        )));
+    }
+    // The output: new, empty, or an earlier merge of the same study.
+    std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
+    let _lock = StudyLock::acquire(out)?;
+    let merged = DirMeta {
+        fingerprint: meta0.fingerprint.clone(),
+        shard: Shard::ALL.label(),
+    };
+    match DirMeta::read(out)? {
+        Some(m) if m == merged => {}
+        Some(m) => {
+            let why = m
+                .fingerprint
+                .difference(&merged.fingerprint)
+                .unwrap_or_else(|| format!("it is shard {}", m.shard));
+            return Err(StudyError::Refused(format!(
+                "--out {}: holds another study ({why}); merge into a new or empty directory",
+                out.display()
+            )));
+        }
+        None => {
+            let foreign = std::fs::read_dir(out)
+                .map_err(|e| io_err(out, e))?
+                .flatten()
+                .any(|e| e.file_name() != "study.lock");
+            if foreign {
+                return Err(StudyError::Refused(format!(
+                    "--out {}: is not empty and holds no study; merge into a new or empty directory",
+                    out.display()
+                )));
+            }
+        }
+    }
+    let runs = out.join("runs");
+    std::fs::create_dir_all(&runs).map_err(|e| io_err(&runs, e))?;
+    study.resolved.write(out)?;
+    merged.write(out)?;
+    let mut table = TableWriter::create(&out.join("results.csv"), &study.factor_keys())?;
+    for index in 0..study.run_count() {
+        let id = run_id(&study, index);
+        let src = shards[(index % n) as usize]
+            .expect("checked above")
+            .join("runs");
+        let mcap = src.join(format!("{id}.mcap"));
+        if mcap.exists() {
+            let dst = runs.join(format!("{id}.mcap"));
+            let tmp = runs.join(format!("{id}.mcap.tmp-{}", std::process::id()));
+            std::fs::copy(&mcap, &tmp).map_err(|e| io_err(&mcap, e))?;
+            std::fs::rename(&tmp, &dst).map_err(|e| io_err(&dst, e))?;
+        }
+        let json = src.join(format!("{id}.json"));
+        let bytes = std::fs::read(&json).map_err(|e| io_err(&json, e))?;
+        write_atomic(&runs.join(format!("{id}.json")), &bytes)?;
+        if let Some(row) = read_row(&src, &id, index).map_err(|e| io_err(&json, e))? {
+            table.push(&row)?;
+        }
+    }
+    table.finish()
+}

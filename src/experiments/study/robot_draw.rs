@@ -1,0 +1,145 @@
+//! The robot drawn from an identification report: `"robot_distribution": {"keys", "mean",
+//! "covariance"}`, a multivariate normal over robot-file fields (`platform.com[2]`) and the
+//! scenario's friction (`friction.viscous`). One draw per sample: x = mean + L z, with L the
+//! Cholesky factor of the covariance and z standard normal from the sample's seeded stream.
+
+use nalgebra::{DMatrix, DVector};
+use rand::Rng;
+use rand_distr::StandardNormal;
+use serde::Deserialize;
+
+use super::spec::set_path;
+use crate::config::ConfigError;
+
+/// Keys with this prefix go into the scenario's `[friction]`; every other key into the robot.
+pub const FRICTION_PREFIX: &str = "friction.";
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotDistribution {
+    pub keys: Vec<String>,
+    pub mean: Vec<f64>,
+    /// Lower Cholesky factor of the covariance.
+    chol: DMatrix<f64>,
+}
+
+#[derive(Deserialize)]
+struct Report {
+    robot_distribution: Raw,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Raw {
+    keys: Vec<String>,
+    mean: Vec<f64>,
+    covariance: Vec<Vec<f64>>,
+}
+
+impl RobotDistribution {
+    /// Parses and checks the report; errors name `origin` and the field.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let invalid = |field: &str, msg: String| ConfigError::Invalid {
+            file: origin.to_string(),
+            field: format!("robot_distribution.{field}"),
+            msg,
+        };
+        let r: Report = serde_json::from_str(text).map_err(|e| ConfigError::Parse {
+            file: origin.to_string(),
+            msg: format!("not an identification report: {e}"),
+        })?;
+        let Raw {
+            keys,
+            mean,
+            covariance,
+        } = r.robot_distribution;
+        let n = keys.len();
+        if n == 0 {
+            return Err(invalid("keys", "is empty; name at least one field".into()));
+        }
+        if let Some((i, k)) = keys
+            .iter()
+            .enumerate()
+            .find(|(i, k)| keys[..*i].contains(k))
+        {
+            return Err(invalid(&format!("keys[{i}]"), format!("repeats `{k}`")));
+        }
+        if mean.len() != n {
+            return Err(invalid(
+                "mean",
+                format!("has {} entries; need one per key ({n})", mean.len()),
+            ));
+        }
+        if let Some(i) = mean.iter().position(|v| !v.is_finite()) {
+            return Err(invalid(&format!("mean[{i}]"), "is not finite".into()));
+        }
+        if covariance.len() != n || covariance.iter().any(|r| r.len() != n) {
+            return Err(invalid("covariance", format!("must be {n} x {n}")));
+        }
+        let cov = DMatrix::from_fn(n, n, |r, c| covariance[r][c]);
+        for r in 0..n {
+            for c in 0..n {
+                let (a, b) = (cov[(r, c)], cov[(c, r)]);
+                if !a.is_finite() || (a - b).abs() > 1e-12 * (a.abs() + b.abs()).max(1e-300) {
+                    return Err(invalid(
+                        &format!("covariance[{r}][{c}]"),
+                        "must be finite and symmetric".into(),
+                    ));
+                }
+            }
+        }
+        let chol = cov
+            .cholesky()
+            .ok_or_else(|| invalid("covariance", "is not positive definite".into()))?
+            .l();
+        Ok(Self { keys, mean, chol })
+    }
+
+    /// Every key must name a number in the robot file or the scenario's friction.
+    pub fn check_keys(
+        &self,
+        robot: &toml::Table,
+        scenario: &toml::Table,
+        origin: &str,
+    ) -> Result<(), ConfigError> {
+        for (i, k) in self.keys.iter().enumerate() {
+            let mut r = robot.clone();
+            let mut s = scenario.clone();
+            let res = if k.starts_with(FRICTION_PREFIX) {
+                set_path(&mut s, k, 1.0)
+            } else {
+                set_path(&mut r, k, 1.0)
+            };
+            res.map_err(|m| ConfigError::Invalid {
+                file: origin.to_string(),
+                field: format!("robot_distribution.keys[{i}]"),
+                msg: format!("{m} (robot.toml fields, or friction.* of the scenario)"),
+            })?;
+        }
+        Ok(())
+    }
+
+    /// One draw from `rng`, in key order.
+    pub fn draw(&self, rng: &mut impl Rng) -> Vec<f64> {
+        let n = self.keys.len();
+        let z = DVector::from_fn(n, |_, _| rng.sample::<f64, _>(StandardNormal));
+        let x = &self.chol * z;
+        self.mean.iter().zip(x.iter()).map(|(m, d)| m + d).collect()
+    }
+
+    /// Applies a draw: robot fields into `robot`, friction keys into `scenario`.
+    pub fn apply(
+        &self,
+        values: &[f64],
+        robot: &mut toml::Table,
+        scenario: &mut toml::Table,
+    ) -> Result<(), String> {
+        for (k, v) in self.keys.iter().zip(values) {
+            if k.starts_with(FRICTION_PREFIX) {
+                set_path(scenario, k, *v)?;
+            } else {
+                set_path(robot, k, *v)?;
+            }
+        }
+        Ok(())
+    }
+}
