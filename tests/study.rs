@@ -1,57 +1,19 @@
 //! Robustness studies (docs/studies.md): deterministic across threads and shards, resumable
-//! after a kill, and strict about bad study files.
+//! after kill -9 at any point with identical tables and MCAPs.
+
+mod study_common;
 
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_upsps-twin");
-
-/// 12 runs of 0.5 s: a grid and a distribution, two plants' worth of seeds.
-const STUDY: &str = r#"
-name = "test"
-seed = 9
-controllers = ["ctc"]
-plants = ["analytic"]
-samples = 4
-
-[scenario]
-duration = 0.5
-
-[[factors]]
-key = "mismatch.platform_mass_scale"
-grid = [1.0, 1.05, 1.2]
-
-[[factors]]
-key = "disturbance.force_amplitude"
-distribution = "uniform"
-low = 0.0
-high = 4.0
-"#;
-
-fn study(dir: &Path, args: &[&str]) -> (bool, String) {
-    let out = Command::new(BIN)
-        .arg("study")
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn table(dir: &Path) -> String {
-    std::fs::read_to_string(dir.join("results.csv")).unwrap()
-}
+use study_common::*;
 
 #[test]
 fn same_table_with_one_thread_two_threads_and_three_merged_shards() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     std::fs::write(d.join("s.toml"), STUDY).unwrap();
-    let ok = |r: (bool, String)| assert!(r.0, "{}", r.1);
     ok(study(
         d,
         &["--config", "s.toml", "--out", "one", "--jobs", "1"],
@@ -85,8 +47,9 @@ fn same_table_with_one_thread_two_threads_and_three_merged_shards() {
 
     let one = table(&d.join("one"));
     assert_eq!(one.lines().count(), 13, "{one}");
-    assert_eq!(one, table(&d.join("two")));
-    assert_eq!(one, table(&d.join("merged")));
+    // Same rows and same MCAP bytes whatever the threads or the sharding.
+    same_outputs(&d.join("one"), &d.join("two"));
+    same_outputs(&d.join("one"), &d.join("merged"));
     // Each shard holds a third.
     assert_eq!(table(&d.join("shard1")).lines().count(), 5);
     // The factor values are in the table and differ between samples.
@@ -109,89 +72,62 @@ fn same_table_with_one_thread_two_threads_and_three_merged_shards() {
     assert!(d.join("one/report/box_max_abs_tau.png").exists());
 }
 
-#[test]
-fn a_killed_study_resumes_to_the_same_table() {
-    let tmp = tempfile::tempdir().unwrap();
-    let d = tmp.path();
-    // 40 runs of 3 s: long enough to kill part-way.
-    let long = STUDY
-        .replace("samples = 4", "samples = 10")
-        .replace("duration = 0.5", "duration = 3.0")
-        .replace("grid = [1.0, 1.05, 1.2]", "grid = [1.0, 1.05, 1.1, 1.2]");
-    std::fs::write(d.join("s.toml"), &long).unwrap();
-    let (ok, err) = study(
-        d,
-        &[
-            "--config",
-            "s.toml",
-            "--out",
-            "full",
-            "--jobs",
-            "2",
-            "--no-mcap",
-        ],
-    );
-    assert!(ok, "{err}");
-
+/// Starts `study` into `out` and kills it (SIGKILL) once `at` runs are committed.
+fn kill_at(d: &Path, out: &str, at: usize) -> usize {
     let mut child = Command::new(BIN)
         .args([
-            "study",
-            "--config",
-            "s.toml",
-            "--out",
-            "killed",
-            "--jobs",
-            "2",
-            "--no-mcap",
+            "study", "--config", "s.toml", "--out", out, "--jobs", "2",
         ])
         .current_dir(d)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let runs = d.join("killed/runs");
     let t0 = Instant::now();
-    let done = |runs: &Path| {
-        std::fs::read_dir(runs)
-            .map(|r| {
-                r.flatten()
-                    .filter(|e| e.path().extension().is_some_and(|x| x == "json"))
-                    .count()
-            })
-            .unwrap_or(0)
-    };
-    while done(&runs) < 5 && t0.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(5));
+    while done(&d.join(out)) < at && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(2));
     }
-    child.kill().unwrap();
+    child.kill().unwrap(); // SIGKILL: no cleanup runs
     child.wait().unwrap();
-    let partial = done(&runs);
-    assert!((5..40).contains(&partial), "killed after {partial} runs");
-    assert!(
-        !d.join("killed/results.csv").exists(),
-        "the table is written only at the end"
-    );
+    done(&d.join(out))
+}
 
-    let (ok, err) = study(
-        d,
-        &[
-            "--config",
-            "s.toml",
-            "--out",
-            "killed",
-            "--jobs",
-            "2",
-            "--no-mcap",
-        ],
-    );
+#[test]
+fn killed_at_several_points_the_study_resumes_to_identical_tables_and_mcaps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    // 40 runs of 2 s with an MCAP each: long enough to kill part-way.
+    let long = STUDY
+        .replace("samples = 4", "samples = 10")
+        .replace("duration = 0.5", "duration = 2.0")
+        .replace("grid = [1.0, 1.05, 1.2]", "grid = [1.0, 1.05, 1.1, 1.2]");
+    std::fs::write(d.join("s.toml"), &long).unwrap();
+    ok(study(d, &["--config", "s.toml", "--out", "full", "--jobs", "2"]));
+
+    let mut last = 0;
+    for at in [3, 12, 25] {
+        let n = kill_at(d, "killed", at);
+        assert!((last..40).contains(&n), "killed after {n} runs");
+        assert!(
+            !d.join("killed/results.csv").exists(),
+            "the table is written only at the end"
+        );
+        last = n;
+    }
+    let (ok, err) = study(d, &["--config", "s.toml", "--out", "killed", "--jobs", "2"]);
     assert!(ok, "{err}");
     assert!(err.contains("resuming"), "{err}");
-    assert_eq!(table(&d.join("full")), table(&d.join("killed")));
+    same_outputs(&d.join("full"), &d.join("killed"));
+    // No temporary is left behind.
+    assert!(run_files(&d.join("killed"))
+        .iter()
+        .all(|p| !p.to_string_lossy().contains(".tmp-")));
 
-    // A changed study file is refused for the same directory unless forced.
+    // A changed study file is refused for the same directory unless forced, naming the change.
     std::fs::write(d.join("s.toml"), long.replace("seed = 9", "seed = 10")).unwrap();
     let (ok, err) = study(d, &["--config", "s.toml", "--out", "killed", "--no-mcap"]);
-    assert!(!ok && err.contains("different study"), "{err}");
+    assert!(!ok && err.contains("the study file changed"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
 }
 
 #[test]
@@ -219,6 +155,10 @@ fn bad_study_files_are_refused_naming_the_factor() {
             "mismatch.platform_mass_scale",
         ),
         (STUDY.replace("samples = 4", ""), "samples"),
+        (
+            STUDY.replace("key = \"mismatch.platform_mass_scale\"", "key = \"seed\""),
+            "reserved",
+        ),
     ];
     for (i, (text, needle)) in cases.iter().enumerate() {
         let f = format!("bad{i}.toml");
@@ -230,8 +170,11 @@ fn bad_study_files_are_refused_naming_the_factor() {
             "case {i}: {err}"
         );
         assert_eq!(err.lines().count(), 1, "case {i}: {err}");
+        assert!(!d.join("o").exists(), "case {i} left an output");
     }
-    // The negative mass scale says why.
+    // The negative mass scale says why; the reserved name lists the reserved names.
     let (_, err) = study(d, &["--config", "bad3.toml", "--out", "o"]);
     assert!(err.contains("-0.5") && err.contains("(0, 1000]"), "{err}");
+    let (_, err) = study(d, &["--config", "bad5.toml", "--out", "o"]);
+    assert!(err.contains("seed") && err.contains("run_id"), "{err}");
 }

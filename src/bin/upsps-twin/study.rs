@@ -133,16 +133,6 @@ pub fn run(robot: Option<&Path>, args: &StudyArgs) -> Result<()> {
                 mcap_decimation: (!a.no_mcap).then_some(a.mcap_decimation),
                 progress: true,
             };
-            eprintln!(
-                "study `{}`: {} runs ({} samples x {} plants x {} controllers), shard {}/{}",
-                study.file.name,
-                study.run_count(),
-                study.sample_count(),
-                study.file.plants.len(),
-                study.file.controllers.len(),
-                shard.index,
-                shard.count
-            );
             let t0 = std::time::Instant::now();
             let o = run_study(&study, &opts, &recorder_for)
                 .with_context(|| format!("study {}", config.display()))?;

@@ -11,7 +11,7 @@ use crate::run::scenario::{PlantKind, Scenario};
 /// Bytes of one run's row file (pretty JSON of ids, factors and the summary), rounded up.
 pub const ROW_JSON_BYTES: u64 = 4096;
 /// Bytes per recorded sample of a run's MCAP (every channel, compressed), rounded up.
-const MCAP_BYTES_PER_SAMPLE: u64 = 1024;
+const MCAP_BYTES_PER_SAMPLE: u64 = 512;
 /// Fixed part of an MCAP: metadata, the URDF, the scenario and robot files, the summary.
 const MCAP_FIXED_BYTES: u64 = 64 * 1024;
 /// Working set of one worker thread: the analytic plant, and rapier's world.

@@ -299,15 +299,21 @@ pub fn run_study(
     let planned = opts.max_runs.map_or(total, |m| m.min(total));
     let budget = Budget::estimate(study, planned, opts.mcap_decimation, jobs);
     budget.check(free_disk_bytes(&opts.out), available_memory_bytes())?;
+    let (_lock, runs) = prepare_dir(study, opts)?;
     if opts.progress {
         eprintln!(
-            "estimate: {:.1} MB of output for {} runs, {:.0} MB of memory with {jobs} workers",
+            "study `{}`: {} runs ({} samples x {} plants x {} controllers), shard {}; estimate {:.1} MB of output for {} runs, {:.0} MB of memory with {jobs} workers",
+            study.file.name,
+            study.run_count(),
+            study.sample_count(),
+            study.file.plants.len(),
+            study.file.controllers.len(),
+            opts.shard.label(),
             budget.output_bytes as f64 / 1e6,
             budget.runs,
             budget.memory_bytes as f64 / 1e6
         );
     }
-    let (_lock, runs) = prepare_dir(study, opts)?;
     let (valid, scan_max) = scan_runs(study, &runs)?;
     if opts.progress && valid > 0 {
         eprintln!("resuming: {valid} of {total} runs already done");
