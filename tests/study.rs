@@ -75,9 +75,7 @@ fn same_table_with_one_thread_two_threads_and_three_merged_shards() {
 /// Starts `study` into `out` and kills it (SIGKILL) once `at` runs are committed.
 fn kill_at(d: &Path, out: &str, at: usize) -> usize {
     let mut child = Command::new(BIN)
-        .args([
-            "study", "--config", "s.toml", "--out", out, "--jobs", "2",
-        ])
+        .args(["study", "--config", "s.toml", "--out", out, "--jobs", "2"])
         .current_dir(d)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -102,7 +100,10 @@ fn killed_at_several_points_the_study_resumes_to_identical_tables_and_mcaps() {
         .replace("duration = 0.5", "duration = 2.0")
         .replace("grid = [1.0, 1.05, 1.2]", "grid = [1.0, 1.05, 1.1, 1.2]");
     std::fs::write(d.join("s.toml"), &long).unwrap();
-    ok(study(d, &["--config", "s.toml", "--out", "full", "--jobs", "2"]));
+    ok(study(
+        d,
+        &["--config", "s.toml", "--out", "full", "--jobs", "2"],
+    ));
 
     let mut last = 0;
     for at in [3, 12, 25] {

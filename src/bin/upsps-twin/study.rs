@@ -73,13 +73,15 @@ enum StudyAction {
 /// created makes the run record nothing rather than stop the study; the row still lands.
 fn recorder_for(run: &RunSpec, setup: &RunSetup, mcap: Option<&Path>) -> Box<dyn Recorder> {
     match mcap {
-        Some(path) => match McapRecorder::create(path, RunInfo::new(&setup.scenario, &setup.plant_robot)) {
-            Ok(r) => Box::new(r),
-            Err(e) => {
-                eprintln!("run {}: no MCAP: {e}", run.run_id);
-                Box::new(NullRecorder)
+        Some(path) => {
+            match McapRecorder::create(path, RunInfo::new(&setup.scenario, &setup.plant_robot)) {
+                Ok(r) => Box::new(r),
+                Err(e) => {
+                    eprintln!("run {}: no MCAP: {e}", run.run_id);
+                    Box::new(NullRecorder)
+                }
             }
-        },
+        }
         None => Box::new(NullRecorder),
     }
 }

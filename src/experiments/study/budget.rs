@@ -36,7 +36,8 @@ pub struct Budget {
 
 impl Budget {
     pub fn estimate(study: &Study, runs: u64, mcap_decimation: Option<usize>, jobs: usize) -> Self {
-        let per_run = ROW_JSON_BYTES + mcap_decimation.map_or(0, |d| mcap_bytes_per_run(&study.base, d));
+        let per_run =
+            ROW_JSON_BYTES + mcap_decimation.map_or(0, |d| mcap_bytes_per_run(&study.base, d));
         let worker = if study.file.plants.contains(&PlantKind::Rapier) {
             WORKER_BYTES_RAPIER
         } else {
@@ -50,7 +51,11 @@ impl Budget {
     }
 
     /// Refuses what cannot fit in `free_disk` / `free_memory` bytes (None: unknown, not checked).
-    pub fn check(&self, free_disk: Option<u64>, free_memory: Option<u64>) -> Result<(), StudyError> {
+    pub fn check(
+        &self,
+        free_disk: Option<u64>,
+        free_memory: Option<u64>,
+    ) -> Result<(), StudyError> {
         let gb = |b: u64| b as f64 / 1e9;
         if let Some(free) = free_disk {
             if self.output_bytes > free {

@@ -204,7 +204,10 @@ fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<(StudyLock, PathBuf
 /// damaged row files (with a warning; the run is redone). Returns (valid rows, highest index).
 fn scan_runs(study: &Study, runs: &Path) -> Result<(u64, Option<u64>), StudyError> {
     let (mut valid, mut max) = (0u64, None::<u64>);
-    for entry in std::fs::read_dir(runs).map_err(|e| io_err(runs, e))?.flatten() {
+    for entry in std::fs::read_dir(runs)
+        .map_err(|e| io_err(runs, e))?
+        .flatten()
+    {
         let name = entry.file_name().to_string_lossy().into_owned();
         let path = entry.path();
         if name.contains(".tmp-") {
@@ -223,7 +226,9 @@ fn scan_runs(study: &Study, runs: &Path) -> Result<(u64, Option<u64>), StudyErro
                     max = max.max(Some(r.index));
                 }
                 other => {
-                    let why = other.err().unwrap_or_else(|| "not a row of this study".into());
+                    let why = other
+                        .err()
+                        .unwrap_or_else(|| "not a row of this study".into());
                     eprintln!(
                         "warning: {} is damaged ({}); redoing run {id}",
                         path.display(),

@@ -86,7 +86,10 @@ fn metric(row: &RunRow, name: &str) -> Option<f64> {
 /// (count, the first few).
 fn dir_rows(dir: &Path, study: &Study) -> Result<(Vec<RunRow>, u64, Vec<String>), StudyError> {
     let meta = DirMeta::read(dir)?.ok_or_else(|| {
-        StudyError::Refused(format!("{}: not a study directory (no study.json)", dir.display()))
+        StudyError::Refused(format!(
+            "{}: not a study directory (no study.json)",
+            dir.display()
+        ))
     })?;
     let shard = Shard::parse(&meta.shard).map_err(StudyError::Refused)?;
     let runs = dir.join("runs");
@@ -188,9 +191,7 @@ pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), 
         );
         let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
         for r in rs.iter().filter(|r| !r.completed()) {
-            *kinds
-                .entry(r.failure().unwrap_or("other"))
-                .or_default() += 1;
+            *kinds.entry(r.failure().unwrap_or("other")).or_default() += 1;
         }
         if !kinds.is_empty() {
             let _ = writeln!(

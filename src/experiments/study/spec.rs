@@ -116,7 +116,10 @@ pub struct Study {
 
 impl Study {
     /// Reads a study file and the files it names; `robot` is the robot file (None: embedded).
-    pub fn load(path: &std::path::Path, robot: Option<&std::path::Path>) -> Result<Self, ConfigError> {
+    pub fn load(
+        path: &std::path::Path,
+        robot: Option<&std::path::Path>,
+    ) -> Result<Self, ConfigError> {
         let resolved = Resolved::read_inputs(path, robot)?;
         Self::from_resolved(resolved, &path.display().to_string())
     }
@@ -190,7 +193,10 @@ impl Study {
             (Some(name), Some(text)) => {
                 let d = RobotDistribution::parse(text, name)?;
                 d.check_keys(&robot_table, &table, name)?;
-                if let Some(k) = d.keys.iter().find(|k| file.factors.iter().any(|f| &f.key == *k))
+                if let Some(k) = d
+                    .keys
+                    .iter()
+                    .find(|k| file.factors.iter().any(|f| &f.key == *k))
                 {
                     return Err(bad(
                         "robot_from",

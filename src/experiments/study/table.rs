@@ -98,7 +98,10 @@ impl RunRow {
             let a = s.map(|s| s.axes.get(i));
             out.push((format!("{axis}_rms_error"), a.map(|a| a.rms_error)));
             out.push((format!("{axis}_max_abs_error_after_1s"), max_after[i]));
-            out.push((format!("{axis}_final_abs_error"), a.map(|a| a.final_abs_error)));
+            out.push((
+                format!("{axis}_final_abs_error"),
+                a.map(|a| a.final_abs_error),
+            ));
             out.push((
                 format!("{axis}_settle_time_1e4"),
                 a.and_then(|a| a.settle_time_1e4),
