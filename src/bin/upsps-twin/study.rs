@@ -100,12 +100,17 @@ pub fn run(robot: Option<&Path>, args: &StudyArgs) -> Result<()> {
         }
         Some(StudyAction::Report { dir, bound }) => {
             let (md, files) = report(dir, *bound)?;
-            print!("{md}");
-            println!(
-                "wrote {} plots and {}",
-                files.len(),
-                dir.join("report/report.md").display()
-            );
+            // A closed pipe (`| head`) ends the output quietly rather than panicking.
+            use std::io::Write as _;
+            let mut out = std::io::stdout().lock();
+            let _ = write!(out, "{md}").and_then(|_| {
+                writeln!(
+                    out,
+                    "wrote {} plots and {}",
+                    files.len(),
+                    dir.join("report/report.md").display()
+                )
+            });
             Ok(())
         }
         None => {

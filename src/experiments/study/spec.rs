@@ -286,6 +286,9 @@ fn check_factor(f: &Factor, table: &toml::Table, origin: &str) -> Result<bool, S
             if g.is_empty() {
                 return Err("has an empty grid; give at least one value".into());
             }
+            if let Some(v) = g.iter().find(|v| !v.is_finite()) {
+                return Err(format!("has {v} in its grid; allowed: finite numbers"));
+            }
             g.iter().try_for_each(|v| check(*v))?;
             Ok(false)
         }
