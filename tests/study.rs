@@ -4,8 +4,7 @@
 mod study_common;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use study_common::*;
 
@@ -74,17 +73,10 @@ fn same_table_with_one_thread_two_threads_and_three_merged_shards() {
 
 /// Starts `study` into `out` and kills it (SIGKILL) once `at` runs are committed.
 fn kill_at(d: &Path, out: &str, at: usize) -> usize {
-    let mut child = Command::new(BIN)
-        .args(["study", "--config", "s.toml", "--out", out, "--jobs", "2"])
-        .current_dir(d)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while done(&d.join(out)) < at && t0.elapsed() < Duration::from_secs(120) {
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let args = ["--config", "s.toml", "--out", out, "--jobs", "2"];
+    let mut child = spawn_until(d, &args, Duration::from_secs(120), || {
+        done(&d.join(out)) >= at
+    });
     child.kill().unwrap(); // SIGKILL: no cleanup runs
     child.wait().unwrap();
     done(&d.join(out))

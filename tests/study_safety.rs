@@ -4,8 +4,8 @@
 
 mod study_common;
 
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use study_common::*;
 
@@ -15,26 +15,18 @@ fn a_second_study_on_the_same_directory_is_refused_naming_the_holder() {
     let d = tmp.path();
     let long = STUDY.replace("duration = 0.5", "duration = 5.0");
     std::fs::write(d.join("s.toml"), long).unwrap();
-    let mut first = Command::new(BIN)
-        .args([
-            "study",
-            "--config",
-            "s.toml",
-            "--out",
-            "o",
-            "--jobs",
-            "1",
-            "--no-mcap",
-        ])
-        .current_dir(d)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while !d.join("o/study.json").exists() && t0.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let args = [
+        "--config",
+        "s.toml",
+        "--out",
+        "o",
+        "--jobs",
+        "1",
+        "--no-mcap",
+    ];
+    let mut first = spawn_until(d, &args, Duration::from_secs(60), || {
+        d.join("o/study.json").exists()
+    });
     let (ok, err) = study(d, &["--config", "s.toml", "--out", "o", "--no-mcap"]);
     let still_running = first.try_wait().unwrap().is_none();
     first.kill().unwrap();

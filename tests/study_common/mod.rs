@@ -3,7 +3,8 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
 pub const BIN: &str = env!("CARGO_BIN_EXE_upsps-twin");
 
@@ -92,4 +93,22 @@ pub fn same_outputs(a: &Path, b: &Path) {
             x.display()
         );
     }
+}
+
+/// Starts `upsps-twin study ARGS` in `dir` (output discarded) and waits until `ready` holds
+/// (at most `limit`); the caller kills it.
+pub fn spawn_until(dir: &Path, args: &[&str], limit: Duration, ready: impl Fn() -> bool) -> Child {
+    let child = Command::new(BIN)
+        .arg("study")
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !ready() && t0.elapsed() < limit {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child
 }

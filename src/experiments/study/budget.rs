@@ -32,6 +32,8 @@ pub struct Budget {
     pub runs: u64,
     pub output_bytes: u64,
     pub memory_bytes: u64,
+    /// Whether the estimate counts MCAPs.
+    pub mcap: bool,
 }
 
 impl Budget {
@@ -47,6 +49,7 @@ impl Budget {
             runs,
             output_bytes: runs.saturating_mul(per_run),
             memory_bytes: BASE_BYTES + jobs as u64 * worker,
+            mcap: mcap_decimation.is_some(),
         }
     }
 
@@ -59,9 +62,18 @@ impl Budget {
         let gb = |b: u64| b as f64 / 1e9;
         if let Some(free) = free_disk {
             if self.output_bytes > free {
+                let advice = if self.mcap {
+                    "use --no-mcap, a larger --mcap-decimation, or --shard"
+                } else {
+                    "use --shard or --max-runs, or free space"
+                };
                 return Err(StudyError::Refused(format!(
-                    "--out: the study's {} runs need about {:.2} GB ({} bytes per row file plus the MCAPs); the output's file system has {:.2} GB free; use --no-mcap, a larger --mcap-decimation, or --shard",
-                    self.runs, gb(self.output_bytes), ROW_JSON_BYTES, gb(free)
+                    "--out: the study's {} runs need about {:.2} GB ({} bytes per row file{}); the output's file system has {:.2} GB free; {advice}",
+                    self.runs,
+                    gb(self.output_bytes),
+                    ROW_JSON_BYTES,
+                    if self.mcap { " plus the MCAPs" } else { "" },
+                    gb(free)
                 )));
             }
         }

@@ -18,7 +18,7 @@ use super::expand::{run_id, RunSetup, RunSpec};
 use super::files::{io_err, write_atomic, StudyError};
 use super::lock::StudyLock;
 use super::progress::Progress;
-use super::resolved::{DirMeta, Fingerprint};
+use super::resolved::{refuse_foreign, DirMeta, Fingerprint};
 use super::spec::Study;
 use super::table::{read_row, RunRow, TableWriter};
 use crate::run::build::run_scenario_with;
@@ -181,18 +181,7 @@ fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<(StudyLock, PathBuf
             }
             let _ = std::fs::remove_file(out.join("results.csv"));
         }
-        None => {
-            let foreign = std::fs::read_dir(out)
-                .map_err(|e| io_err(out, e))?
-                .flatten()
-                .any(|e| e.file_name() != "study.lock");
-            if foreign {
-                return Err(StudyError::Refused(format!(
-                    "{}: is not empty and holds no study; use an empty or new --out",
-                    out.display()
-                )));
-            }
-        }
+        None => refuse_foreign(out, "use an empty or new --out")?,
     }
     std::fs::create_dir_all(&runs).map_err(|e| io_err(&runs, e))?;
     study.resolved.write(out)?;

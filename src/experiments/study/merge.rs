@@ -6,7 +6,7 @@ use std::path::Path;
 use super::expand::run_id;
 use super::files::{io_err, write_atomic, StudyError};
 use super::lock::StudyLock;
-use super::resolved::{load_dir_study, DirMeta};
+use super::resolved::{load_dir_study, refuse_foreign, DirMeta};
 use super::table::{read_row, TableWriter};
 use super::Shard;
 
@@ -105,18 +105,7 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
                 out.display()
             )));
         }
-        None => {
-            let foreign = std::fs::read_dir(out)
-                .map_err(|e| io_err(out, e))?
-                .flatten()
-                .any(|e| e.file_name() != "study.lock");
-            if foreign {
-                return Err(StudyError::Refused(format!(
-                    "--out {}: is not empty and holds no study; merge into a new or empty directory",
-                    out.display()
-                )));
-            }
-        }
+        None => refuse_foreign(out, "merge into a new or empty --out")?,
     }
     let runs = out.join("runs");
     std::fs::create_dir_all(&runs).map_err(|e| io_err(&runs, e))?;

@@ -199,3 +199,18 @@ impl DirMeta {
         write_atomic(&Self::path(dir), &json)
     }
 }
+
+/// Refuses a directory that holds files but no study (only the lock file may be there).
+pub fn refuse_foreign(dir: &Path, advice: &str) -> Result<(), StudyError> {
+    let foreign = std::fs::read_dir(dir)
+        .map_err(|e| io_err(dir, e))?
+        .flatten()
+        .any(|e| e.file_name() != "study.lock");
+    if foreign {
+        return Err(StudyError::Refused(format!(
+            "{}: is not empty and holds no study; {advice}",
+            dir.display()
+        )));
+    }
+    Ok(())
+}
