@@ -7,7 +7,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::spec::{scenario_from_table, set_path, DistributionKind, RobotDrawFor, Study};
+use super::keys::set_path;
+use super::spec::{scenario_from_table, DistributionKind, RobotDrawFor, Study};
 use crate::robot::RobotParams;
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 

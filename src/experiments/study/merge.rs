@@ -6,7 +6,8 @@ use std::path::Path;
 use super::expand::run_id;
 use super::files::{io_err, write_atomic, StudyError};
 use super::lock::StudyLock;
-use super::resolved::{load_dir_study, refuse_foreign, DirMeta};
+use super::resolved::{refuse_foreign, DirMeta};
+use super::spec::Study;
 use super::table::{read_row, TableWriter};
 use super::Shard;
 
@@ -60,7 +61,7 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
             )));
         }
     }
-    let study = load_dir_study(first)?;
+    let study = Study::load_dir(first)?;
     let n = shards.len() as u64;
     // Every run must be there before anything is written.
     let (mut missing, mut listed) = (0u64, Vec::new());

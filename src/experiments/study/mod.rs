@@ -2,7 +2,8 @@
 //! drawn from an identification report), run in parallel, resumable after a kill, shardable
 //! across machines, locked against a second process, with a statistical report.
 //!
-//! - [`spec`]: the study file and its checks; [`expand`]: each run from its index.
+//! - [`spec`]: the study file and its checks; [`expand`]: each run from its index;
+//!   [`keys`]: paths into scenario and robot tables, reserved names.
 //! - [`resolved`]: the study's inputs stored with its results, and their fingerprint.
 //! - [`robot_draw`]: the robot distribution of an identification report.
 //! - [`exec`]: running, resuming, sharding; [`lock`]: the directory lock;
@@ -15,6 +16,7 @@ pub mod budget;
 pub mod exec;
 pub mod expand;
 pub mod files;
+pub mod keys;
 pub mod lock;
 pub mod merge;
 pub mod progress;

@@ -11,7 +11,7 @@ use plotters::prelude::*;
 use super::expand::run_id;
 use super::files::{io_err, StudyError};
 use super::merge::LIST_FIRST;
-use super::resolved::{load_dir_study, DirMeta};
+use super::resolved::DirMeta;
 use super::spec::Study;
 use super::table::{read_row, RunRow};
 use super::Shard;
@@ -142,7 +142,7 @@ pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), 
             )));
         }
     }
-    let study = load_dir_study(dir)?;
+    let study = Study::load_dir(dir)?;
     let (rows, missing, listed) = dir_rows(dir, &study)?;
     crate::experiments::plot::register_font().map_err(|e| StudyError::Refused(e.to_string()))?;
     let out = dir.join("report");

@@ -7,7 +7,6 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::files::{io_err, sha256_hex, write_atomic, StudyError};
-use super::spec::Study;
 use crate::config::{read_config, ConfigError};
 
 /// The inputs of a study, as text.
@@ -107,21 +106,16 @@ impl Resolved {
     }
 }
 
-/// Loads the study stored in a study directory (for merge and report).
-pub fn load_dir_study(dir: &Path) -> Result<Study, StudyError> {
-    let resolved = Resolved::read(dir)?;
-    let origin = dir.join("resolved/study.toml").display().to_string();
-    Ok(Study::from_resolved(resolved, &origin)?)
-}
+/// Version of the row and table format; raised when a row's meaning changes.
+const STUDY_FORMAT: u32 = 2;
 
-/// The code's identity: the crate version and a hash of the embedded model and defaults,
-/// which change with the code that gives results their meaning.
+/// The code's identity: the crate version, the format, and a hash of the embedded model and
+/// defaults, which change with the code that gives results their meaning.
 pub fn binary_version() -> String {
     let embedded = format!(
-        "{}\n{}\n{}",
+        "{}\n{}\n{STUDY_FORMAT}",
         crate::robot::params::DEFAULT_ROBOT_TOML,
         crate::run::scenario::DEFAULT_SCENARIO_TOML,
-        super::table::FIXED_COLUMNS.join(",")
     );
     format!(
         "{}+{}",

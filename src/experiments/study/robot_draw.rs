@@ -8,7 +8,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::Deserialize;
 
-use super::spec::set_path;
+use super::keys::set_path;
 use crate::config::ConfigError;
 
 /// Keys with this prefix go into the scenario's `[friction]`; every other key into the robot.

@@ -4,9 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::keys::{set_path, FIXED_COLUMNS};
 use super::resolved::Resolved;
 use super::robot_draw::RobotDistribution;
-use super::table::FIXED_COLUMNS;
 use crate::config::{Checker, ConfigError};
 use crate::robot::RobotParams;
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
@@ -122,6 +122,13 @@ impl Study {
     ) -> Result<Self, ConfigError> {
         let resolved = Resolved::read_inputs(path, robot)?;
         Self::from_resolved(resolved, &path.display().to_string())
+    }
+
+    /// Loads the study stored in a study directory (`resolved/`), for merge and report.
+    pub fn load_dir(dir: &std::path::Path) -> Result<Self, super::StudyError> {
+        let resolved = Resolved::read(dir)?;
+        let origin = dir.join("resolved/study.toml").display().to_string();
+        Ok(Self::from_resolved(resolved, &origin)?)
     }
 
     /// Builds the study from its resolved inputs; `origin` names the study file in errors.
@@ -358,59 +365,6 @@ fn merge(base: &mut toml::Table, over: &toml::Table, at: &str) -> Result<(), (St
             }
             (None, _) => return Err((path, "is not a scenario key".into())),
         }
-    }
-    Ok(())
-}
-
-/// Sets the number at a dotted path with optional `[i]` indices; errors name what is wrong.
-pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String> {
-    let mut parts: Vec<(String, Vec<usize>)> = Vec::new();
-    for seg in key.split('.') {
-        let (name, rest) = seg
-            .split_once('[')
-            .map(|(n, r)| (n, format!("[{r}")))
-            .unwrap_or((seg, String::new()));
-        let mut idx = Vec::new();
-        for p in rest.split('[').filter(|p| !p.is_empty()) {
-            let n = p
-                .strip_suffix(']')
-                .and_then(|n| n.parse::<usize>().ok())
-                .ok_or(format!("`{key}`: malformed index `[{p}`"))?;
-            idx.push(n);
-        }
-        if name.is_empty() {
-            return Err(format!("`{key}`: empty key segment"));
-        }
-        parts.push((name.to_string(), idx));
-    }
-    let unknown = || {
-        format!("unknown key `{key}`: not a numeric key (e.g. mismatch.platform_mass_scale, friction.coulomb, disturbance.force_amplitude, controller.kp[0])")
-    };
-    let mut cur: &mut toml::Value = table.get_mut(&parts[0].0).ok_or_else(unknown)?;
-    for (k, (name, idx)) in parts.iter().enumerate() {
-        if k > 0 {
-            cur = cur
-                .as_table_mut()
-                .and_then(|t| t.get_mut(name))
-                .ok_or_else(unknown)?;
-        }
-        for i in idx {
-            let arr = cur.as_array_mut().ok_or_else(unknown)?;
-            let len = arr.len();
-            cur = arr
-                .get_mut(*i)
-                .ok_or(format!("`{key}`: index {i} out of range [0, {})", len))?;
-        }
-    }
-    match cur {
-        toml::Value::Float(f) => *f = v,
-        toml::Value::Integer(i) => {
-            if v.fract() != 0.0 || !v.is_finite() {
-                return Err(format!("`{key}` takes whole numbers; {v} is not"));
-            }
-            *i = v as i64;
-        }
-        _ => return Err(unknown()),
     }
     Ok(())
 }

@@ -9,20 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use super::expand::RunSpec;
 use super::files::{io_err, StudyError};
+use super::keys::FIXED_COLUMNS;
 use crate::robot::names::AXIS_NAMES;
 use crate::run::outcome::Summary;
-
-/// Columns of every table: a factor may not take one of these names.
-pub const FIXED_COLUMNS: [&str; 8] = [
-    "run_id",
-    "sample",
-    "plant",
-    "controller",
-    "seed",
-    "completed",
-    "failure",
-    "error",
-];
 
 /// The failure kind of a run whose drawn values are outside the allowed range (never run).
 pub const INVALID: &str = "invalid";
