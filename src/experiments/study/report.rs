@@ -441,3 +441,26 @@ where
     root.present()?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::wilson95;
+
+    #[test]
+    fn wilson_interval_matches_the_closed_form() {
+        // 5 of 10: centre 0.5, half-width z sqrt(0.025 + z^2/400) / (1 + z^2/10).
+        let z: f64 = 1.959_963_984_540_054;
+        let half = z * (0.25 / 10.0 + z * z / 400.0).sqrt() / (1.0 + z * z / 10.0);
+        let (lo, hi) = wilson95(5, 10);
+        assert!((lo - (0.5 - half)).abs() < 1e-12 && (hi - (0.5 + half)).abs() < 1e-12);
+        // 0 of n: the interval starts at 0 and shrinks as n grows.
+        let (lo0, hi0) = wilson95(0, 10);
+        let (_, hi1) = wilson95(0, 100);
+        assert_eq!(lo0, 0.0);
+        assert!(hi1 < hi0 && hi0 < 0.5, "{hi0} {hi1}");
+        // Symmetric in success and failure.
+        let (a, b) = wilson95(3, 20);
+        let (c, d) = wilson95(17, 20);
+        assert!((a - (1.0 - d)).abs() < 1e-12 && (b - (1.0 - c)).abs() < 1e-12);
+    }
+}

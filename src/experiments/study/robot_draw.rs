@@ -143,3 +143,45 @@ impl RobotDistribution {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn draws_have_the_report_mean_and_covariance() {
+        let text = r#"{"robot_distribution": {"keys": ["a", "b"], "mean": [1.0, -2.0],
+            "covariance": [[4.0, 1.2], [1.2, 0.9]]}}"#;
+        let d = RobotDistribution::parse(text, "r.json").unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let n = 40_000;
+        let xs: Vec<Vec<f64>> = (0..n).map(|_| d.draw(&mut rng)).collect();
+        let mean = |i: usize| xs.iter().map(|x| x[i]).sum::<f64>() / n as f64;
+        let (m0, m1) = (mean(0), mean(1));
+        let cov = |i: usize, j: usize, mi: f64, mj: f64| {
+            xs.iter().map(|x| (x[i] - mi) * (x[j] - mj)).sum::<f64>() / (n - 1) as f64
+        };
+        // Standard errors at n = 40 000: mean ~0.01, covariance ~0.03.
+        assert!(
+            (m0 - 1.0).abs() < 0.05 && (m1 + 2.0).abs() < 0.05,
+            "{m0} {m1}"
+        );
+        assert!((cov(0, 0, m0, m0) - 4.0).abs() < 0.15);
+        assert!((cov(0, 1, m0, m1) - 1.2).abs() < 0.06);
+        assert!((cov(1, 1, m1, m1) - 0.9).abs() < 0.04);
+    }
+
+    #[test]
+    fn a_covariance_that_is_not_positive_definite_is_refused() {
+        let text = r#"{"robot_distribution": {"keys": ["a", "b"], "mean": [1.0, 2.0],
+            "covariance": [[1.0, 2.0], [2.0, 1.0]]}}"#;
+        let e = RobotDistribution::parse(text, "r.json")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("r.json") && e.contains("positive definite"),
+            "{e}"
+        );
+    }
+}

@@ -212,7 +212,13 @@ impl Study {
                 }
                 Some(d)
             }
-            _ => None,
+            (Some(name), None) => {
+                return Err(bad(
+                    "robot_from",
+                    format!("names {name}, which was not read with the study"),
+                ))
+            }
+            (None, _) => None,
         };
         let sample_count = count_samples(&file, origin)?;
         Ok(Self {
