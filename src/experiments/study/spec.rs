@@ -184,6 +184,12 @@ impl Study {
             // The key must name a number in the scenario.
             let mut probe = table.clone();
             set_path(&mut probe, &f.key, 1.0).map_err(|m| bad(&field, m))?;
+            if let (Some(DistributionKind::Normal), Some(m), Some(s)) =
+                (f.distribution, f.mean, f.std)
+            {
+                c.finite(&format!("{field}.mean"), m)?;
+                c.positive(&format!("{field}.std"), s)?;
+            }
             any_dist |= check_factor(f, &table, origin).map_err(|m| bad(&field, m))?;
         }
         match (any_dist, file.samples) {
@@ -323,15 +329,10 @@ fn check_factor(f: &Factor, table: &toml::Table, origin: &str) -> Result<bool, S
                     check(hi)?;
                 }
                 DistributionKind::Normal => {
-                    let (Some(m), Some(s)) = (f.mean, f.std) else {
+                    // mean and std themselves are checked by the caller, under their own names.
+                    let (Some(m), Some(_)) = (f.mean, f.std) else {
                         return Err("needs `mean` and `std`".into());
                     };
-                    if !m.is_finite() {
-                        return Err(format!("mean = {m}; allowed: a finite number"));
-                    }
-                    if !(s.is_finite() && s > 0.0) {
-                        return Err(format!("std = {s}; allowed range (0, inf)"));
-                    }
                     // The tails may still leave the allowed range: such a draw is a failed row.
                     check(m)?;
                 }
