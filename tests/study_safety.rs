@@ -133,6 +133,17 @@ fn a_changed_base_or_robot_is_refused_and_merge_and_report_use_the_stored_study(
         !out.status.success() && err.contains("the robot file changed"),
         "{err}"
     );
+    // Results of another binary are refused (here: its recorded version edited).
+    let meta = std::fs::read_to_string(d.join("s1/study.json")).unwrap();
+    let edited = meta.replace("\"binary\": \"", "\"binary\": \"0.0.0+old-");
+    assert_ne!(meta, edited);
+    std::fs::write(d.join("s1/study.json"), &edited).unwrap();
+    let (ok, err) = study(
+        d,
+        &["--config", "in/s.toml", "--out", "s1", "--shard", "1/2"],
+    );
+    assert!(!ok && err.contains("the binary changed"), "{err}");
+    std::fs::write(d.join("s1/study.json"), &meta).unwrap();
     // Another shard split into the same directory is refused too.
     let (ok, err) = study(
         d,

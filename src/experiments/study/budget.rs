@@ -17,6 +17,8 @@ const MCAP_FIXED_BYTES: u64 = 64 * 1024;
 /// Working set of one worker thread: the analytic plant, and rapier's world.
 const WORKER_BYTES_ANALYTIC: u64 = 16 << 20;
 const WORKER_BYTES_RAPIER: u64 = 64 << 20;
+/// One row held by `study report` (which needs every value for its percentiles), rounded up.
+pub const REPORT_ROW_BYTES: u64 = 2048;
 /// The process itself, the study and the table writer's buffer.
 const BASE_BYTES: u64 = 32 << 20;
 
@@ -110,4 +112,17 @@ pub fn available_memory_bytes() -> Option<u64> {
     let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
+}
+
+/// Refuses a report of `rows` rows that cannot be held in the memory available.
+pub fn check_report_memory(rows: u64) -> Result<(), StudyError> {
+    let need = BASE_BYTES + rows.saturating_mul(REPORT_ROW_BYTES);
+    match available_memory_bytes() {
+        Some(free) if need > free => Err(StudyError::Refused(format!(
+            "report: {rows} rows need about {:.2} GB of memory, {:.2} GB are available; report each shard's directory instead",
+            need as f64 / 1e9,
+            free as f64 / 1e9
+        ))),
+        _ => Ok(()),
+    }
 }

@@ -184,7 +184,10 @@ fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<(StudyLock, PathBuf
         None => refuse_foreign(out, "use an empty or new --out")?,
     }
     // Temporaries of a killed process (table, metadata): never read, dropped.
-    for e in std::fs::read_dir(out).map_err(|e| io_err(out, e))?.flatten() {
+    for e in std::fs::read_dir(out)
+        .map_err(|e| io_err(out, e))?
+        .flatten()
+    {
         if e.file_name().to_string_lossy().contains(".tmp-") {
             let _ = std::fs::remove_file(e.path());
         }

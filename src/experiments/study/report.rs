@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
+use super::budget::check_report_memory;
 use super::expand::run_id;
 use super::files::{io_err, StudyError};
 use super::merge::LIST_FIRST;
@@ -92,6 +93,7 @@ fn dir_rows(dir: &Path, study: &Study) -> Result<(Vec<RunRow>, u64, Vec<String>)
         ))
     })?;
     let shard = Shard::parse(&meta.shard).map_err(StudyError::Refused)?;
+    check_report_memory(shard.len(study.run_count()))?;
     let runs = dir.join("runs");
     let (mut rows, mut missing, mut listed) = (Vec::new(), 0u64, Vec::new());
     for k in 0..shard.len(study.run_count()) {
