@@ -171,3 +171,35 @@ fn bad_study_files_are_refused_naming_the_factor() {
     let (_, err) = study(d, &["--config", "bad5.toml", "--out", "o"]);
     assert!(err.contains("seed") && err.contains("run_id"), "{err}");
 }
+
+#[test]
+fn the_example_studies_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/studies");
+    let mut n = 0;
+    for e in std::fs::read_dir(&root).unwrap().flatten() {
+        let p = e.path();
+        if p.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let out = tmp.path().join(p.file_stem().unwrap());
+        let (ok, err) = study(
+            tmp.path(),
+            &[
+                "--config",
+                p.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--max-runs",
+                "1",
+                "--jobs",
+                "1",
+                "--no-mcap",
+            ],
+        );
+        assert!(ok, "{}: {err}", p.display());
+        assert_eq!(done(&out), 1, "{}", p.display());
+        n += 1;
+    }
+    assert!(n >= 4, "{n} example studies");
+}
