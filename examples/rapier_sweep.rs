@@ -44,7 +44,12 @@ fn main() {
         let us = t.elapsed().as_secs_f64() / r.steps.max(1) as f64 * 1e6;
         let a = &r.axes;
         let e: Vec<String> = (0..4)
-            .map(|i| format!("{:.2e}", a.get(i).max_abs_error_after_1s))
+            .map(|i| {
+                format!(
+                    "{:.2e}",
+                    a.get(i).max_abs_error_after_1s.unwrap_or(f64::NAN)
+                )
+            })
             .collect();
         println!(
             "{path:30} {us:7.1} us/period  completed {:5}  max|e|>1s [{}]  peak|tau| {:.0} N  closure {:.1e} m{}",

@@ -357,15 +357,15 @@ fn ga_ctc_beats_ctc_on_the_analytic_plant() {
         let (c, g) = (ctc.axes.get(i), ga.axes.get(i));
         eprintln!(
             "{name}: max|e|>=1s ctc {:.3e} ga {:.3e}; settle ctc {:?} ga {:?}; std ctc {:.3e} ga {:.3e}",
-            c.max_abs_error_after_1s,
-            g.max_abs_error_after_1s,
+            c.max_abs_error_after_1s.expect("the run lasts over 1 s"),
+            g.max_abs_error_after_1s.expect("the run lasts over 1 s"),
             c.settle_time_1e4,
             g.settle_time_1e4,
             c.std_after_1s,
             g.std_after_1s
         );
         assert!(
-            g.max_abs_error_after_1s < 1e-4,
+            g.max_abs_error_after_1s.expect("the run lasts over 1 s") < 1e-4,
             "{name}: GA-CTC |e| after 1 s"
         );
         let settle = |t: Option<f64>| t.unwrap_or(f64::INFINITY);

@@ -167,8 +167,14 @@ fn closed_loop_on_the_multibody_preset() {
         assert!(r.completed(), "{:?}", r.error());
         for i in 0..4 {
             let (e, ea) = (
-                r.axes.get(i).max_abs_error_after_1s,
-                a.axes.get(i).max_abs_error_after_1s,
+                r.axes
+                    .get(i)
+                    .max_abs_error_after_1s
+                    .expect("the run lasts over 1 s"),
+                a.axes
+                    .get(i)
+                    .max_abs_error_after_1s
+                    .expect("the run lasts over 1 s"),
             );
             if friction {
                 assert!(
@@ -197,10 +203,10 @@ fn report(label: &str, s: &Summary) {
     eprintln!(
         "{label}: completed {} | max |e| after 1 s: z {:.2e} m, phi_x {:.2e}, phi_y {:.2e}, phi_z {:.2e} rad | final |e| max {:.2e} | peak |tau| {:.1} N | max closure {:.2e} m",
         s.completed(),
-        a.z.max_abs_error_after_1s,
-        a.phi_x.max_abs_error_after_1s,
-        a.phi_y.max_abs_error_after_1s,
-        a.phi_z.max_abs_error_after_1s,
+        a.z.max_abs_error_after_1s.expect("the run lasts over 1 s"),
+        a.phi_x.max_abs_error_after_1s.expect("the run lasts over 1 s"),
+        a.phi_y.max_abs_error_after_1s.expect("the run lasts over 1 s"),
+        a.phi_z.max_abs_error_after_1s.expect("the run lasts over 1 s"),
         (0..4).map(|i| a.get(i).final_abs_error).fold(0.0, f64::max),
         s.max_abs_tau,
         s.max_loop_closure_error,
@@ -217,7 +223,11 @@ fn closed_loop_ctc_tracks_the_paper_trajectory_with_matched_parameters() {
     report("rapier, CTC, no friction, no disturbance", &r);
     assert!(r.completed(), "{:?}", r.error());
     for i in 0..4 {
-        let e = r.axes.get(i).max_abs_error_after_1s;
+        let e = r
+            .axes
+            .get(i)
+            .max_abs_error_after_1s
+            .expect("the run lasts over 1 s");
         assert!(e < 1e-4, "axis {i}: max |e| after 1 s = {e:e}");
     }
     assert!(
@@ -243,8 +253,14 @@ fn closed_loop_with_default_friction_and_disturbance_stays_stable() {
     assert!(r.completed(), "{:?}", r.error());
     for i in 0..4 {
         let (er, ea) = (
-            r.axes.get(i).max_abs_error_after_1s,
-            a.axes.get(i).max_abs_error_after_1s,
+            r.axes
+                .get(i)
+                .max_abs_error_after_1s
+                .expect("the run lasts over 1 s"),
+            a.axes
+                .get(i)
+                .max_abs_error_after_1s
+                .expect("the run lasts over 1 s"),
         );
         assert!(
             er < 2.0 * ea + 1e-4,
@@ -276,7 +292,12 @@ fn explicit_friction_destabilises_the_paper_gains() {
     let r = run(&s);
     report("rapier, CTC, friction as explicit forces", &r);
     let worst = (0..4)
-        .map(|i| r.axes.get(i).max_abs_error_after_1s)
+        .map(|i| {
+            r.axes
+                .get(i)
+                .max_abs_error_after_1s
+                .expect("the run lasts over 1 s")
+        })
         .fold(0.0, f64::max);
     assert!(
         !r.completed() || worst > 1e-3,

@@ -48,8 +48,8 @@ pub struct CompareRow {
     pub axis: String,
     /// RMS of e over the whole run (m or rad).
     pub rms_error: f64,
-    /// max |e| for t >= 1 s.
-    pub max_abs_error_after_1s: f64,
+    /// max |e| for t >= 1 s; null for a run shorter than 1 s.
+    pub max_abs_error_after_1s: Option<f64>,
     /// Time after which |e| stays under 1e-4 (s); null if it never does.
     pub settle_time_1e4: Option<f64>,
     /// Standard deviation of e for t >= 1 s (the error fluctuation).
@@ -186,6 +186,11 @@ pub fn rows_of(s: &Summary, plant: PlantKind, controller: ControllerKind) -> Vec
         .collect()
 }
 
+/// A figure in `{:.3e}` form, or `n/a` when the run gave none.
+fn sci_or_na(v: Option<f64>) -> String {
+    v.map_or_else(|| "n/a".into(), |v| format!("{v:.3e}"))
+}
+
 fn settle_text(t: Option<f64>) -> String {
     t.map(|t| format!("{t:.3} s"))
         .unwrap_or_else(|| "never".into())
@@ -208,11 +213,11 @@ pub fn markdown(report: &CompareReport) -> String {
         );
         for r in report.rows.iter().filter(|r| r.plant == plant) {
             out += &format!(
-                "| {} | {} | {:.3e} | {:.3e} | {} | {:.3e} | {:.1} | {:.0} .. {:.0} | {:.1} .. {:.1} |\n",
+                "| {} | {} | {:.3e} | {} | {} | {:.3e} | {:.1} | {:.0} .. {:.0} | {:.1} .. {:.1} |\n",
                 r.controller,
                 r.axis,
                 r.rms_error,
-                r.max_abs_error_after_1s,
+                sci_or_na(r.max_abs_error_after_1s),
                 settle_text(r.settle_time_1e4),
                 r.std_after_1s,
                 r.max_abs_tau,
@@ -246,12 +251,12 @@ pub fn text_table(report: &CompareReport) -> String {
     );
     for r in &report.rows {
         out += &format!(
-            "{:<9} {:<7} {:<6} {:>10.3e} {:>12.3e} {:>10} {:>10.3e} {:>10.1} {:>15} {:>13}\n",
+            "{:<9} {:<7} {:<6} {:>10.3e} {:>12} {:>10} {:>10.3e} {:>10.1} {:>15} {:>13}\n",
             r.plant,
             r.controller,
             r.axis,
             r.rms_error,
-            r.max_abs_error_after_1s,
+            sci_or_na(r.max_abs_error_after_1s),
             settle_text(r.settle_time_1e4),
             r.std_after_1s,
             r.max_abs_tau,

@@ -105,7 +105,8 @@ impl RobotParams {
 
     /// Parses and validates; `origin` names the source in error messages.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let p: RobotParams = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        let p: RobotParams =
+            toml::from_str(text).map_err(|e| ConfigError::parse(origin, text, &e))?;
         p.validate(origin)?;
         Ok(p)
     }

@@ -12,7 +12,8 @@ pub const CONVERGED_AFTER: f64 = 1.0;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AxisMetrics {
     pub rms_error: f64,
-    pub max_abs_error_after_1s: f64,
+    /// max |e| for t >= 1 s; None (JSON null) for a run that ends before 1 s.
+    pub max_abs_error_after_1s: Option<f64>,
     pub final_abs_error: f64,
     /// Time after which |e| stays under 1e-4 (None if it never does).
     pub settle_time_1e4: Option<f64>,
@@ -131,7 +132,7 @@ impl MetricsAccumulator {
             let fin = |v: f64| if v.is_finite() { v } else { f64::NAN };
             AxisMetrics {
                 rms_error: (self.sum_sq[i] / n).sqrt(),
-                max_abs_error_after_1s: self.max_after[i],
+                max_abs_error_after_1s: (self.n_after > 0).then_some(self.max_after[i]),
                 final_abs_error: self.last[i].abs(),
                 settle_time_1e4: settle,
                 std_after_1s: (self.sum_sq_after[i] / na - mean_a * mean_a)

@@ -161,8 +161,13 @@ pub fn format_table(s: &Summary) -> String {
             .map(|t| format!("{t:.3} s"))
             .unwrap_or_else(|| "never".into());
         out += &format!(
-            "{:<7} {:>12.3e} {:>14.3e} {:>12.3e} {:>13}\n",
-            name, a.rms_error, a.max_abs_error_after_1s, a.final_abs_error, settle
+            "{:<7} {:>12.3e} {:>14} {:>12.3e} {:>13}\n",
+            name,
+            a.rms_error,
+            a.max_abs_error_after_1s
+                .map_or_else(|| "n/a".into(), |v| format!("{v:.3e}")),
+            a.final_abs_error,
+            settle
         );
     }
     out += &format!(

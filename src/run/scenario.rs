@@ -245,7 +245,8 @@ impl Scenario {
     }
 
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let mut s: Scenario = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        let mut s: Scenario =
+            toml::from_str(text).map_err(|e| ConfigError::parse(origin, text, &e))?;
         if s.name.is_empty() {
             s.name = UNNAMED.into();
         }

@@ -170,13 +170,26 @@ fn main() {
         }
     })();
     if let Err(e) = outcome {
-        // One line: the cause chain, joined.
-        let msg = e
-            .chain()
-            .map(|c| c.to_string())
-            .collect::<Vec<_>>()
-            .join(": ");
-        eprintln!("error: {msg}");
+        eprintln!("error: {}", one_line(&e));
         std::process::exit(1);
     }
+}
+
+/// The cause chain on one line, each cause once: a `thiserror` message that embeds its source
+/// (`{source}`) already says what the next link of the chain would repeat.
+fn one_line(e: &anyhow::Error) -> String {
+    let links: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+    let mut parts: Vec<String> = Vec::new();
+    for (i, link) in links.iter().enumerate() {
+        let mut text = link.as_str();
+        if let Some(next) = links.get(i + 1) {
+            if let Some(head) = text.strip_suffix(next.as_str()) {
+                text = head.trim_end().trim_end_matches(':').trim_end();
+            }
+        }
+        if !text.is_empty() && parts.last().map(String::as_str) != Some(text) {
+            parts.push(text.to_string());
+        }
+    }
+    parts.join(": ").replace('\n', "; ")
 }

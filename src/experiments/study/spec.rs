@@ -113,7 +113,8 @@ impl Study {
     pub fn from_toml_str(text: &str, origin: &str, dir: &Path) -> Result<Self, ConfigError> {
         let c = Checker::new(origin);
         let bad = |field: String, msg: String| c.invalid(&field, msg);
-        let file: StudyFile = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        let file: StudyFile =
+            toml::from_str(text).map_err(|e| ConfigError::parse(origin, text, &e))?;
         let base_text = match &file.base {
             Some(rel) => crate::config::read_config(&dir.join(rel))?,
             None => crate::run::scenario::DEFAULT_SCENARIO_TOML.to_string(),

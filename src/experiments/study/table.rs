@@ -46,7 +46,7 @@ impl RunRow {
             out.push((format!("{axis}_rms_error"), Some(a.rms_error)));
             out.push((
                 format!("{axis}_max_abs_error_after_1s"),
-                Some(a.max_abs_error_after_1s),
+                a.max_abs_error_after_1s,
             ));
             out.push((format!("{axis}_final_abs_error"), Some(a.final_abs_error)));
             out.push((format!("{axis}_settle_time_1e4"), a.settle_time_1e4));
