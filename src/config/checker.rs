@@ -58,6 +58,17 @@ impl<'a> Checker<'a> {
         self.interval(key, v, (lo, false), (hi, false))
     }
 
+    /// lo <= v < hi.
+    pub fn range_closed_open(
+        &self,
+        key: &str,
+        v: f64,
+        lo: f64,
+        hi: f64,
+    ) -> Result<(), ConfigError> {
+        self.interval(key, v, (lo, false), (hi, true))
+    }
+
     /// lo < v < hi.
     pub fn range_open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
         self.interval(key, v, (lo, true), (hi, true))
@@ -155,12 +166,15 @@ fn interval_text(lo: f64, lo_open: bool, hi: f64, hi_open: bool) -> String {
     )
 }
 
-/// A bound as a user reads it: `inf` / `-inf` for infinity and for `f64::MAX` / `f64::MIN`.
+/// A bound as a user reads it: `inf` / `-inf` for infinity and for `f64::MAX` / `f64::MIN`,
+/// `1e9` rather than `1000000000`.
 fn bound_text(v: f64) -> String {
     if v >= f64::MAX {
         "inf".into()
     } else if v <= f64::MIN {
         "-inf".into()
+    } else if v.abs() >= 1e6 {
+        format!("{v:e}")
     } else {
         format!("{v}")
     }
@@ -212,6 +226,9 @@ mod tests {
             .is_ok());
         assert!(c.range_closed("r", f64::NAN, 0.0, 1.0).is_err());
         assert!(c.range_closed("r", 1.0, 0.0, 1.0).is_ok());
+        assert!(
+            msg(c.range_closed_open("f", 2.0, 0.0, 2.0)).ends_with("is 2; allowed range [0, 2)")
+        );
         let e = msg(Checker::section("s.toml", "controller.ga").int_range("elite", 50, 0, 49));
         assert_eq!(
             e,

@@ -14,6 +14,9 @@ pub enum ConfigError {
     },
     #[error("{file}: {msg}")]
     Parse { file: String, msg: String },
+    /// A check across several keys (the trajectory against the robot, a run's size).
+    #[error("{file}: {msg}")]
+    Refused { file: String, msg: String },
     #[error("{file}: field `{field}` {msg}")]
     Invalid {
         file: String,

@@ -112,6 +112,18 @@ impl AnalyticPlant {
         let q_ext = wrench_to_generalised(&self.data, wrench) + self.friction_forces(limb_friction);
         forward_dynamics(&self.data, tau, &q_ext)
     }
+
+    /// A stage state that is no longer finite is a divergence at time t, not a model failure
+    /// (a NaN would otherwise surface as "mass matrix is not positive definite").
+    fn diverged(&self, t: f64, x: &Vector4<f64>, xd: &Vector4<f64>) -> Result<(), PlantError> {
+        match check_finite(&State { x: *x, xd: *xd }) {
+            Err(ModelError::NonFinite { what, axis, .. }) => Err(PlantError::Diverged {
+                what: format!("{what} {axis}"),
+                t,
+            }),
+            _ => Ok(()),
+        }
+    }
 }
 
 impl Plant for AnalyticPlant {
@@ -128,6 +140,12 @@ impl Plant for AnalyticPlant {
     }
 
     fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
+        if let Some(i) = (0..4).find(|&i| !tau[i].is_finite()) {
+            return Err(PlantError::Diverged {
+                what: format!("tau{i}"),
+                t: self.t,
+            });
+        }
         let h = self.dt / self.substeps as f64;
         let mut fr = Vector4::zeros();
         let mut fr_first = Vector4::zeros();
@@ -145,22 +163,20 @@ impl Plant for AnalyticPlant {
                 fr_first = fr;
             }
             let (x2, v2) = (x + v * (0.5 * h), v + a1 * (0.5 * h));
+            self.diverged(t0 + 0.5 * h, &x2, &v2)?;
             let a2 = self.acceleration(&wm, &x2, &v2, tau, &mut fr)?;
             let (x3, v3) = (x + v2 * (0.5 * h), v + a2 * (0.5 * h));
+            self.diverged(t0 + 0.5 * h, &x3, &v3)?;
             let a3 = self.acceleration(&wm, &x3, &v3, tau, &mut fr)?;
             let (x4, v4) = (x + v3 * h, v + a3 * h);
+            self.diverged(t0 + h, &x4, &v4)?;
             let a4 = self.acceleration(&w1, &x4, &v4, tau, &mut fr)?;
             self.state.x = x + (v + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
             self.state.xd = v + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
             w0 = w1;
         }
         self.t += self.dt;
-        if let Err(ModelError::NonFinite { what, axis, .. }) = check_finite(&self.state) {
-            return Err(PlantError::Diverged {
-                what: format!("{what} {axis}"),
-                t: self.t,
-            });
-        }
+        self.diverged(self.t, &self.state.x, &self.state.xd)?;
         // Limb lengths and rates only (the full kinematics is redone by the next step).
         let (q, qd) = limb_lengths_and_rates(&self.model, &self.state.x, &self.state.xd);
         self.telemetry.q = q;

@@ -9,6 +9,9 @@ use super::error::ModelError;
 use super::model::{ModelData, RobotModel, State};
 use super::names::{AXIS_NAMES, LIMB_NAMES};
 
+/// |w_i . u1| at and above which a leg's universal joint counts as singular.
+pub const U_JOINT_COS_LIMIT: f64 = 0.999;
+
 /// Rejects NaN/inf in a state, naming the axis.
 pub fn check_finite(state: &State) -> Result<(), ModelError> {
     for i in 0..4 {
@@ -103,7 +106,7 @@ pub fn check_pose(model: &RobotModel, data: &ModelData) -> Result<f64, ModelErro
     })?;
     check_strokes(model, &data.q)?;
     for (i, leg) in data.legs.iter().enumerate() {
-        if leg.cos_u.abs() >= 0.999 {
+        if leg.cos_u.abs() >= U_JOINT_COS_LIMIT {
             return Err(ModelError::UJointSingular {
                 leg: i + 1,
                 cos: leg.cos_u,

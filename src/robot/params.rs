@@ -14,6 +14,18 @@ use crate::config::{Checker, ConfigError};
 /// The reference parameters, embedded so that the twin runs with no file at all.
 pub const DEFAULT_ROBOT_TOML: &str = include_str!("../../models/robot.toml");
 
+/// Largest mass of any body, and of a payload (kg).
+pub const MAX_MASS: f64 = 1e4;
+/// Largest size of any body, attachment-point distance or stroke (m).
+pub const MAX_SIZE: f64 = 10.0;
+/// Largest |g| component (m/s^2).
+pub const MAX_GRAVITY: f64 = 100.0;
+/// Largest principal moment of inertia of any body (kg m^2).
+pub const MAX_INERTIA: f64 = 1e3;
+/// A centre of mass lies within this multiple of its body's own size (platform radius, limb
+/// body length) from the body's reference point.
+pub const COM_BODY_MULTIPLE: f64 = 2.0;
+
 /// Everything that describes the robot. Immutable once loaded.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -122,53 +134,79 @@ impl RobotParams {
     /// Checks physical plausibility; every failure names the field and the allowed range.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         let c = Checker::new(origin);
-        let stroke = |field: &str, s: [f64; 2]| -> Result<(), ConfigError> {
+        // A limb's length spans its two bodies at most, end to end.
+        let stroke = |field: &str, s: [f64; 2], bodies: f64| -> Result<(), ConfigError> {
             c.finite_array(field, &s)?;
-            if s[0] > 0.0 && s[1] > s[0] {
+            if s[0] > 0.0 && s[1] > s[0] && s[1] <= bodies {
                 Ok(())
             } else {
                 Err(c.invalid(
                     field,
                     format!(
-                        "is [{}, {}]; must be [min, max] with 0 < min < max",
+                        "is [{}, {}]; must be [min, max] with 0 < min < max <= {bodies} m \
+                         (cylinder length + piston length)",
                         s[0], s[1]
                     ),
                 ))
             }
         };
+        let mass = |k: &str, v: f64| c.range_open_closed(k, v, 0.0, MAX_MASS);
+        let size = |k: &str, v: f64| c.range_open_closed(k, v, 0.0, MAX_SIZE);
+        let moment = |k: &str, v: f64| c.range_open_closed(k, v, 0.0, MAX_INERTIA);
+        let com = |k: &str, v: f64, body: f64| {
+            c.range_closed(k, v, 0.0, COM_BODY_MULTIPLE * body)
+                .map_err(|e| e.noted(&format!("within {COM_BODY_MULTIPLE} x the body's size")))
+        };
 
-        c.each("gravity", &self.gravity, Checker::finite)?;
-        c.positive("platform.mass", self.platform.mass)?;
-        c.each("platform.com", &self.platform.com, Checker::finite)?;
-        c.positive("platform.radius", self.platform.radius)?;
-        c.positive("platform.thickness", self.platform.thickness)?;
+        c.each("gravity", &self.gravity, |c, k, v| {
+            c.range_closed(k, v, -MAX_GRAVITY, MAX_GRAVITY)
+        })?;
+        let pl = &self.platform;
+        mass("platform.mass", pl.mass)?;
+        size("platform.radius", pl.radius)?;
+        size("platform.thickness", pl.thickness)?;
+        c.finite_array("platform.com", &pl.com)?;
+        com(
+            "platform.com",
+            Vector3::from(pl.com).norm(),
+            pl.radius.max(pl.thickness),
+        )
+        .map_err(|e| e.noted("|com| from A0"))?;
         check_inertia(&self.platform_inertia()).map_err(|m| c.invalid("platform.inertia", m))?;
 
         let cl = &self.central;
-        stroke("central.stroke", cl.stroke)?;
-        c.positive("central.cylinder_mass", cl.cylinder_mass)?;
-        c.positive("central.cylinder_radius", cl.cylinder_radius)?;
-        c.positive("central.cylinder_length", cl.cylinder_length)?;
-        c.positive("central.piston_mass", cl.piston_mass)?;
-        c.non_negative("central.piston_com_offset", cl.piston_com_offset)?;
-        c.positive("central.piston_radius", cl.piston_radius)?;
-        c.positive("central.piston_length", cl.piston_length)?;
-        c.positive(
+        mass("central.cylinder_mass", cl.cylinder_mass)?;
+        size("central.cylinder_radius", cl.cylinder_radius)?;
+        size("central.cylinder_length", cl.cylinder_length)?;
+        mass("central.piston_mass", cl.piston_mass)?;
+        size("central.piston_radius", cl.piston_radius)?;
+        size("central.piston_length", cl.piston_length)?;
+        com(
+            "central.piston_com_offset",
+            cl.piston_com_offset,
+            cl.piston_length,
+        )?;
+        stroke(
+            "central.stroke",
+            cl.stroke,
+            cl.cylinder_length + cl.piston_length,
+        )?;
+        moment(
             "central.piston_inertia_transverse",
             cl.piston_inertia_transverse,
         )?;
-        c.positive("central.piston_inertia_axial", cl.piston_inertia_axial)?;
+        moment("central.piston_inertia_axial", cl.piston_inertia_axial)?;
 
         for (name, b) in [
             ("leg_cylinder", &self.leg_cylinder),
             ("leg_piston", &self.leg_piston),
         ] {
-            c.positive(&format!("{name}.mass"), b.mass)?;
-            c.non_negative(&format!("{name}.com_offset"), b.com_offset)?;
-            c.positive(&format!("{name}.radius"), b.radius)?;
-            c.positive(&format!("{name}.length"), b.length)?;
-            c.positive(&format!("{name}.inertia_transverse"), b.inertia_transverse)?;
-            c.positive(&format!("{name}.inertia_axial"), b.inertia_axial)?;
+            mass(&format!("{name}.mass"), b.mass)?;
+            size(&format!("{name}.radius"), b.radius)?;
+            size(&format!("{name}.length"), b.length)?;
+            com(&format!("{name}.com_offset"), b.com_offset, b.length)?;
+            moment(&format!("{name}.inertia_transverse"), b.inertia_transverse)?;
+            moment(&format!("{name}.inertia_axial"), b.inertia_axial)?;
             // Triangle inequality of an axisymmetric body: I_axial <= 2 I_transverse.
             if b.inertia_axial > 2.0 * b.inertia_transverse {
                 return Err(c.invalid(
@@ -193,10 +231,17 @@ impl RobotParams {
         }
         for (i, leg) in self.legs.iter().enumerate() {
             let f = |k: &str| format!("legs[{i}].{k}");
-            c.finite_array(&f("base"), &leg.base)?;
-            c.finite_array(&f("platform"), &leg.platform)?;
+            for (k, point) in [("base", leg.base), ("platform", leg.platform)] {
+                c.each(&f(k), &point, |c, k, v| {
+                    c.range_closed(k, v, -MAX_SIZE, MAX_SIZE)
+                })?;
+            }
             c.finite_array(&f("u_axis"), &leg.u_axis)?;
-            stroke(&f("stroke"), leg.stroke)?;
+            stroke(
+                &f("stroke"),
+                leg.stroke,
+                self.leg_cylinder.length + self.leg_piston.length,
+            )?;
             let u = Vector3::from(leg.u_axis);
             if (u.norm() - 1.0).abs() > 1e-9 || u.z.abs() > 1e-9 {
                 return Err(c.invalid(
@@ -234,6 +279,12 @@ fn check_inertia(i: &Matrix3<f64>) -> Result<(), String> {
         return Err("is not symmetric".into());
     }
     let eig = i.symmetric_eigenvalues();
+    if eig.iter().any(|&e| e > MAX_INERTIA) {
+        return Err(format!(
+            "has principal moments {:?}; each must be <= {MAX_INERTIA} kg m^2",
+            eig.as_slice()
+        ));
+    }
     if eig.iter().any(|&e| e <= 0.0) {
         return Err(format!(
             "has eigenvalues {:?}; all must be > 0 (positive definite)",
@@ -287,7 +338,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("x.toml") && e.contains("platform.mass") && e.contains("(0, inf)"),
+            e.contains("x.toml") && e.contains("platform.mass") && e.contains("(0, 10000]"),
             "{e}"
         );
 

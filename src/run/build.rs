@@ -4,6 +4,7 @@
 
 use nalgebra::Vector4;
 
+use crate::config::ConfigError;
 use crate::control::ctc::Ctc;
 use crate::control::feedforward::Feedforward;
 use crate::control::ga::GaCtc;
@@ -13,9 +14,12 @@ use crate::plant::imperfections::Disturbance;
 use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantError};
 use crate::robot::{RobotModel, RobotParams};
+use crate::run::bounds::plant_params;
+use crate::run::budget::{Budget, Outputs};
 use crate::run::closed_loop::{run, LoopConfig, LoopEnd};
 use crate::run::outcome::{FailureKind, Outcome, Summary};
 use crate::run::recorder::Recorder;
+use crate::run::reference_check::check_reference;
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::run::sensor::Sensor;
 
@@ -24,6 +28,33 @@ use crate::run::sensor::Sensor;
 pub enum BuildError {
     #[error(transparent)]
     Plant(#[from] PlantError),
+}
+
+/// The checks of a run before it starts (docs/model.md, Checks): its budget against the limits
+/// of [`crate::run::budget`] (`max_mcap_bytes` for its MCAP), the plant's mismatched robot, and
+/// the reference sampled along its whole length against the controller model's strokes, U
+/// joints and cond(J) limit. Errors name `origin` (the scenario file) and the key.
+pub fn check_run(
+    scenario: &Scenario,
+    nominal: &RobotParams,
+    origin: &str,
+    outputs: &Outputs,
+    max_mcap_bytes: f64,
+) -> Result<Budget, ConfigError> {
+    let budget = Budget::of(scenario, outputs);
+    budget.check(scenario, origin, max_mcap_bytes)?;
+    plant_params(scenario, nominal, origin)?;
+    let mut model = RobotModel::new(nominal, scenario.controller.variant);
+    model.cond_limit = scenario.limits.max_jacobian_condition;
+    let reference = scenario.septic();
+    check_reference(
+        &model,
+        scenario.duration,
+        scenario.control_period,
+        origin,
+        |t| reference.eval(t),
+    )?;
+    Ok(budget)
 }
 
 /// The controller the scenario asks for, on the nominal model.

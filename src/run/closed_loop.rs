@@ -12,7 +12,7 @@
 //! where it stopped ([`LoopEnd`]); [`crate::run::build`] turns that into the run's summary.
 
 use crate::control::Controller;
-use crate::plant::Plant;
+use crate::plant::{Plant, PlantError};
 use crate::run::metrics::MetricsAccumulator;
 use crate::run::outcome::{FailureKind, Outcome};
 use crate::run::recorder::{Recorder, StepSample};
@@ -96,6 +96,14 @@ pub fn run(
                 break;
             }
         };
+        // Overflowing feedback shows here first: name it, not what it would break downstream.
+        if let Some(i) = (0..4).find(|&i| !out.tau[i].is_finite()) {
+            outcome = Outcome::failed(
+                FailureKind::Diverged,
+                format!("diverged at t = {t:.3} s: tau{i} is not finite (controller output)"),
+            );
+            break;
+        }
         metrics.control(&out.tau, &out.kp, &out.kd, out.jacobian_condition);
         if k % decimation == 0 {
             let mut s = sample(out);
@@ -106,10 +114,14 @@ pub fn run(
             }
         }
         if let Err(err) = plant.step(&out.tau) {
-            outcome = Outcome::failed(
-                FailureKind::of_plant(&err),
-                format!("{} plant at t = {:.3} s: {err}", plant.name(), t + dt),
-            );
+            let message = match &err {
+                PlantError::Diverged { what, t } => format!(
+                    "diverged at t = {t:.3} s: {what} is not finite ({} plant)",
+                    plant.name()
+                ),
+                _ => format!("{} plant at t = {:.3} s: {err}", plant.name(), t + dt),
+            };
+            outcome = Outcome::failed(FailureKind::of_plant(&err), message);
             break;
         }
         done = k + 1;

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{Checker, ConfigError};
 use crate::control::ctc::Gains;
+use crate::control::ga::settings::MAX_GAIN;
 use crate::control::ga::GaSettings;
 use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
 use crate::plant::rapier::RapierSettings;
@@ -309,8 +310,11 @@ impl Scenario {
             ("controller.kp", &self.controller.kp),
             ("controller.kd", &self.controller.kd),
         ] {
-            c.each(name, gains, Checker::positive)
-                .map_err(|e| e.noted("positive gains keep Eq. 44 stable"))?;
+            // Bounded too: Kp e + Kd e_dot must not overflow in the loop.
+            c.each(name, gains, |c, k, v| {
+                c.range_open_closed(k, v, 0.0, MAX_GAIN)
+            })
+            .map_err(|e| e.noted("positive gains keep Eq. 44 stable"))?;
         }
         if let Some(l) = &self.controller.force_limit {
             c.each("controller.force_limit", l, Checker::positive)?;
@@ -379,7 +383,7 @@ impl Scenario {
         c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
         self.controller.ga.validate(origin)?;
         self.rapier.validate(origin)?;
-        Ok(())
+        crate::run::bounds::check_bounds(self, origin)
     }
 }
 
@@ -491,7 +495,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("controller.kp[1]") && e.contains("(0, inf)"),
+            e.contains("controller.kp[1]") && e.contains("(0, 1e9]"),
             "{e}"
         );
         let e = Scenario::from_toml_str("duration = [", "p.toml")

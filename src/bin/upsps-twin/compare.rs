@@ -6,9 +6,14 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 
 use upsps_twin::experiments::compare::{
-    json, markdown, run_compare, text_table, write_plots, PlantChoice,
+    json, markdown, run_compare, text_table, write_plots, PlantChoice, CONTROLLERS,
 };
+use upsps_twin::record::mcap::size::estimate_mcap_bytes;
+use upsps_twin::record::series::SeriesSample;
+use upsps_twin::record::RunInfo;
 use upsps_twin::robot::RobotParams;
+use upsps_twin::run::budget::{Outputs, DEFAULT_MAX_MCAP_BYTES};
+use upsps_twin::run::build::check_run;
 use upsps_twin::run::scenario::Scenario;
 
 #[derive(clap::Args)]
@@ -29,6 +34,9 @@ pub struct CompareArgs {
     /// Skip the figures.
     #[arg(long)]
     no_plots: bool,
+    /// Largest MCAP to write per run, estimated before compression (bytes).
+    #[arg(long, default_value_t = DEFAULT_MAX_MCAP_BYTES, value_parser = crate::parse_max_bytes)]
+    max_mcap_bytes: f64,
 }
 
 pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
@@ -36,6 +44,23 @@ pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
     };
+    // Every run is checked before the first starts; the report keeps every run's series.
+    let plants = args.plant.plants();
+    let kept = (plants.len() * CONTROLLERS.len() * std::mem::size_of::<SeriesSample>()) as f64;
+    for &plant in plants {
+        for controller in CONTROLLERS {
+            let mut s = scenario.clone();
+            s.plant.kind = plant;
+            s.controller.kind = controller;
+            let info = RunInfo::new(&s, robot);
+            let outputs = Outputs {
+                kept_bytes_per_period: kept,
+                mcap_bytes: estimate_mcap_bytes(&info, &s).map_err(anyhow::Error::msg)?,
+            };
+            let origin = crate::scenario_origin(&args.scenario);
+            check_run(&s, robot, &origin, &outputs, args.max_mcap_bytes)?;
+        }
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the directory", args.out.display()))?;
     let report = run_compare(&scenario, robot, args.plant.plants(), &args.out)?;

@@ -11,6 +11,11 @@ use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
 use upsps_twin::robot::names::AXIS_NAMES;
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
 
+/// Largest |rate| of an input row (m/s, rad/s): far beyond any move the robot can make.
+const MAX_RATE: f64 = 100.0;
+/// Largest |acceleration| of an input row (m/s^2, rad/s^2).
+const MAX_ACCELERATION: f64 = 1e5;
+
 /// The input columns: x, then its rate (`d` prefix), then its acceleration (`dd`).
 fn columns() -> Vec<String> {
     ["", "d", "dd"]
@@ -54,9 +59,17 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
     let model = RobotModel::new(robot, args.variant);
     let mut data = ModelData::new();
     let mut out = String::from("tau0,tau1,tau2,tau3\n");
-    for (k, rec) in reader.records().enumerate() {
-        let line = k + 2;
-        let rec = rec.with_context(|| format!("{file}: line {line}: malformed CSV"))?;
+    // Lines as the file counts them: the reader skips blank lines, so count from its positions.
+    let mut line = 1;
+    for rec in reader.records() {
+        let rec = match rec {
+            Ok(r) => r,
+            Err(e) => {
+                let at = e.position().map_or(line + 1, |p| p.line() as usize);
+                bail!("{file}: line {at}: malformed CSV: {e}");
+            }
+        };
+        line = rec.position().map_or(line + 1, |p| p.line() as usize);
         if rec.len() != 12 {
             bail!("{file}: line {line}: {} fields; expected 12", rec.len());
         }
@@ -73,6 +86,19 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
                     )
                 })?;
         }
+        for (j, &value) in v.iter().enumerate().skip(4) {
+            let (bound, what) = if j < 8 {
+                (MAX_RATE, "rate")
+            } else {
+                (MAX_ACCELERATION, "acceleration")
+            };
+            if value.abs() > bound {
+                bail!(
+                    "{file}: line {line}: column {}: {what} {value} is out of range; allowed [-{bound}, {bound}]",
+                    columns[j]
+                );
+            }
+        }
         let x = Vector4::new(v[0], v[1], v[2], v[3]);
         let xd = Vector4::new(v[4], v[5], v[6], v[7]);
         let xdd = Vector4::new(v[8], v[9], v[10], v[11]);
@@ -80,6 +106,9 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
         check_pose(&model, &data).map_err(|e| anyhow::anyhow!("{file}: line {line}: {e}"))?;
         let tau = inverse_dynamics(&data, &xdd, &Vector4::zeros())
             .map_err(|e| anyhow::anyhow!("{file}: line {line}: {e}"))?;
+        if let Some(i) = (0..4).find(|&i| !tau[i].is_finite()) {
+            bail!("{file}: line {line}: tau{i} is not finite; the row's state is beyond what the model can evaluate");
+        }
         out += &format!("{:e},{:e},{:e},{:e}\n", tau[0], tau[1], tau[2], tau[3]);
     }
     match &args.output {

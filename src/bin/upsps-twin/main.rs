@@ -5,10 +5,12 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
+use upsps_twin::record::mcap::size::estimate_mcap_bytes;
 use upsps_twin::record::trace::TraceRecorder;
 use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::{RobotParams, Variant};
-use upsps_twin::run::build::run_scenario;
+use upsps_twin::run::budget::{Outputs, DEFAULT_MAX_MCAP_BYTES};
+use upsps_twin::run::build::{check_run, run_scenario};
 use upsps_twin::run::outcome::format_table;
 use upsps_twin::run::recorder::Tee;
 use upsps_twin::run::scenario::{ControllerKind, PlantKind, Scenario};
@@ -83,6 +85,25 @@ struct SimulateArgs {
     /// Also write a CSV trace (t, x, x_dot, tau per control period).
     #[arg(long)]
     trace: Option<PathBuf>,
+    /// Largest MCAP to write, estimated before compression (bytes).
+    #[arg(long, default_value_t = DEFAULT_MAX_MCAP_BYTES, value_parser = parse_max_bytes)]
+    max_mcap_bytes: f64,
+}
+
+/// A byte bound: a positive number (`2e10` reads as 20 GB).
+fn parse_max_bytes(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
+        _ => Err(format!("`{s}` is not a positive number of bytes")),
+    }
+}
+
+/// The scenario's name in messages: its file, or the embedded default's.
+fn scenario_origin(path: &Option<PathBuf>) -> String {
+    path.as_ref().map_or_else(
+        || "<embedded models/scenarios/paper.toml>".into(),
+        |p| p.display().to_string(),
+    )
 }
 
 fn load_robot(path: &Option<PathBuf>) -> Result<RobotParams> {
@@ -115,6 +136,17 @@ fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateAr
         let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
         info = info.with_robot_file(&p.display().to_string(), text);
     }
+    let outputs = Outputs {
+        kept_bytes_per_period: 0.0,
+        mcap_bytes: estimate_mcap_bytes(&info, &scenario).map_err(anyhow::Error::msg)?,
+    };
+    check_run(
+        &scenario,
+        robot,
+        &scenario_origin(&args.scenario),
+        &outputs,
+        args.max_mcap_bytes,
+    )?;
     let mut recorder = McapRecorder::create(&args.out, info)?;
     let outcome = match &args.trace {
         Some(path) => {
@@ -192,4 +224,21 @@ fn one_line(e: &anyhow::Error) -> String {
         }
     }
     parts.join(": ").replace('\n', "; ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_that_the_message_already_holds_prints_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "gone");
+        let e = anyhow::Error::new(upsps_twin::config::ConfigError::Io {
+            file: "s.toml".into(),
+            source: io,
+        });
+        assert_eq!(one_line(&e), "s.toml: cannot read: gone");
+        let e = anyhow::anyhow!("inner\nsecond").context("outer");
+        assert_eq!(one_line(&e), "outer: inner; second");
+    }
 }

@@ -6,6 +6,7 @@ pub mod encoder;
 pub mod metadata;
 pub mod recorder;
 pub mod run_info;
+pub mod size;
 pub mod writer;
 
 pub use recorder::{McapRecorder, CHUNK_SIZE};
