@@ -89,7 +89,10 @@ impl<'a> Checker<'a> {
         if v.is_finite() {
             Ok(())
         } else {
-            Err(self.invalid(key, format!("is {v}; must be a finite number")))
+            Err(self.invalid(
+                key,
+                format!("is {}; must be a finite number", number_text(v)),
+            ))
         }
     }
 
@@ -147,11 +150,21 @@ impl<'a> Checker<'a> {
             Err(self.invalid(
                 key,
                 format!(
-                    "is {v}; allowed range {}",
+                    "is {}; allowed range {}",
+                    number_text(v),
                     interval_text(lo, lo_open, hi, hi_open)
                 ),
             ))
         }
+    }
+}
+
+/// A number as a user reads it: `1e300`, not three hundred digits; `0.25` as written.
+pub fn number_text(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -173,10 +186,8 @@ fn bound_text(v: f64) -> String {
         "inf".into()
     } else if v <= f64::MIN {
         "-inf".into()
-    } else if v.abs() >= 1e6 {
-        format!("{v:e}")
     } else {
-        format!("{v}")
+        number_text(v)
     }
 }
 
@@ -226,6 +237,12 @@ mod tests {
             .is_ok());
         assert!(c.range_closed("r", f64::NAN, 0.0, 1.0).is_err());
         assert!(c.range_closed("r", 1.0, 0.0, 1.0).is_ok());
+        assert!(msg(c.range_closed("m", 1e300, 0.0, 1e4))
+            .ends_with("is 1e300; allowed range [0, 10000]"));
+        assert_eq!(
+            (number_text(0.25), number_text(1e-300), number_text(0.0)),
+            ("0.25".into(), "1e-300".into(), "0".into())
+        );
         assert!(
             msg(c.range_closed_open("f", 2.0, 0.0, 2.0)).ends_with("is 2; allowed range [0, 2)")
         );

@@ -4,5 +4,5 @@
 mod checker;
 mod error;
 
-pub use checker::Checker;
+pub use checker::{number_text, Checker};
 pub use error::{read_config, ConfigError};

@@ -207,4 +207,59 @@ mod tests {
         assert!(r.completed(), "{:?}", r.error());
         assert_eq!(r.steps, 500);
     }
+
+    #[test]
+    fn a_run_under_1_s_has_no_error_after_1_s_and_says_null() {
+        let s = Scenario::from_toml_str(
+            "duration = 0.5
+",
+            "s.toml",
+        )
+        .unwrap();
+        let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
+        assert!(r.completed(), "{:?}", r.error());
+        let json = serde_json::to_value(&r).unwrap();
+        for axis in ["z", "phi_x", "phi_y", "phi_z"] {
+            assert!(json[axis]["max_abs_error_after_1s"].is_null(), "{json}");
+            assert!(json[axis]["rms_error"].as_f64().unwrap() > 0.0);
+        }
+        let table = crate::run::outcome::format_table(&r);
+        assert!(table.lines().nth(1).unwrap().contains("n/a"), "{table}");
+        // Over 1 s the figure is there.
+        let s = Scenario::from_toml_str(
+            "duration = 1.5
+",
+            "s.toml",
+        )
+        .unwrap();
+        let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
+        assert!(r.axes.z.max_abs_error_after_1s.is_some_and(|e| e > 0.0));
+    }
+
+    #[test]
+    fn check_run_refuses_before_anything_is_built() {
+        let nominal = RobotParams::default();
+        let s = Scenario::from_toml_str(
+            "[trajectory]
+end = [0.9, 0.0, 0.0, -10.0]
+",
+            "s.toml",
+        )
+        .unwrap();
+        let e = check_run(&s, &nominal, "s.toml", &Outputs::default(), 1e9).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("s.toml: trajectory leaves the strokes"),
+            "{e}"
+        );
+        let b = check_run(
+            &Scenario::default(),
+            &nominal,
+            "s.toml",
+            &Outputs::default(),
+            1e9,
+        )
+        .unwrap();
+        assert_eq!(b.control_steps, 1e4);
+    }
 }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector4;
 
+use upsps_twin::config::number_text;
 use upsps_twin::robot::checks::check_pose;
 use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
 use upsps_twin::robot::names::AXIS_NAMES;
@@ -38,10 +39,23 @@ pub struct InverseDynamicsArgs {
 
 pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
     let file = args.input.display().to_string();
+    let text =
+        std::fs::read_to_string(&args.input).with_context(|| format!("{file}: cannot read"))?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_path(&args.input)
-        .with_context(|| format!("{file}: cannot open"))?;
+        .from_reader(text.as_bytes());
+    // The file's line of a record: the reader skips blank lines without counting them, and a
+    // record's position is where that skipping started; count to its first character.
+    let bytes = text.as_bytes();
+    let line_of = |p: Option<&csv::Position>, fallback: usize| {
+        p.map_or(fallback, |p| {
+            let mut at = (p.byte() as usize).min(bytes.len());
+            while at < bytes.len() && matches!(bytes[at], b'\n' | b'\r') {
+                at += 1;
+            }
+            bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1
+        })
+    };
     let header: Vec<String> = reader
         .headers()
         .with_context(|| format!("{file}: cannot read the header"))?
@@ -65,11 +79,11 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
         let rec = match rec {
             Ok(r) => r,
             Err(e) => {
-                let at = e.position().map_or(line + 1, |p| p.line() as usize);
+                let at = line_of(e.position(), line + 1);
                 bail!("{file}: line {at}: malformed CSV: {e}");
             }
         };
-        line = rec.position().map_or(line + 1, |p| p.line() as usize);
+        line = line_of(rec.position(), line + 1);
         if rec.len() != 12 {
             bail!("{file}: line {line}: {} fields; expected 12", rec.len());
         }
@@ -94,8 +108,9 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
             };
             if value.abs() > bound {
                 bail!(
-                    "{file}: line {line}: column {}: {what} {value} is out of range; allowed [-{bound}, {bound}]",
-                    columns[j]
+                    "{file}: line {line}: column {}: {what} {} is out of range; allowed [-{bound}, {bound}]",
+                    columns[j],
+                    number_text(value)
                 );
             }
         }
