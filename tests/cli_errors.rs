@@ -71,7 +71,7 @@ fn bad_inputs_fail_with_one_line_causes() {
     assert_fails(
         &["--robot", &f, "simulate", "--out", &out],
         d,
-        &["robot.toml", "central.cylinder_mass", "(0, inf)"],
+        &["robot.toml", "central.cylinder_mass", "(0, 10000]"],
     );
 
     // Ends at phi = 0, where every leg lies in its radial plane: J is singular in yaw.
@@ -90,7 +90,7 @@ fn bad_inputs_fail_with_one_line_causes() {
     assert_fails(
         &["simulate", "--scenario", &f, "--out", &out],
         d,
-        &["central limb q0", "stroke [0.25, 0.4]"],
+        &["trajectory", "central limb q0", "allowed [0.250, 0.400] m"],
     );
 
     // A leg driven past its stroke during the run.

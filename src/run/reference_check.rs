@@ -81,8 +81,9 @@ pub fn check_reference(
         let cond = condition_number(&data.jac);
         if !(cond <= model.cond_limit) {
             return Err(refuse(format!(
-                "trajectory reaches a singular pose at t = {t:.2} s: cond(J) = {cond:.3e}, \
-                 allowed <= {:.1e} (limits.max_jacobian_condition)",
+                "trajectory reaches a singular pose at t = {t:.2} s: the limb Jacobian's \
+                 condition number is {cond:.3e}, allowed <= {:.1e} \
+                 (limits.max_jacobian_condition)",
                 model.cond_limit
             )));
         }
