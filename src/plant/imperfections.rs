@@ -108,7 +108,8 @@ pub struct Disturbance {
 impl Disturbance {
     /// Draws the noise for `duration` seconds at period `dt` from `seed`.
     pub fn new(config: DisturbanceConfig, duration: f64, dt: f64, seed: u64) -> Self {
-        let n = (duration / dt).ceil() as usize + 2;
+        // In f64 first and saturating after: no size can overflow (run::budget bounds it).
+        let n = ((duration / dt).ceil() as usize).saturating_add(2);
         let mut noise = vec![[0.0; 4]; n];
         if config.enabled {
             let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xD157_0AB5_u64);

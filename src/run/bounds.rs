@@ -1,12 +1,12 @@
-//! The physical bounds of a scenario's numbers beyond [`Scenario::validate`]'s basic ranges
+//! The physical bounds of a scenario's numbers beyond `Scenario::validate`'s basic ranges
 //! (friction, disturbance, mismatch, initial state, sensor), and the check that the plant's
 //! mismatched robot is still a robot (docs/model.md, Checks). Each bound is one constant.
 
 use crate::config::{Checker, ConfigError};
-use crate::plant::imperfections::Mismatch;
+use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
 use crate::robot::params::MAX_MASS;
 use crate::robot::RobotParams;
-use crate::run::scenario::Scenario;
+use crate::run::sensor::SensorConfig;
 
 /// Largest |initial.error| per axis (m, rad): beyond it the start is not "near the reference".
 pub const MAX_INITIAL_ERROR: f64 = 1.0;
@@ -29,26 +29,30 @@ pub const MAX_OFFSET: f64 = 1.0;
 /// Largest standard deviation of the sensor noise (m, rad, /s).
 pub const MAX_SENSOR_STD: f64 = 1.0;
 
-/// The bounds of the keys [`Scenario::validate`] checks only for sign or finiteness.
-pub fn check_bounds(s: &Scenario, origin: &str) -> Result<(), ConfigError> {
-    let c = Checker::new(origin);
-    let bounded = |lim: f64| move |c: &Checker, k: &str, v: f64| c.range_closed(k, v, -lim, lim);
-    c.each(
-        "initial.error",
-        &s.initial.error,
-        bounded(MAX_INITIAL_ERROR),
-    )?;
-    c.each(
-        "initial.velocity",
-        &s.initial.velocity,
-        bounded(MAX_INITIAL_VELOCITY),
-    )?;
-    if let Some(l) = &s.controller.force_limit {
+/// `key[i]` within [-lim, lim].
+fn bounded(lim: f64) -> impl Fn(&Checker, &str, f64) -> Result<(), ConfigError> {
+    move |c: &Checker, k: &str, v: f64| c.range_closed(k, v, -lim, lim)
+}
+
+/// `[initial]` and `controller.force_limit`.
+pub fn check_initial(
+    c: &Checker,
+    error: &[f64; 4],
+    velocity: &[f64; 4],
+    force_limit: Option<&[f64; 4]>,
+) -> Result<(), ConfigError> {
+    c.each("initial.error", error, bounded(MAX_INITIAL_ERROR))?;
+    c.each("initial.velocity", velocity, bounded(MAX_INITIAL_VELOCITY))?;
+    if let Some(l) = force_limit {
         c.each("controller.force_limit", l, |c, k, v| {
             c.range_open_closed(k, v, 0.0, MAX_FORCE_LIMIT)
         })?;
     }
-    let f = &s.friction;
+    Ok(())
+}
+
+/// `[friction]`.
+pub fn check_friction(c: &Checker, f: &Friction) -> Result<(), ConfigError> {
     c.range_closed("friction.coulomb", f.coulomb, 0.0, MAX_FORCE)?;
     c.range_closed("friction.viscous", f.viscous, 0.0, MAX_VISCOUS)?;
     c.range_closed(
@@ -62,9 +66,12 @@ pub fn check_bounds(s: &Scenario, origin: &str) -> Result<(), ConfigError> {
         f.coulomb_velocity,
         0.0,
         MAX_COULOMB_VELOCITY,
-    )?;
-    let d = &s.disturbance;
-    let nyquist = 0.5 / s.control_period;
+    )
+}
+
+/// `[disturbance]`: amplitudes bounded, frequencies below the Nyquist frequency of the control
+/// period `dt`.
+pub fn check_disturbance(c: &Checker, d: &DisturbanceConfig, dt: f64) -> Result<(), ConfigError> {
     for (key, v, hi) in [
         ("disturbance.force_amplitude", d.force_amplitude, MAX_FORCE),
         ("disturbance.force_noise_std", d.force_noise_std, MAX_FORCE),
@@ -85,10 +92,14 @@ pub fn check_bounds(s: &Scenario, origin: &str) -> Result<(), ConfigError> {
         ("disturbance.force_frequency", d.force_frequency),
         ("disturbance.torque_frequency", d.torque_frequency),
     ] {
-        c.range_closed_open(key, v, 0.0, nyquist)
+        c.range_closed_open(key, v, 0.0, 0.5 / dt)
             .map_err(|e| e.noted("Hz, below the Nyquist frequency of the control period"))?;
     }
-    let m = &s.mismatch;
+    Ok(())
+}
+
+/// `[mismatch]`: the payload and every offset (the scales are checked by the scenario).
+pub fn check_mismatch(c: &Checker, m: &Mismatch) -> Result<(), ConfigError> {
     c.range_closed("mismatch.payload_mass", m.payload_mass, 0.0, MAX_MASS)?;
     let offsets: [(&str, &[f64]); 3] = [
         ("mismatch.platform_com_offset", &m.platform_com_offset),
@@ -109,28 +120,33 @@ pub fn check_bounds(s: &Scenario, origin: &str) -> Result<(), ConfigError> {
             c.each(&format!("{key}[{i}]"), p, bounded(MAX_OFFSET))?;
         }
     }
+    Ok(())
+}
+
+/// `[sensor]`.
+pub fn check_sensor(c: &Checker, s: &SensorConfig) -> Result<(), ConfigError> {
     for (key, vs) in [
-        ("sensor.position_noise_std", &s.sensor.position_noise_std),
-        ("sensor.velocity_noise_std", &s.sensor.velocity_noise_std),
+        ("sensor.position_noise_std", &s.position_noise_std),
+        ("sensor.velocity_noise_std", &s.velocity_noise_std),
     ] {
         c.each(key, vs, |c, k, v| c.range_closed(k, v, 0.0, MAX_SENSOR_STD))?;
     }
     Ok(())
 }
 
-/// The plant's robot: `nominal` with the scenario's mismatch, checked as a robot file is. A
-/// failure names the mismatch key that breaks it (each key set alone is tried first; when only
+/// The plant's robot: `nominal` with `mismatch`, checked as a robot file is. A failure names
+/// the mismatch key of `origin` that breaks it (each key set alone is tried first; when only
 /// their combination fails, every key set is named).
-pub fn plant_params(
-    s: &Scenario,
+pub fn mismatched_params(
+    mismatch: &Mismatch,
     nominal: &RobotParams,
     origin: &str,
 ) -> Result<RobotParams, ConfigError> {
-    let params = s.mismatch.apply(nominal);
+    let params = mismatch.apply(nominal);
     let Err(err) = params.validate("the plant's robot") else {
         return Ok(params);
     };
-    let set = set_keys(&s.mismatch);
+    let set = set_keys(mismatch);
     let culprit = set
         .iter()
         .find(|(_, alone)| alone.apply(nominal).validate("").is_err())
@@ -168,59 +184,41 @@ fn set_keys(m: &Mismatch) -> Vec<(String, Mismatch)> {
 mod tests {
     use super::*;
 
-    fn err(text: &str) -> String {
-        Scenario::from_toml_str(text, "s.toml")
-            .unwrap_err()
-            .to_string()
-    }
-
-    #[test]
-    fn every_bounded_key_is_named_with_its_range() {
-        let e = err("[mismatch]\nplatform_com_offset = [nan, 0.0, 0.0]\n");
-        assert!(
-            e.contains("`mismatch.platform_com_offset[0]` is NaN; allowed range [-1, 1]"),
-            "{e}"
-        );
-        let e = err(
-            "[mismatch]\nbase_point_offset = [[0.0, 0.0, 0.0], [0.0, inf, 0.0], [0.0, 0.0, 0.0]]\n",
-        );
-        assert!(
-            e.contains("`mismatch.base_point_offset[1][1]` is inf"),
-            "{e}"
-        );
-        let e = err("[friction]\ncoulomb = 1e300\n");
-        assert!(
-            e.contains("`friction.coulomb`") && e.contains("[0, 100000]"),
-            "{e}"
-        );
-        let e = err("[disturbance]\nforce_frequency = 900.0\n");
-        assert!(e.contains("[0, 500)") && e.contains("Nyquist"), "{e}");
-        let e = err("[initial]\nvelocity = [0.0, 0.0, 11.0, 0.0]\n");
-        assert!(
-            e.contains("`initial.velocity[2]` is 11; allowed range [-10, 10]"),
-            "{e}"
-        );
-        let e = err("[sensor]\nposition_noise_std = [0.0, 2.0, 0.0, 0.0]\n");
-        assert!(e.contains("`sensor.position_noise_std[1]`"), "{e}");
-    }
-
     #[test]
     fn a_mismatch_that_breaks_the_robot_is_named() {
         let nominal = RobotParams::default();
-        let s = Scenario::from_toml_str(
-            "[mismatch]\nleg_mass_scale = 2.0\nplatform_point_offset = [[-0.1813, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]\n",
-            "s.toml",
-        )
-        .unwrap();
-        let e = plant_params(&s, &nominal, "s.toml")
+        let mut m = Mismatch {
+            leg_mass_scale: 2.0,
+            ..Default::default()
+        };
+        m.platform_point_offset[0] = [-0.1813, 0.0, 0.0];
+        let e = mismatched_params(&m, &nominal, "s.toml")
             .unwrap_err()
             .to_string();
         assert!(
             e.starts_with("s.toml: field `mismatch.platform_point_offset` makes the plant's robot impossible: `legs[0].platform`"),
             "{e}"
         );
-        let ok = Scenario::from_toml_str("[mismatch]\nleg_mass_scale = 2.0\n", "s.toml").unwrap();
-        let p = plant_params(&ok, &nominal, "s.toml").unwrap();
+        m.platform_point_offset[0] = [0.0; 3];
+        let p = mismatched_params(&m, &nominal, "s.toml").unwrap();
         assert_eq!(p.leg_piston.mass, 2.0 * nominal.leg_piston.mass);
+    }
+
+    #[test]
+    fn offsets_are_bounded_and_named_with_their_index() {
+        let c = Checker::new("s.toml");
+        let mut m = Mismatch::default();
+        m.base_point_offset[1][1] = f64::INFINITY;
+        let e = check_mismatch(&c, &m).unwrap_err().to_string();
+        assert!(
+            e.contains("`mismatch.base_point_offset[1][1]` is inf; allowed range [-1, 1]"),
+            "{e}"
+        );
+        let d = DisturbanceConfig {
+            force_frequency: 900.0,
+            ..Default::default()
+        };
+        let e = check_disturbance(&c, &d, 1e-3).unwrap_err().to_string();
+        assert!(e.contains("[0, 500)") && e.contains("Nyquist"), "{e}");
     }
 }

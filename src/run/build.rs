@@ -14,7 +14,7 @@ use crate::plant::imperfections::Disturbance;
 use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantError};
 use crate::robot::{RobotModel, RobotParams};
-use crate::run::bounds::plant_params;
+use crate::run::bounds::mismatched_params;
 use crate::run::budget::{Budget, Outputs};
 use crate::run::closed_loop::{run, LoopConfig, LoopEnd};
 use crate::run::outcome::{FailureKind, Outcome, Summary};
@@ -43,7 +43,7 @@ pub fn check_run(
 ) -> Result<Budget, ConfigError> {
     let budget = Budget::of(scenario, outputs);
     budget.check(scenario, origin, max_mcap_bytes)?;
-    plant_params(scenario, nominal, origin)?;
+    mismatched_params(&scenario.mismatch, nominal, origin)?;
     let mut model = RobotModel::new(nominal, scenario.controller.variant);
     model.cond_limit = scenario.limits.max_jacobian_condition;
     let reference = scenario.septic();
@@ -234,6 +234,38 @@ mod tests {
         .unwrap();
         let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
         assert!(r.axes.z.max_abs_error_after_1s.is_some_and(|e| e > 0.0));
+    }
+
+    fn refusal(text: &str) -> String {
+        Scenario::from_toml_str(text, "s.toml")
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn scenario_numbers_are_bounded_and_named_with_their_range() {
+        let e = refusal("[mismatch]\nplatform_com_offset = [nan, 0.0, 0.0]\n");
+        assert!(
+            e.contains("`mismatch.platform_com_offset[0]` is NaN; allowed range [-1, 1]"),
+            "{e}"
+        );
+        let e = refusal("[friction]\ncoulomb = 1e300\n");
+        assert!(
+            e.contains("`friction.coulomb` is 1e300; allowed range [0, 100000]"),
+            "{e}"
+        );
+        let e = refusal("[initial]\nvelocity = [0.0, 0.0, 11.0, 0.0]\n");
+        assert!(
+            e.contains("`initial.velocity[2]` is 11; allowed range [-10, 10]"),
+            "{e}"
+        );
+        let e = refusal("[sensor]\nposition_noise_std = [0.0, 2.0, 0.0, 0.0]\n");
+        assert!(e.contains("`sensor.position_noise_std[1]`"), "{e}");
+        let e = refusal("[controller]\nkp = [1e300, 1.0, 1.0, 1.0]\n");
+        assert!(
+            e.contains("`controller.kp[0]` is 1e300; allowed range (0, 1e9]"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -15,6 +15,7 @@ use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
 use crate::plant::rapier::RapierSettings;
 use crate::robot::model::DEFAULT_COND_LIMIT;
 use crate::robot::{State, Variant};
+use crate::run::bounds;
 pub use crate::run::sensor::SensorConfig;
 use crate::trajectory::{Septic, PAPER_DURATION, PAPER_END, PAPER_START};
 
@@ -383,7 +384,13 @@ impl Scenario {
         c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
         self.controller.ga.validate(origin)?;
         self.rapier.validate(origin)?;
-        crate::run::bounds::check_bounds(self, origin)
+        let init = &self.initial;
+        let limit = self.controller.force_limit.as_ref();
+        bounds::check_initial(&c, &init.error, &init.velocity, limit)?;
+        bounds::check_friction(&c, &self.friction)?;
+        bounds::check_disturbance(&c, &self.disturbance, self.control_period)?;
+        bounds::check_mismatch(&c, &self.mismatch)?;
+        bounds::check_sensor(&c, &self.sensor)
     }
 }
 
