@@ -77,7 +77,7 @@ impl Budget {
         max_mcap_bytes: f64,
     ) -> Result<(), ConfigError> {
         let c = Checker::new(origin);
-        if !(self.control_steps <= MAX_CONTROL_STEPS) {
+        if over(self.control_steps, MAX_CONTROL_STEPS) {
             return Err(c.invalid(
                 "control_period",
                 format!(
@@ -87,7 +87,7 @@ impl Budget {
                 ),
             ));
         }
-        if !(self.plant_steps <= MAX_PLANT_STEPS) {
+        if over(self.plant_steps, MAX_PLANT_STEPS) {
             let key = match scenario.plant.kind {
                 PlantKind::Analytic => "plant.substeps",
                 PlantKind::Rapier => "rapier.substeps",
@@ -101,7 +101,7 @@ impl Budget {
                 ),
             ));
         }
-        if !(self.memory_bytes <= MAX_MEMORY_BYTES) {
+        if over(self.memory_bytes, MAX_MEMORY_BYTES) {
             return Err(c.invalid(
                 "control_period",
                 format!(
@@ -111,7 +111,7 @@ impl Budget {
                 ),
             ));
         }
-        if !(self.mcap_bytes <= max_mcap_bytes) {
+        if over(self.mcap_bytes, max_mcap_bytes) {
             return Err(c.invalid(
                 "control_period",
                 format!(
@@ -124,6 +124,11 @@ impl Budget {
         }
         Ok(())
     }
+}
+
+/// Above the bound, or not a number at all.
+fn over(v: f64, bound: f64) -> bool {
+    v.is_nan() || v > bound
 }
 
 /// Bytes as a user reads them: `58.0 GB`, `512.0 kB`.

@@ -69,7 +69,7 @@ pub fn check_reference(
             }
         }
         for (i, leg) in data.legs.iter().enumerate() {
-            if !(leg.cos_u.abs() < U_JOINT_COS_LIMIT) {
+            if leg.cos_u.is_nan() || leg.cos_u.abs() >= U_JOINT_COS_LIMIT {
                 return Err(refuse(format!(
                     "trajectory reaches the universal-joint singularity at t = {t:.2} s: {} has \
                      |w . u1| = {:.4}, allowed < {U_JOINT_COS_LIMIT}",
@@ -79,7 +79,7 @@ pub fn check_reference(
             }
         }
         let cond = condition_number(&data.jac);
-        if !(cond <= model.cond_limit) {
+        if cond.is_nan() || cond > model.cond_limit {
             return Err(refuse(format!(
                 "trajectory reaches a singular pose at t = {t:.2} s: the limb Jacobian's \
                  condition number is {cond:.3e}, allowed <= {:.1e} \

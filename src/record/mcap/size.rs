@@ -79,8 +79,10 @@ mod tests {
     #[test]
     fn the_estimate_bounds_a_real_file_and_scales_with_the_run() {
         let robot = RobotParams::default();
-        let mut s = Scenario::default();
-        s.duration = 0.5;
+        let mut s = Scenario {
+            duration: 0.5,
+            ..Default::default()
+        };
         let info = RunInfo::new(&s, &robot);
         let est = estimate_mcap_bytes(&info, &s).unwrap();
         let dir = std::env::temp_dir().join(format!("upsps-size-{}", std::process::id()));
