@@ -198,3 +198,36 @@ impl Plant for AnalyticPlant {
         link_poses(&self.model, &d)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::{RobotParams, Variant};
+    use crate::trajectory::Septic;
+
+    #[test]
+    fn a_non_finite_force_or_state_is_a_divergence_with_its_time() {
+        let r = Septic::paper().eval(0.0);
+        let mut plant = AnalyticPlant::new(AnalyticConfig {
+            model: RobotModel::new(&RobotParams::default(), Variant::Exact),
+            friction: Friction::default(),
+            disturbance: Disturbance::none(),
+            initial: State { x: r.x, xd: r.xd },
+            dt: 1e-3,
+            substeps: 1,
+        })
+        .unwrap();
+        plant.step(&Vector4::zeros()).unwrap();
+        let e = plant.step(&Vector4::new(0.0, f64::NAN, 0.0, 0.0));
+        assert_eq!(
+            e,
+            Err(PlantError::Diverged {
+                what: "tau1".into(),
+                t: 1e-3
+            })
+        );
+        // A force that overflows the state in one step: the stage that goes non-finite is named.
+        let e = plant.step(&Vector4::repeat(f64::MAX)).unwrap_err();
+        assert!(matches!(e, PlantError::Diverged { .. }), "{e}");
+    }
+}

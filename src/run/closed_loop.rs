@@ -132,3 +132,72 @@ pub fn run(
         metrics,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::ControlOutput;
+    use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
+    use crate::plant::imperfections::{Disturbance, Friction};
+    use crate::robot::{ModelError, RobotModel, RobotParams, State, Variant};
+    use crate::run::recorder::NullRecorder;
+    use crate::run::scenario::Scenario;
+    use crate::trajectory::Reference;
+
+    /// A controller whose output overflows after a while.
+    struct Overflowing;
+
+    impl Controller for Overflowing {
+        fn name(&self) -> &'static str {
+            "overflowing"
+        }
+        fn compute(
+            &mut self,
+            t: f64,
+            _: &Reference,
+            _: &State,
+        ) -> Result<ControlOutput, ModelError> {
+            let f = if t > 0.0995 { f64::MAX * 10.0 } else { 0.0 };
+            Ok(ControlOutput {
+                tau: nalgebra::Vector4::repeat(f),
+                ..Default::default()
+            })
+        }
+    }
+
+    #[test]
+    fn a_non_finite_output_ends_the_run_naming_the_time_and_the_value() {
+        let s = Scenario::from_toml_str("duration = 0.5\n", "s.toml").unwrap();
+        let mut plant = AnalyticPlant::new(AnalyticConfig {
+            model: RobotModel::new(&RobotParams::default(), Variant::Exact),
+            friction: Friction::default(),
+            disturbance: Disturbance::none(),
+            initial: s.initial_state(),
+            dt: s.control_period,
+            substeps: 1,
+        })
+        .unwrap();
+        let config = LoopConfig {
+            dt: s.control_period,
+            steps: s.steps(),
+            decimation: 1,
+        };
+        let end = run(
+            &config,
+            &s.septic(),
+            &mut plant,
+            &mut Overflowing,
+            &mut Sensor::new(&s.sensor, 1),
+            &mut NullRecorder,
+        );
+        let Outcome::Failed { kind, message } = end.outcome else {
+            panic!("the run completed");
+        };
+        assert_eq!(kind, FailureKind::Diverged);
+        assert_eq!(
+            message,
+            "diverged at t = 0.100 s: tau0 is not finite (controller output)"
+        );
+        assert_eq!(end.steps, 100);
+    }
+}
