@@ -58,6 +58,17 @@ impl<'a> Checker<'a> {
         self.interval(key, v, (lo, false), (hi, false))
     }
 
+    /// lo <= v < hi.
+    pub fn range_closed_open(
+        &self,
+        key: &str,
+        v: f64,
+        lo: f64,
+        hi: f64,
+    ) -> Result<(), ConfigError> {
+        self.interval(key, v, (lo, false), (hi, true))
+    }
+
     /// lo < v < hi.
     pub fn range_open(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
         self.interval(key, v, (lo, true), (hi, true))
@@ -78,7 +89,10 @@ impl<'a> Checker<'a> {
         if v.is_finite() {
             Ok(())
         } else {
-            Err(self.invalid(key, format!("is {v}; must be a finite number")))
+            Err(self.invalid(
+                key,
+                format!("is {}; must be a finite number", number_text(v)),
+            ))
         }
     }
 
@@ -136,11 +150,21 @@ impl<'a> Checker<'a> {
             Err(self.invalid(
                 key,
                 format!(
-                    "is {v}; allowed range {}",
+                    "is {}; allowed range {}",
+                    number_text(v),
                     interval_text(lo, lo_open, hi, hi_open)
                 ),
             ))
         }
+    }
+}
+
+/// A number as a user reads it: `1e300`, not three hundred digits; `0.25` as written.
+pub fn number_text(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -155,14 +179,15 @@ fn interval_text(lo: f64, lo_open: bool, hi: f64, hi_open: bool) -> String {
     )
 }
 
-/// A bound as a user reads it: `inf` / `-inf` for infinity and for `f64::MAX` / `f64::MIN`.
+/// A bound as a user reads it: `inf` / `-inf` for infinity and for `f64::MAX` / `f64::MIN`,
+/// `1e9` rather than `1000000000`.
 fn bound_text(v: f64) -> String {
     if v >= f64::MAX {
         "inf".into()
     } else if v <= f64::MIN {
         "-inf".into()
     } else {
-        format!("{v}")
+        number_text(v)
     }
 }
 
@@ -212,6 +237,15 @@ mod tests {
             .is_ok());
         assert!(c.range_closed("r", f64::NAN, 0.0, 1.0).is_err());
         assert!(c.range_closed("r", 1.0, 0.0, 1.0).is_ok());
+        assert!(msg(c.range_closed("m", 1e300, 0.0, 1e4))
+            .ends_with("is 1e300; allowed range [0, 10000]"));
+        assert_eq!(
+            (number_text(0.25), number_text(1e-300), number_text(0.0)),
+            ("0.25".into(), "1e-300".into(), "0".into())
+        );
+        assert!(
+            msg(c.range_closed_open("f", 2.0, 0.0, 2.0)).ends_with("is 2; allowed range [0, 2)")
+        );
         let e = msg(Checker::section("s.toml", "controller.ga").int_range("elite", 50, 0, 49));
         assert_eq!(
             e,

@@ -4,6 +4,7 @@
 
 use nalgebra::Vector4;
 
+use crate::config::ConfigError;
 use crate::control::ctc::Ctc;
 use crate::control::feedforward::Feedforward;
 use crate::control::ga::GaCtc;
@@ -13,9 +14,12 @@ use crate::plant::imperfections::Disturbance;
 use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantError};
 use crate::robot::{RobotModel, RobotParams};
+use crate::run::bounds::mismatched_params;
+use crate::run::budget::{Budget, Outputs};
 use crate::run::closed_loop::{run, LoopConfig, LoopEnd};
 use crate::run::outcome::{FailureKind, Outcome, Summary};
 use crate::run::recorder::Recorder;
+use crate::run::reference_check::check_reference;
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::run::sensor::Sensor;
 
@@ -24,6 +28,33 @@ use crate::run::sensor::Sensor;
 pub enum BuildError {
     #[error(transparent)]
     Plant(#[from] PlantError),
+}
+
+/// The checks of a run before it starts (docs/model.md, Checks): its budget against the limits
+/// of [`crate::run::budget`] (`max_mcap_bytes` for its MCAP), the plant's mismatched robot, and
+/// the reference sampled along its whole length against the controller model's strokes, U
+/// joints and cond(J) limit. Errors name `origin` (the scenario file) and the key.
+pub fn check_run(
+    scenario: &Scenario,
+    nominal: &RobotParams,
+    origin: &str,
+    outputs: &Outputs,
+    max_mcap_bytes: f64,
+) -> Result<Budget, ConfigError> {
+    let budget = Budget::of(scenario, outputs);
+    budget.check(scenario, origin, max_mcap_bytes)?;
+    mismatched_params(&scenario.mismatch, nominal, origin)?;
+    let mut model = RobotModel::new(nominal, scenario.controller.variant);
+    model.cond_limit = scenario.limits.max_jacobian_condition;
+    let reference = scenario.septic();
+    check_reference(
+        &model,
+        scenario.duration,
+        scenario.control_period,
+        origin,
+        |t| reference.eval(t),
+    )?;
+    Ok(budget)
 }
 
 /// The controller the scenario asks for, on the nominal model.
@@ -186,5 +217,92 @@ mod tests {
         let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
         assert!(r.completed(), "{:?}", r.error());
         assert_eq!(r.steps, 500);
+    }
+
+    #[test]
+    fn a_run_under_1_s_has_no_error_after_1_s_and_says_null() {
+        let s = Scenario::from_toml_str(
+            "duration = 0.5
+",
+            "s.toml",
+        )
+        .unwrap();
+        let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
+        assert!(r.completed(), "{:?}", r.error());
+        let json = serde_json::to_value(&r).unwrap();
+        for axis in ["z", "phi_x", "phi_y", "phi_z"] {
+            assert!(json[axis]["max_abs_error_after_1s"].is_null(), "{json}");
+            assert!(json[axis]["rms_error"].as_f64().unwrap() > 0.0);
+        }
+        let table = crate::run::outcome::format_table(&r);
+        assert!(table.lines().nth(1).unwrap().contains("n/a"), "{table}");
+        // Over 1 s the figure is there.
+        let s = Scenario::from_toml_str(
+            "duration = 1.5
+",
+            "s.toml",
+        )
+        .unwrap();
+        let r = run_scenario(&s, &Default::default(), &mut NullRecorder).unwrap();
+        assert!(r.axes.z.max_abs_error_after_1s.is_some_and(|e| e > 0.0));
+    }
+
+    fn refusal(text: &str) -> String {
+        Scenario::from_toml_str(text, "s.toml")
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn scenario_numbers_are_bounded_and_named_with_their_range() {
+        let e = refusal("[mismatch]\nplatform_com_offset = [nan, 0.0, 0.0]\n");
+        assert!(
+            e.contains("`mismatch.platform_com_offset[0]` is NaN; allowed range [-1, 1]"),
+            "{e}"
+        );
+        let e = refusal("[friction]\ncoulomb = 1e300\n");
+        assert!(
+            e.contains("`friction.coulomb` is 1e300; allowed range [0, 100000]"),
+            "{e}"
+        );
+        let e = refusal("[initial]\nvelocity = [0.0, 0.0, 11.0, 0.0]\n");
+        assert!(
+            e.contains("`initial.velocity[2]` is 11; allowed range [-10, 10]"),
+            "{e}"
+        );
+        let e = refusal("[sensor]\nposition_noise_std = [0.0, 2.0, 0.0, 0.0]\n");
+        assert!(e.contains("`sensor.position_noise_std[1]`"), "{e}");
+        let e = refusal("[controller]\nkp = [1e300, 1.0, 1.0, 1.0]\n");
+        assert!(
+            e.contains("`controller.kp[0]` is 1e300; allowed range (0, 1e9]"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn check_run_refuses_before_anything_is_built() {
+        let nominal = RobotParams::default();
+        let s = Scenario::from_toml_str(
+            "[trajectory]
+end = [0.9, 0.0, 0.0, -10.0]
+",
+            "s.toml",
+        )
+        .unwrap();
+        let e = check_run(&s, &nominal, "s.toml", &Outputs::default(), 1e9).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("s.toml: trajectory leaves the strokes"),
+            "{e}"
+        );
+        let b = check_run(
+            &Scenario::default(),
+            &nominal,
+            "s.toml",
+            &Outputs::default(),
+            1e9,
+        )
+        .unwrap();
+        assert_eq!(b.control_steps, 1e4);
     }
 }

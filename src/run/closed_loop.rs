@@ -12,7 +12,7 @@
 //! where it stopped ([`LoopEnd`]); [`crate::run::build`] turns that into the run's summary.
 
 use crate::control::Controller;
-use crate::plant::Plant;
+use crate::plant::{Plant, PlantError};
 use crate::run::metrics::MetricsAccumulator;
 use crate::run::outcome::{FailureKind, Outcome};
 use crate::run::recorder::{Recorder, StepSample};
@@ -96,6 +96,14 @@ pub fn run(
                 break;
             }
         };
+        // Overflowing feedback shows here first: name it, not what it would break downstream.
+        if let Some(i) = (0..4).find(|&i| !out.tau[i].is_finite()) {
+            outcome = Outcome::failed(
+                FailureKind::Diverged,
+                format!("diverged at t = {t:.3} s: tau{i} is not finite (controller output)"),
+            );
+            break;
+        }
         metrics.control(&out.tau, &out.kp, &out.kd, out.jacobian_condition);
         if k % decimation == 0 {
             let mut s = sample(out);
@@ -106,10 +114,14 @@ pub fn run(
             }
         }
         if let Err(err) = plant.step(&out.tau) {
-            outcome = Outcome::failed(
-                FailureKind::of_plant(&err),
-                format!("{} plant at t = {:.3} s: {err}", plant.name(), t + dt),
-            );
+            let message = match &err {
+                PlantError::Diverged { what, t } => format!(
+                    "diverged at t = {t:.3} s: {what} is not finite ({} plant)",
+                    plant.name()
+                ),
+                _ => format!("{} plant at t = {:.3} s: {err}", plant.name(), t + dt),
+            };
+            outcome = Outcome::failed(FailureKind::of_plant(&err), message);
             break;
         }
         done = k + 1;
@@ -118,5 +130,74 @@ pub fn run(
         steps: done,
         outcome,
         metrics,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::ControlOutput;
+    use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
+    use crate::plant::imperfections::{Disturbance, Friction};
+    use crate::robot::{ModelError, RobotModel, RobotParams, State, Variant};
+    use crate::run::recorder::NullRecorder;
+    use crate::run::scenario::Scenario;
+    use crate::trajectory::Reference;
+
+    /// A controller whose output overflows after a while.
+    struct Overflowing;
+
+    impl Controller for Overflowing {
+        fn name(&self) -> &'static str {
+            "overflowing"
+        }
+        fn compute(
+            &mut self,
+            t: f64,
+            _: &Reference,
+            _: &State,
+        ) -> Result<ControlOutput, ModelError> {
+            let f = if t > 0.0995 { f64::MAX * 10.0 } else { 0.0 };
+            Ok(ControlOutput {
+                tau: nalgebra::Vector4::repeat(f),
+                ..Default::default()
+            })
+        }
+    }
+
+    #[test]
+    fn a_non_finite_output_ends_the_run_naming_the_time_and_the_value() {
+        let s = Scenario::from_toml_str("duration = 0.5\n", "s.toml").unwrap();
+        let mut plant = AnalyticPlant::new(AnalyticConfig {
+            model: RobotModel::new(&RobotParams::default(), Variant::Exact),
+            friction: Friction::default(),
+            disturbance: Disturbance::none(),
+            initial: s.initial_state(),
+            dt: s.control_period,
+            substeps: 1,
+        })
+        .unwrap();
+        let config = LoopConfig {
+            dt: s.control_period,
+            steps: s.steps(),
+            decimation: 1,
+        };
+        let end = run(
+            &config,
+            &s.septic(),
+            &mut plant,
+            &mut Overflowing,
+            &mut Sensor::new(&s.sensor, 1),
+            &mut NullRecorder,
+        );
+        let Outcome::Failed { kind, message } = end.outcome else {
+            panic!("the run completed");
+        };
+        assert_eq!(kind, FailureKind::Diverged);
+        assert_eq!(
+            message,
+            "diverged at t = 0.100 s: tau0 is not finite (controller output)"
+        );
+        assert_eq!(end.steps, 100);
     }
 }

@@ -9,11 +9,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{Checker, ConfigError};
 use crate::control::ctc::Gains;
+use crate::control::ga::settings::MAX_GAIN;
 use crate::control::ga::GaSettings;
 use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
 use crate::plant::rapier::RapierSettings;
 use crate::robot::model::DEFAULT_COND_LIMIT;
 use crate::robot::{State, Variant};
+use crate::run::bounds;
 pub use crate::run::sensor::SensorConfig;
 use crate::trajectory::{Septic, PAPER_DURATION, PAPER_END, PAPER_START};
 
@@ -245,7 +247,8 @@ impl Scenario {
     }
 
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let mut s: Scenario = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        let mut s: Scenario =
+            toml::from_str(text).map_err(|e| ConfigError::parse(origin, text, &e))?;
         if s.name.is_empty() {
             s.name = UNNAMED.into();
         }
@@ -308,8 +311,11 @@ impl Scenario {
             ("controller.kp", &self.controller.kp),
             ("controller.kd", &self.controller.kd),
         ] {
-            c.each(name, gains, Checker::positive)
-                .map_err(|e| e.noted("positive gains keep Eq. 44 stable"))?;
+            // Bounded too: Kp e + Kd e_dot must not overflow in the loop.
+            c.each(name, gains, |c, k, v| {
+                c.range_open_closed(k, v, 0.0, MAX_GAIN)
+            })
+            .map_err(|e| e.noted("positive gains keep Eq. 44 stable"))?;
         }
         if let Some(l) = &self.controller.force_limit {
             c.each("controller.force_limit", l, Checker::positive)?;
@@ -378,7 +384,13 @@ impl Scenario {
         c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
         self.controller.ga.validate(origin)?;
         self.rapier.validate(origin)?;
-        Ok(())
+        let init = &self.initial;
+        let limit = self.controller.force_limit.as_ref();
+        bounds::check_initial(&c, &init.error, &init.velocity, limit)?;
+        bounds::check_friction(&c, &self.friction)?;
+        bounds::check_disturbance(&c, &self.disturbance, self.control_period)?;
+        bounds::check_mismatch(&c, &self.mismatch)?;
+        bounds::check_sensor(&c, &self.sensor)
     }
 }
 
@@ -490,7 +502,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("controller.kp[1]") && e.contains("(0, inf)"),
+            e.contains("controller.kp[1]") && e.contains("(0, 1e9]"),
             "{e}"
         );
         let e = Scenario::from_toml_str("duration = [", "p.toml")

@@ -38,10 +38,10 @@ impl Resolved {
         }
         let origin = path.display().to_string();
         let value: toml::Table =
-            toml::from_str(&study).map_err(|e| ConfigError::parse(&origin, &e))?;
+            toml::from_str(&study).map_err(|e| ConfigError::parse(&origin, &study, &e))?;
         let paths: Paths = toml::Value::Table(value)
             .try_into()
-            .map_err(|e: toml::de::Error| ConfigError::parse(&origin, &e))?;
+            .map_err(|e: toml::de::Error| ConfigError::parse(&origin, &study, &e))?;
         let opt = |p: Option<String>| p.map(|p| read_config(&dir.join(p))).transpose();
         Ok(Self {
             base: opt(paths.base)?,

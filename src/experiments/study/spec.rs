@@ -135,8 +135,8 @@ impl Study {
     pub fn from_resolved(resolved: Resolved, origin: &str) -> Result<Self, ConfigError> {
         let c = Checker::new(origin);
         let bad = |field: &str, msg: String| c.invalid(field, msg);
-        let file: StudyFile =
-            toml::from_str(&resolved.study).map_err(|e| ConfigError::parse(origin, &e))?;
+        let file: StudyFile = toml::from_str(&resolved.study)
+            .map_err(|e| ConfigError::parse(origin, &resolved.study, &e))?;
         let base_origin = file.base.as_deref().unwrap_or("<embedded scenario>");
         let base_text = resolved
             .base

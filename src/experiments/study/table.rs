@@ -73,7 +73,7 @@ impl RunRow {
             .map(|i| {
                 self.summary
                     .as_ref()
-                    .map(|s| s.axes.get(i).max_abs_error_after_1s)
+                    .and_then(|s| s.axes.get(i).max_abs_error_after_1s)
             })
             .collect()
     }
