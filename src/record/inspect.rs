@@ -1,12 +1,15 @@
 //! Reads a run's MCAP back for `upsps-twin inspect`: channels and message counts, time range,
-//! metadata records and attachments. Works on a finalised file and on one whose writer was
-//! killed: the records are scanned in order and the scan stops at the first incomplete one, so
-//! everything up to the last finished chunk is reported.
+//! metadata records and attachments, and whether the file is whole ([`super::integrity`]).
+//! Works on a finalised file, on one whose writer was killed and on a damaged one: only the
+//! records before the first incomplete or damaged one are read, so everything up to there is
+//! reported.
 
 use std::collections::BTreeMap;
 
 use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
+
+use super::integrity::{check, Integrity};
 
 /// One channel of the file.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,10 +42,12 @@ pub struct RunReport {
     pub metadata: Vec<(String, BTreeMap<String, String>)>,
     pub attachments: Vec<AttachmentReport>,
     pub chunks: u64,
-    /// True when the file has its summary section and footer (it was finished).
+    /// True when the file is finished and sound: [`Integrity::Intact`].
     pub finalised: bool,
     /// Where and why reading stopped before the end of the data, if it did.
     pub truncated: Option<String>,
+    /// The verdict of [`super::integrity::check`].
+    pub integrity: Integrity,
     /// Messages whose log time went backwards on their channel.
     pub non_monotonic: u64,
 }
@@ -72,13 +77,33 @@ impl RunReport {
     }
 }
 
-/// Scans `bytes` (a whole MCAP file). Never fails: a file that is not MCAP at all is reported
-/// as truncated at byte 0.
+impl Default for Integrity {
+    fn default() -> Self {
+        Integrity::NotMcap("not read".into())
+    }
+}
+
+/// Scans `bytes` (a whole MCAP file). Never fails nor panics: a file that is not MCAP at all is
+/// reported as truncated at byte 0.
 pub fn read_run(bytes: &[u8]) -> RunReport {
+    let checked = check(bytes);
     let mut report = RunReport {
-        finalised: matches!(mcap::Summary::read(bytes), Ok(Some(_))),
+        finalised: checked.integrity == Integrity::Intact,
+        chunks: checked.chunks,
+        truncated: match &checked.integrity {
+            Integrity::Intact => None,
+            Integrity::Unfinished(why) | Integrity::Damaged(why) | Integrity::NotMcap(why) => {
+                Some(why.clone())
+            }
+        },
+        integrity: checked.integrity,
         ..Default::default()
     };
+    if matches!(report.integrity, Integrity::NotMcap(_)) {
+        return report;
+    }
+    // Only the sound records are handed on: nothing past the damage is decoded.
+    let bytes = &bytes[..checked.sound_until];
     let mut schemas: BTreeMap<u16, (String, String)> = BTreeMap::new();
     let mut index: BTreeMap<u16, usize> = BTreeMap::new();
     let reader = match ChunkFlattener::new_with_options(bytes, Options::IgnoreEndMagic.into()) {
@@ -92,9 +117,10 @@ pub fn read_run(bytes: &[u8]) -> RunReport {
         let rec = match rec {
             Ok(r) => r,
             Err(e) => {
-                report.truncated = Some(format!(
-                    "data ends early ({e}); read up to the last complete chunk"
-                ));
+                // The check found the records whole; the crate still refused one.
+                report.integrity = Integrity::Damaged(format!("{e}"));
+                report.finalised = false;
+                report.truncated = Some(format!("{e}"));
                 break;
             }
         };
@@ -144,9 +170,6 @@ pub fn read_run(bytes: &[u8]) -> RunReport {
             _ => {}
         }
     }
-    if let Ok(Some(summary)) = mcap::Summary::read(bytes) {
-        report.chunks = summary.chunk_indexes.len() as u64;
-    }
     report
 }
 
@@ -193,5 +216,12 @@ mod tests {
         assert!(!r.finalised);
         assert!(r.truncated.is_some());
         assert!(r.channels.is_empty());
+        assert!(matches!(r.integrity, Integrity::NotMcap(_)));
+        let r = read_run(b"\x89MCAP0");
+        assert!(
+            matches!(r.integrity, Integrity::Unfinished(_)),
+            "{:?}",
+            r.integrity
+        );
     }
 }

@@ -1,6 +1,6 @@
 //! Run recording: the implementations of [`crate::run::recorder::Recorder`]. Every run is stored
 //! as MCAP (see [`self::mcap`]); the closed loop only sees the trait. [`inspect`] reads a run back
-//! (the `inspect` subcommand).
+//! (the `inspect` subcommand), [`integrity`] checks that its file is whole.
 //!
 //! # Channels of a run's MCAP
 //! Every message's log time = publish time = its `timestamp` field = run start
@@ -37,6 +37,7 @@
 
 pub mod cdr;
 pub mod inspect;
+pub mod integrity;
 pub mod mcap;
 pub mod proto;
 pub mod scene;

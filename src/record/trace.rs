@@ -5,10 +5,14 @@
 //! Columns: `t,z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,tau0,tau1,tau2,tau3` (SI, rad).
 //! Numbers are in the shortest form that reads back to the same f64. The last row is the final
 //! state; its forces are zero (nothing acts after the end).
+//!
+//! The file is written under a temporary name and renamed into place when the run finishes
+//! ([`crate::config::outputs::AtomicFile`]): a write that fails leaves no trace behind.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
+
+use crate::config::outputs::AtomicFile;
 
 use crate::robot::names::AXIS_NAMES;
 use crate::run::outcome::Summary;
@@ -31,26 +35,23 @@ pub fn trace_header() -> String {
 
 pub struct TraceRecorder {
     file: String,
-    out: BufWriter<File>,
+    out: AtomicFile,
 }
 
 impl TraceRecorder {
-    /// Creates (truncates) the file and writes the header.
+    /// Starts the file (under its temporary name) and writes the header.
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         let file = path.display().to_string();
-        let f = File::create(path).map_err(|e| RecordError::Write {
+        let out = AtomicFile::create(path).map_err(|e| RecordError::Write {
             file: file.clone(),
-            msg: format!("cannot create: {e}"),
+            msg: format!("cannot create: {}", e.cause()),
         })?;
-        let mut r = Self {
-            file,
-            out: BufWriter::new(f),
-        };
+        let mut r = Self { file, out };
         writeln!(r.out, "{}", trace_header()).map_err(|e| r.err(e))?;
         Ok(r)
     }
 
-    fn err(&self, e: std::io::Error) -> RecordError {
+    fn err(&self, e: impl std::fmt::Display) -> RecordError {
         RecordError::Write {
             file: self.file.clone(),
             msg: e.to_string(),
@@ -70,7 +71,7 @@ impl Recorder for TraceRecorder {
     }
 
     fn finish(&mut self, _summary: &Summary) -> Result<(), RecordError> {
-        self.out.flush().map_err(|e| self.err(e))
+        self.out.commit().map_err(|e| self.err(e.cause()))
     }
 }
 

@@ -3,10 +3,11 @@
 //! MuJoCo server script, writes the MJCF of the benchmarked robot, prints the table and writes
 //! the JSON.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+use upsps_twin::config::outputs::{write_atomic, Files};
 use upsps_twin::experiments::bench::{self, BenchConfig, MujocoSide};
 use upsps_twin::export::{write_all, MJCF_FILE};
 use upsps_twin::robot::RobotParams;
@@ -27,7 +28,11 @@ pub struct BenchArgs {
     venv: Option<PathBuf>,
 }
 
-pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
+pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &BenchArgs) -> Result<()> {
+    Files::new()
+        .input("--robot", robot_path)
+        .output("--json", args.json.as_deref())
+        .check()?;
     let python = venv_python(&args.venv)?;
     let dir = tempfile::tempdir().context("creating a temporary directory")?;
     // The MuJoCo side is embedded: written next to the models, run from there.
@@ -77,8 +82,10 @@ pub fn run(robot: &RobotParams, args: &BenchArgs) -> Result<()> {
     print!("{}", bench::format_targets(&report));
     println!("bench took {:.1} s", report.elapsed_s);
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+        write_atomic(
+            path,
+            (serde_json::to_string_pretty(&report)? + "\n").as_bytes(),
+        )?;
     }
     Ok(())
 }

@@ -1,15 +1,17 @@
 //! `upsps-twin compare`: traditional CTC vs GA-CTC (paper Section 4) on one plant or both.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+use upsps_twin::config::outputs::{write_atomic, Files};
 use upsps_twin::experiments::compare::{
-    json, markdown, run_compare, text_table, write_plots, PlantChoice,
+    json, markdown, run_compare, text_table, write_plots, PlantChoice, CONTROLLERS,
 };
+use upsps_twin::robot::names::AXIS_NAMES;
 use upsps_twin::robot::RobotParams;
-use upsps_twin::run::scenario::Scenario;
+use upsps_twin::run::scenario::{PlantKind, Scenario};
 
 #[derive(clap::Args)]
 pub struct CompareArgs {
@@ -31,7 +33,33 @@ pub struct CompareArgs {
     no_plots: bool,
 }
 
-pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
+/// Every file `compare` writes into its directory, by the names the library gives them.
+fn output_names(plants: &[PlantKind], plots: bool) -> Vec<String> {
+    let mut names = vec!["compare.md".to_string(), "compare.json".to_string()];
+    for p in plants {
+        for c in CONTROLLERS {
+            names.push(format!("{}-{}.mcap", p.as_str(), c.as_str()));
+        }
+        if plots {
+            for a in AXIS_NAMES {
+                names.extend(["png", "svg"].map(|ext| format!("{}_{a}.{ext}", p.as_str())));
+            }
+        }
+    }
+    names
+}
+
+pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &CompareArgs) -> Result<()> {
+    Files::new()
+        .input("--scenario", args.scenario.as_deref())
+        .input("--robot", robot_path)
+        .outputs_in(
+            "--out",
+            &args.out,
+            output_names(args.plant.plants(), !args.no_plots),
+        )
+        .output("--json", args.json.as_deref())
+        .check()?;
     let scenario = match &args.scenario {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
@@ -42,9 +70,7 @@ pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
     // Written, not printed: a closed pipe (`| head`) is an error, not a panic.
     let mut out = std::io::stdout().lock();
     write!(out, "{}", text_table(&report))?;
-    let write = |path: &PathBuf, text: String| {
-        std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
-    };
+    let write = |path: &PathBuf, text: String| write_atomic(path, text.as_bytes());
     let md = args.out.join("compare.md");
     write(&md, markdown(&report))?;
     let js = args.out.join("compare.json");

@@ -1,11 +1,19 @@
 //! `upsps-twin inspect RUN.mcap`: what a run's file holds, from a terminal: channels with
 //! message counts, duration, the run's metadata (scenario, robot, status) and summary metrics.
+//!
+//! Exit status: 0 for a finished, sound file (whatever the run's own status); 1 when the file
+//! cannot be read or is not MCAP; [`EXIT_DAMAGED`] when a chunk, a length or a CRC is wrong;
+//! [`EXIT_UNFINISHED`] when the file has no footer (killed, cut, or its disk filled). What
+//! could be read is printed either way, and one line on stderr says what is wrong.
 
 use std::path::PathBuf;
+
+use std::io::Write;
 
 use anyhow::{bail, Context, Result};
 
 use upsps_twin::record::inspect::{format_time, read_run, RunReport};
+use upsps_twin::record::integrity::Integrity;
 use upsps_twin::run::outcome::{format_table, Summary};
 
 #[derive(clap::Args)]
@@ -20,18 +28,37 @@ pub struct InspectArgs {
 /// Metadata values longer than this many lines are abbreviated unless `--full`.
 const SHORT_LINES: usize = 1;
 
+/// Exit status of a file whose chunks, lengths or CRCs are wrong.
+pub const EXIT_DAMAGED: i32 = 2;
+/// Exit status of a file without its footer.
+pub const EXIT_UNFINISHED: i32 = 3;
+
 pub fn run(args: &InspectArgs) -> Result<()> {
     let path = &args.file;
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let r = read_run(&bytes);
-    if r.channels.is_empty() && r.truncated.is_some() {
-        bail!(
-            "{}: not a readable MCAP file: {}",
-            path.display(),
-            r.truncated.as_deref().unwrap_or("")
-        );
+    let (code, verdict) = match &r.integrity {
+        Integrity::Intact => (0, ""),
+        Integrity::Unfinished(why) => (EXIT_UNFINISHED, why.as_str()),
+        Integrity::Damaged(why) => (EXIT_DAMAGED, why.as_str()),
+        Integrity::NotMcap(why) => bail!("{}: not a readable MCAP file: {why}", path.display()),
+    };
+    if bytes.is_empty() {
+        bail!("{}: empty file, not a readable MCAP file", path.display());
     }
-    print!("{}", render(path, bytes.len(), &r, args.full));
+    // Written, not printed: a closed pipe (`| head`) is an error, not a panic.
+    let mut out = std::io::stdout().lock();
+    write!(out, "{}", render(path, bytes.len(), &r, args.full))?;
+    out.flush()?;
+    if code != 0 {
+        let what = if code == EXIT_DAMAGED {
+            "damaged"
+        } else {
+            "unfinished"
+        };
+        eprintln!("error: {}: {what}: {verdict}", path.display());
+        std::process::exit(code);
+    }
     Ok(())
 }
 
@@ -41,12 +68,20 @@ fn render(path: &std::path::Path, size: usize, r: &RunReport, full: bool) -> Str
         path.display(),
         size as f64 / 1e6
     );
-    out += &if r.finalised {
-        format!("finalised yes (summary section, {} chunks)\n", r.chunks)
-    } else {
-        "finalised NO: the writer did not finish (killed?); `mcap recover` repairs it\n".into()
+    out += &match &r.integrity {
+        Integrity::Intact => format!(
+            "finalised yes (summary section, {} chunks, every CRC checked)\n",
+            r.chunks
+        ),
+        Integrity::Damaged(why) => format!(
+            "finalised NO: DAMAGED: {why}; read up to there ({} sound chunks)\n",
+            r.chunks
+        ),
+        _ => "finalised NO: the writer did not finish (killed? disk full?); `mcap recover` \
+              repairs it\n"
+            .into(),
     };
-    if let Some(t) = &r.truncated {
+    if let (Some(t), Integrity::Unfinished(_)) = (&r.truncated, &r.integrity) {
         out += &format!("truncated {t}\n");
     }
     if let Some((a, b)) = r.time_range() {

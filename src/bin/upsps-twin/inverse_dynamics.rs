@@ -1,11 +1,12 @@
 //! `upsps-twin inverse-dynamics`: tau for each row of a CSV of states.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector4;
 
+use upsps_twin::config::outputs::{write_atomic, Files};
 use upsps_twin::robot::checks::check_pose;
 use upsps_twin::robot::dynamics::{evaluate, inverse_dynamics};
 use upsps_twin::robot::names::AXIS_NAMES;
@@ -31,7 +32,16 @@ pub struct InverseDynamicsArgs {
     variant: Variant,
 }
 
-pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
+pub fn run(
+    robot: &RobotParams,
+    robot_path: Option<&Path>,
+    args: &InverseDynamicsArgs,
+) -> Result<()> {
+    Files::new()
+        .input("--input", Some(&args.input))
+        .input("--robot", robot_path)
+        .output("--output", args.output.as_deref())
+        .check()?;
     let file = args.input.display().to_string();
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -83,9 +93,7 @@ pub fn run(robot: &RobotParams, args: &InverseDynamicsArgs) -> Result<()> {
         out += &format!("{:e},{:e},{:e},{:e}\n", tau[0], tau[1], tau[2], tau[3]);
     }
     match &args.output {
-        Some(p) => {
-            std::fs::write(p, out).with_context(|| format!("{}: cannot write", p.display()))?
-        }
+        Some(p) => write_atomic(p, out.as_bytes())?,
         None => std::io::stdout().write_all(out.as_bytes())?,
     }
     Ok(())

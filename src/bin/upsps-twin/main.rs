@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 
+use upsps_twin::config::outputs::{write_atomic, Files};
 use upsps_twin::record::trace::TraceRecorder;
 use upsps_twin::record::{McapRecorder, RunInfo};
 use upsps_twin::robot::{RobotParams, Variant};
@@ -93,6 +94,13 @@ fn load_robot(path: &Option<PathBuf>) -> Result<RobotParams> {
 }
 
 fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateArgs) -> Result<()> {
+    Files::new()
+        .input("--scenario", args.scenario.as_deref())
+        .input("--robot", robot_path.as_deref())
+        .output("--out", Some(&args.out))
+        .output("--summary", args.summary.as_deref())
+        .output("--trace", args.trace.as_deref())
+        .check()?;
     let mut scenario = match &args.scenario {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
@@ -137,14 +145,17 @@ fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateAr
         s.scenario, s.plant, s.controller, s.variant, s.steps, s.simulated_time
     );
     print!("{}", format_table(s));
-    if let Some(path) = &args.summary {
-        std::fs::write(path, serde_json::to_string_pretty(s)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+    let written = match &args.summary {
+        Some(path) => write_atomic(path, (serde_json::to_string_pretty(s)? + "\n").as_bytes()),
+        None => Ok(()),
+    };
+    // The run's own failure (a full disk under the MCAP, say) is the news; a summary that could
+    // not be written either is said after it.
+    match (result.error(), written) {
+        (Some(e), Ok(())) => bail!("run stopped early: {e}"),
+        (Some(e), Err(w)) => bail!("run stopped early: {e}; the summary was not written: {w}"),
+        (None, written) => Ok(written?),
     }
-    if let Some(e) = result.error() {
-        bail!("run stopped early: {e}");
-    }
-    Ok(())
 }
 
 fn main() {
@@ -153,13 +164,18 @@ fn main() {
         let robot = load_robot(&cli.robot)?;
         match &cli.command {
             Command::Simulate(a) => simulate(&robot, &cli.robot, a),
-            Command::Compare(a) => compare::run(&robot, a),
-            Command::InverseDynamics(a) => inverse_dynamics::run(&robot, a),
+            Command::Compare(a) => compare::run(&robot, cli.robot.as_deref(), a),
+            Command::InverseDynamics(a) => inverse_dynamics::run(&robot, cli.robot.as_deref(), a),
             Command::Study(a) => study::run(&robot, a),
             Command::Inspect(a) => inspect::run(a),
             Command::Validate(a) => validate::run(&robot, cli.robot.as_deref(), a),
-            Command::Bench(a) => bench::run(&robot, a),
+            Command::Bench(a) => bench::run(&robot, cli.robot.as_deref(), a),
             Command::Models { out_dir } => {
+                use upsps_twin::export::{MJCF_FILE, URDF_FILE};
+                Files::new()
+                    .input("--robot", cli.robot.as_deref())
+                    .outputs_in("--out-dir", out_dir, [URDF_FILE, MJCF_FILE])
+                    .check()?;
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?
                 {

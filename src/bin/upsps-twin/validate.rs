@@ -14,6 +14,7 @@ use std::process::Command;
 
 use anyhow::{bail, Context, Result};
 
+use upsps_twin::config::outputs::Files;
 use upsps_twin::export::{write_all, MJCF_FILE, URDF_FILE};
 use upsps_twin::robot::params::DEFAULT_ROBOT_TOML;
 use upsps_twin::robot::RobotParams;
@@ -47,6 +48,11 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
         print!("{REQUIREMENTS}");
         return Ok(());
     }
+    // The report is written by the Python side; the refusal happens here, before it runs.
+    Files::new()
+        .input("--robot", robot_path)
+        .output("--report", Some(&args.report))
+        .check()?;
     let python = venv_python(&args.venv)?;
     let dir = tempfile::tempdir().context("creating a temporary directory")?;
     let root = dir.path();

@@ -12,6 +12,10 @@
 //!   neither was called (a panic, an early return), dropping the recorder finalises the file with
 //!   status `incomplete`. A killed process leaves a file readable up to its last finished chunk
 //!   (`upsps-twin inspect` reads it; `mcap recover` or `rerun mcap convert --recover` repair it).
+//! - Faults: the file is written in place, streaming, so a killed run stays readable under its
+//!   name. A write that fails (a full disk) stops the run with the error, naming the file and
+//!   the cause; the file keeps what was written, without its footer: `inspect` reports it
+//!   unfinished. (A failed *run* is different: its file is finalised and says why.)
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -23,7 +27,7 @@ use super::channels::{acted, Cadence, CHANNELS};
 use super::encoder::Encoder;
 use super::metadata::{described, status_record, summary_records, write_opening, Status};
 use super::run_info::RunInfo;
-use super::writer::{werr, WriterThread};
+use super::writer::{mcap_msg, werr, Guarded, WriterThread};
 use crate::run::outcome::Summary;
 use crate::run::recorder::{RecordError, Recorder, StepSample};
 
@@ -61,9 +65,9 @@ impl McapRecorder {
             .compression_level(1) // zstd "fast": recording must cost less than the physics
             .library(format!("upsps-twin {}", env!("CARGO_PKG_VERSION")));
         let mut w = opts
-            .create(BufWriter::with_capacity(256 * 1024, f))
-            .map_err(|e| werr(&file, e))?;
-        let e = |err: mcap::McapError| werr(&file, err);
+            .create(BufWriter::with_capacity(256 * 1024, Guarded::new(f)))
+            .map_err(|e| werr(&file, mcap_msg(e)))?;
+        let e = |err: mcap::McapError| werr(&file, mcap_msg(err));
 
         let mut ids = [0u16; N];
         for (id, ch) in ids.iter_mut().zip(&CHANNELS) {

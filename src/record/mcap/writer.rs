@@ -1,6 +1,11 @@
 //! [`WriterThread`]: the thread that owns the `mcap::Writer`. The loop's thread only encodes
 //! messages into reused batches; the writer thread chunks, compresses and writes them in order,
 //! so the file's bytes do not depend on timing and compression runs beside the simulation.
+//!
+//! A failed write (a full disk) stops the file where it failed: [`Guarded`] refuses every write
+//! after the first error, so nothing (not even the `mcap::Writer`'s finish on drop) can add a
+//! footer to a file with a hole in it. The file is left without its footer, which
+//! `upsps-twin inspect` reports as unfinished, and the error names the file and the cause.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -18,13 +23,62 @@ const BATCH_MESSAGES: usize = 1024;
 const BATCHES_IN_FLIGHT: usize = 16;
 
 /// The MCAP writer of a run's file.
-pub type McapFile = Writer<BufWriter<File>>;
+pub type McapFile = Writer<BufWriter<Guarded>>;
+
+/// The run's file, refusing every write and seek after the first that failed.
+pub struct Guarded {
+    file: File,
+    failed: bool,
+}
+
+impl Guarded {
+    pub fn new(file: File) -> Self {
+        Self {
+            file,
+            failed: false,
+        }
+    }
+
+    fn guard<T>(&mut self, op: impl FnOnce(&mut File) -> std::io::Result<T>) -> std::io::Result<T> {
+        if self.failed {
+            return Err(std::io::Error::other(
+                "an earlier write to this file failed",
+            ));
+        }
+        let r = op(&mut self.file);
+        self.failed = r.is_err();
+        r
+    }
+}
+
+impl Write for Guarded {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.guard(|f| f.write(buf))
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.guard(|f| f.flush())
+    }
+}
+
+impl std::io::Seek for Guarded {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.guard(|f| f.seek(pos))
+    }
+}
 
 /// A write error naming the file.
 pub fn werr(file: &str, e: impl std::fmt::Display) -> RecordError {
     RecordError::Write {
         file: file.to_string(),
         msg: e.to_string(),
+    }
+}
+
+/// An MCAP error with its cause: the crate's I/O variant alone says only "I/O error".
+pub fn mcap_msg(e: mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
     }
 }
 
@@ -51,19 +105,19 @@ fn writer_loop(mut w: McapFile, rx: Receiver<Cmd>, back: Sender<Batch>) -> Resul
                 let mut start = 0;
                 for (header, end) in &b.msgs {
                     w.write_to_known_channel(header, &b.data[start..*end])
-                        .map_err(|e| e.to_string())?;
+                        .map_err(mcap_msg)?;
                     start = *end;
                 }
                 b.data.clear();
                 b.msgs.clear();
                 let _ = back.send(b); // the recorder may be gone already: then drop it
             }
-            Cmd::Metadata(m) => w.write_metadata(&m).map_err(|e| e.to_string())?,
-            Cmd::Attachment(a) => w.attach(&a).map_err(|e| e.to_string())?,
+            Cmd::Metadata(m) => w.write_metadata(&m).map_err(mcap_msg)?,
+            Cmd::Attachment(a) => w.attach(&a).map_err(mcap_msg)?,
             Cmd::Finish => break,
         }
     }
-    w.finish().map_err(|e| e.to_string())?;
+    w.finish().map_err(mcap_msg)?;
     w.into_inner().flush().map_err(|e| e.to_string())
 }
 

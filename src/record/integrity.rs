@@ -1,0 +1,180 @@
+//! Whether a run's MCAP is whole: every record's length inside the file, every chunk's CRC and
+//! lengths right, the data and summary sections' CRCs right, the footer and closing magic in
+//! place. [`check`] walks the top-level records itself (so it can say which chunk is bad, by
+//! index and byte offset) and hands each chunk, then the whole file, to the `mcap` crate's
+//! [`LinearReader`] with CRC validation on.
+//!
+//! Allocation is bounded by the file: a length read from the file is checked against the bytes
+//! left before anything is read, and the reader's record limit ([`allocation_limit`]) caps what
+//! a chunk may claim to decompress to.
+
+use mcap::records::op;
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+use super::mcap::CHUNK_SIZE;
+
+/// The MCAP magic, at the start and at the end of a finished file.
+const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+/// Opcode (1 byte) and length (8 bytes) before every record.
+const RECORD_HEAD: usize = 9;
+
+/// What [`check`] concluded.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Integrity {
+    /// Finished and sound.
+    Intact,
+    /// Not finished (no footer: the writer was killed, the disk filled, the file was cut); what
+    /// is there is sound.
+    Unfinished(String),
+    /// Something present is wrong: a CRC, a length, an opcode.
+    Damaged(String),
+    /// Not an MCAP file at all (no magic).
+    NotMcap(String),
+}
+
+/// The verdict, the number of chunk records seen, and how far the data can be trusted.
+#[derive(Debug, Clone)]
+pub struct Check {
+    pub integrity: Integrity,
+    pub chunks: u64,
+    /// Bytes from the start that are whole records, all sound: what a reader may use.
+    pub sound_until: usize,
+}
+
+/// The most a record, or a chunk once decompressed, may claim: 64 times the file (a zstd chunk
+/// of this project's data compresses far less), and never under a few chunk sizes.
+pub fn allocation_limit(file_len: usize) -> usize {
+    file_len.saturating_mul(64).max(4 * CHUNK_SIZE as usize)
+}
+
+/// Feeds `bytes` to a [`LinearReader`] and drains it; the first error, if any.
+fn read_through(bytes: &[u8], options: LinearReaderOptions) -> Result<(), mcap::McapError> {
+    let mut reader = LinearReader::new_with_options(options);
+    let mut fed = 0;
+    while let Some(event) = reader.next_event() {
+        match event? {
+            LinearReadEvent::ReadRequest(n) => {
+                let n = n.min(bytes.len() - fed);
+                reader.insert(n).copy_from_slice(&bytes[fed..fed + n]);
+                reader.notify_read(n);
+                fed += n;
+            }
+            LinearReadEvent::Record { .. } => {}
+        }
+    }
+    Ok(())
+}
+
+fn options(limit: usize) -> LinearReaderOptions {
+    LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(limit)
+}
+
+/// Checks a whole MCAP file (see the module documentation). Never panics, whatever the bytes.
+pub fn check(bytes: &[u8]) -> Check {
+    let len = bytes.len();
+    let limit = allocation_limit(len);
+    let mut out = Check {
+        integrity: Integrity::Intact,
+        chunks: 0,
+        sound_until: 0,
+    };
+    if len < MAGIC.len() {
+        out.integrity = if MAGIC.starts_with(bytes) {
+            Integrity::Unfinished(format!(
+                "the file ends inside the opening magic ({len} bytes)"
+            ))
+        } else {
+            Integrity::NotMcap("no MCAP magic at the start".into())
+        };
+        return out;
+    }
+    if &bytes[..MAGIC.len()] != MAGIC {
+        out.integrity = Integrity::NotMcap("no MCAP magic at the start".into());
+        return out;
+    }
+    // A file that ends with the magic was finished: a record running past the end is then a
+    // damaged length, not a cut.
+    let closed = len >= 2 * MAGIC.len() + RECORD_HEAD && bytes.ends_with(MAGIC);
+    let past_end = |msg: String| {
+        if closed {
+            Integrity::Damaged(msg)
+        } else {
+            Integrity::Unfinished(msg)
+        }
+    };
+    let mut pos = MAGIC.len();
+    out.sound_until = pos;
+    loop {
+        let left = len - pos;
+        if left == 0 {
+            out.integrity = Integrity::Unfinished(format!(
+                "the file ends after {} chunks without its footer",
+                out.chunks
+            ));
+            return out;
+        }
+        if left < RECORD_HEAD {
+            out.integrity = past_end(format!(
+                "the file ends inside a record header at offset {pos}"
+            ));
+            return out;
+        }
+        let opcode = bytes[pos];
+        let rlen = u64::from_le_bytes(bytes[pos + 1..pos + RECORD_HEAD].try_into().unwrap());
+        let avail = (left - RECORD_HEAD) as u64;
+        let what = if opcode == op::CHUNK {
+            format!("chunk {} at offset {pos}", out.chunks)
+        } else {
+            format!("record 0x{opcode:02x} at offset {pos}")
+        };
+        if rlen > avail {
+            out.integrity = past_end(format!(
+                "{what} claims {rlen} bytes; the file has {avail} left"
+            ));
+            return out;
+        }
+        if opcode == 0 || (op::DATA_END < opcode && opcode < 0x80) {
+            out.integrity = Integrity::Damaged(format!("{what}: not a record opcode"));
+            return out;
+        }
+        let end = pos + RECORD_HEAD + rlen as usize;
+        if opcode == op::CHUNK {
+            let one = options(limit)
+                .with_skip_start_magic(true)
+                .with_skip_end_magic(true);
+            if let Err(e) = read_through(&bytes[pos..end], one) {
+                out.integrity = Integrity::Damaged(format!("{what}: {e}"));
+                return out;
+            }
+            out.chunks += 1;
+        }
+        if opcode == op::FOOTER {
+            if end + MAGIC.len() != len || !closed {
+                out.integrity =
+                    Integrity::Damaged(format!("{what}: the footer is not followed by the magic"));
+                return out;
+            }
+            break;
+        }
+        pos = end;
+        out.sound_until = pos;
+    }
+    // Every chunk is sound: now the section CRCs and the summary, through the crate.
+    let whole = options(limit)
+        .with_emit_chunks(true)
+        .with_validate_data_section_crc(true)
+        .with_validate_summary_section_crc(true)
+        .with_check_finishes_after_end_magic(true);
+    if let Err(e) = read_through(bytes, whole) {
+        out.integrity = Integrity::Damaged(format!("{e}"));
+        return out;
+    }
+    if !matches!(mcap::Summary::read(bytes), Ok(Some(_))) {
+        out.integrity = Integrity::Damaged("the summary section cannot be read".into());
+        return out;
+    }
+    out.sound_until = len;
+    out
+}
