@@ -117,10 +117,12 @@ pub fn read_run(bytes: &[u8]) -> RunReport {
         let rec = match rec {
             Ok(r) => r,
             Err(e) => {
-                // The check found the records whole; the crate still refused one.
-                report.integrity = Integrity::Damaged(format!("{e}"));
-                report.finalised = false;
-                report.truncated = Some(format!("{e}"));
+                // The first fault found is the one reported; this one may follow from it.
+                if report.finalised {
+                    report.integrity = Integrity::Damaged(format!("{e}"));
+                    report.finalised = false;
+                    report.truncated = Some(format!("{e}"));
+                }
                 break;
             }
         };
