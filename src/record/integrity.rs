@@ -129,6 +129,11 @@ pub fn check(bytes: &[u8]) -> Check {
         } else {
             format!("record 0x{opcode:02x} at offset {pos}")
         };
+        if rlen == u64::MAX && opcode == op::CHUNK {
+            // The writer's placeholder until the chunk is complete: the writer stopped inside it.
+            out.integrity = past_end(format!("{what} was never completed (length unset)"));
+            return out;
+        }
         if rlen > avail {
             out.integrity = past_end(format!(
                 "{what} claims {rlen} bytes; the file has {avail} left"
