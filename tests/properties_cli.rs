@@ -1,0 +1,118 @@
+//! Through the binary: random CSV rows for `inverse-dynamics` and damaged robot files for
+//! `models` never panic or hang; each run either succeeds or exits 1 with one stderr line that
+//! names the file and the row or key. Fewer cases than the library-level properties: each is
+//! a process.
+
+#[path = "support/mutate.rs"]
+mod mutate;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use proptest::prelude::*;
+
+use upsps_twin::robot::params::DEFAULT_ROBOT_TOML;
+
+const BIN: &str = env!("CARGO_BIN_EXE_upsps-twin");
+const HEADER: &str = "z,phi_x,phi_y,phi_z,dz,dphi_x,dphi_y,dphi_z,ddz,ddphi_x,ddphi_y,ddphi_z";
+/// Far longer than any of these commands takes: a run this long is a hang.
+const HANG: Duration = Duration::from_secs(30);
+
+/// Exit code, stdout, stderr; fails the case on a hang.
+fn run(args: &[&str], dir: &Path) -> Result<(i32, String, String), TestCaseError> {
+    let mut child = Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > HANG {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(TestCaseError::fail(format!("{args:?} hung")));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let out = child.wait_with_output().unwrap();
+    Ok((
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    ))
+}
+
+/// A field: mostly numbers near a valid pose, sometimes extremes, non-numbers or nothing.
+fn field(valid: f64) -> impl Strategy<Value = String> {
+    prop_oneof![
+        6 => (-0.02..0.02f64).prop_map(move |d| format!("{}", valid + d)),
+        1 => prop::sample::select(vec![
+            "nan", "inf", "-inf", "1e400", "-1e308", "1e308", "", " ", "abc", "0x10", "1,5",
+            "\"1\"", "5e-324",
+        ])
+        .prop_map(str::to_string),
+        1 => any::<f64>().prop_map(|v| format!("{v:e}")),
+    ]
+}
+
+/// A row of 10 to 14 fields around the pose z = 0.32, phi = (0.05, 0.05, 0.1).
+fn row() -> impl Strategy<Value = String> {
+    let pose = [
+        0.32, 0.05, 0.05, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    ];
+    (
+        pose.map(field),
+        prop_oneof![8 => Just(0i8), 1 => Just(-2i8), 1 => Just(2i8)],
+    )
+        .prop_map(|(fields, extra)| {
+            let mut f: Vec<String> = fields.to_vec();
+            match extra {
+                -2 => f.truncate(10),
+                2 => f.extend(["0".to_string(), "1".to_string()]),
+                _ => {}
+            }
+            f.join(",")
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_csv_rows_give_forces_or_name_the_row(rows in proptest::collection::vec(row(), 1..6)) {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = format!("{HEADER}\n{}\n", rows.join("\n"));
+        std::fs::write(dir.path().join("a.csv"), &csv).unwrap();
+        let (code, out, err) = run(&["inverse-dynamics", "--input", "a.csv"], dir.path())?;
+        prop_assert!(!err.contains("panicked"), "{err}");
+        if code == 0 {
+            prop_assert_eq!(out.lines().count(), rows.len() + 1, "{}", out);
+        } else {
+            prop_assert_eq!(code, 1);
+            let lines: Vec<&str> = err.lines().collect();
+            prop_assert_eq!(lines.len(), 1, "{:?}", err);
+            prop_assert!(lines[0].contains("a.csv: line "), "names no row: {}", lines[0]);
+        }
+    }
+
+    #[test]
+    fn damaged_robot_files_write_models_or_name_a_key((_m, text) in mutate::damaged(DEFAULT_ROBOT_TOML)) {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("r.toml"), &text).unwrap();
+        let (code, _, err) = run(&["--robot", "r.toml", "models", "--out-dir", "m"], dir.path())?;
+        prop_assert!(!err.contains("panicked"), "{err}");
+        if code == 0 {
+            prop_assert!(dir.path().join("m/upsps.urdf").is_file());
+        } else {
+            prop_assert_eq!(code, 1);
+            let lines: Vec<&str> = err.lines().collect();
+            prop_assert_eq!(lines.len(), 1, "{:?}", err);
+            prop_assert!(lines[0].contains("r.toml"), "names no file: {}", lines[0]);
+            prop_assert!(!dir.path().join("m").exists(), "models written for a refused robot");
+        }
+    }
+}
