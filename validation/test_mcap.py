@@ -377,7 +377,8 @@ def test_killed_run_is_readable_up_to_its_last_chunk(tmp_path):
     assert not data.endswith(b"\x89MCAP0\r\n"), "a killed file cannot have its footer"
 
     ins = u.run_twin("inspect", str(out))
-    assert ins.returncode == 0, ins.stderr
+    assert ins.returncode == 3, ins.stderr  # unfinished (docs/viewing.md)
+    assert "unfinished" in ins.stderr and len(ins.stderr.strip().splitlines()) == 1
     assert "finalised NO" in ins.stdout
     line = next(ln for ln in ins.stdout.splitlines() if ln.startswith("/state/actual "))
     n_actual = int(line.split()[-1])
