@@ -93,28 +93,25 @@ impl Files {
         Self::default()
     }
 
-    /// A file the command reads.
-    pub fn input(mut self, flag: &str, path: Option<&Path>) -> Self {
+    fn push(mut self, flag: &str, path: Option<&Path>, output: bool) -> Self {
         if let Some(p) = path {
             self.entries.push(Entry {
                 flag: flag.to_string(),
                 path: p.to_path_buf(),
-                output: false,
+                output,
             });
         }
         self
     }
 
+    /// A file the command reads.
+    pub fn input(self, flag: &str, path: Option<&Path>) -> Self {
+        self.push(flag, path, false)
+    }
+
     /// A file the command writes.
-    pub fn output(mut self, flag: &str, path: Option<&Path>) -> Self {
-        if let Some(p) = path {
-            self.entries.push(Entry {
-                flag: flag.to_string(),
-                path: p.to_path_buf(),
-                output: true,
-            });
-        }
-        self
+    pub fn output(self, flag: &str, path: Option<&Path>) -> Self {
+        self.push(flag, path, true)
     }
 
     /// Files the command writes into the directory `dir` (given by `flag`).

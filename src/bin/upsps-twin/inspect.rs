@@ -35,6 +35,12 @@ pub const EXIT_UNFINISHED: i32 = 3;
 
 pub fn run(args: &InspectArgs) -> Result<()> {
     let path = &args.file;
+    // A device or a pipe (`/dev/zero`) would be read without end.
+    let meta =
+        std::fs::metadata(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    if !meta.is_file() {
+        bail!("{}: not a regular file", path.display());
+    }
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let r = read_run(&bytes);
     let (code, verdict) = match &r.integrity {
