@@ -79,8 +79,11 @@ fn row() -> impl Strategy<Value = String> {
         })
 }
 
+/// Every case is drawn from this seed: the same cases on every run.
+const SEED: u64 = 3;
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(SEED), ..ProptestConfig::default() })]
 
     #[test]
     fn random_csv_rows_give_forces_or_name_the_row(rows in proptest::collection::vec(row(), 1..6)) {

@@ -33,8 +33,11 @@ fn one_line_naming_a_key<T>(r: Result<T, ConfigError>, origin: &str) -> Result<(
     Ok(())
 }
 
+/// Every case is drawn from this seed: the same cases on every run.
+const SEED: u64 = 1;
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 1000, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(SEED), ..ProptestConfig::default() })]
 
     #[test]
     fn damaged_scenarios_load_or_name_a_key((_m, text) in mutate::damaged(DEFAULT_SCENARIO_TOML)) {

@@ -117,8 +117,11 @@ fn apply(bytes: &mut Vec<u8>, d: &Damage) {
     }
 }
 
+/// Every case is drawn from this seed: the same cases on every run.
+const SEED: u64 = 2;
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 1000, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(SEED), ..ProptestConfig::default() })]
 
     #[test]
     fn damaged_files_are_reported_within_bounded_memory(ds in proptest::collection::vec(damage(), 1..4)) {

@@ -2,7 +2,8 @@
 //! lengths right, the data and summary sections' CRCs right, the footer and closing magic in
 //! place. [`check`] walks the top-level records itself (so it can say which chunk is bad, by
 //! index and byte offset) and hands each chunk, then the whole file, to the `mcap` crate's
-//! [`LinearReader`] with CRC validation on.
+//! [`LinearReader`] with CRC validation on. Every record's inner lengths (strings, maps, data)
+//! are checked to fit in the record before the crate parses it.
 //!
 //! Allocation is bounded by the file: a length read from the file is checked against the bytes
 //! left before anything is read, and the reader's record limit ([`allocation_limit`]) caps what
@@ -47,22 +48,103 @@ pub fn allocation_limit(file_len: usize) -> usize {
     file_len.saturating_mul(64).max(4 * CHUNK_SIZE as usize)
 }
 
-/// Feeds `bytes` to a [`LinearReader`] and drains it; the first error, if any.
-fn read_through(bytes: &[u8], options: LinearReaderOptions) -> Result<(), mcap::McapError> {
+/// Feeds `bytes` to a [`LinearReader`] and drains it, checking the fields of every record it
+/// yields ([`fields_fit`]); the first error, if any.
+fn read_through(bytes: &[u8], options: LinearReaderOptions) -> Result<(), String> {
     let mut reader = LinearReader::new_with_options(options);
     let mut fed = 0;
     while let Some(event) = reader.next_event() {
-        match event? {
+        match event.map_err(|e| e.to_string())? {
             LinearReadEvent::ReadRequest(n) => {
                 let n = n.min(bytes.len() - fed);
                 reader.insert(n).copy_from_slice(&bytes[fed..fed + n]);
                 reader.notify_read(n);
                 fed += n;
             }
-            LinearReadEvent::Record { .. } => {}
+            LinearReadEvent::Record { opcode, data } => fields_fit(opcode, data)
+                .map_err(|e| format!("a record 0x{opcode:02x} inside: {e}"))?,
         }
     }
     Ok(())
+}
+
+/// The fields of a record, in order, as far as their lengths go.
+#[derive(Clone, Copy)]
+enum Field {
+    Fixed(usize),
+    /// A u32 length, then that many bytes (a string, a schema's data, an int map).
+    Len32,
+    /// A u64 length, then that many bytes (an attachment's data).
+    Len64,
+    /// A u32 byte length, then string pairs.
+    StringMap,
+}
+
+/// The layout of each record that is parsed with strings or maps (the MCAP specification).
+fn layout(opcode: u8) -> &'static [Field] {
+    use Field::*;
+    match opcode {
+        op::HEADER => &[Len32, Len32],
+        op::SCHEMA => &[Fixed(2), Len32, Len32, Len32],
+        op::CHANNEL => &[Fixed(4), Len32, Len32, StringMap],
+        op::MESSAGE => &[Fixed(22)],
+        op::MESSAGE_INDEX => &[Fixed(2), Len32],
+        op::CHUNK_INDEX => &[Fixed(32), Len32, Fixed(8), Len32, Fixed(16)],
+        op::ATTACHMENT => &[Fixed(16), Len32, Len32, Len64, Fixed(4)],
+        op::ATTACHMENT_INDEX => &[Fixed(40), Len32, Len32],
+        op::STATISTICS => &[Fixed(42), Len32],
+        op::METADATA => &[Len32, StringMap],
+        op::METADATA_INDEX => &[Fixed(16), Len32],
+        _ => &[],
+    }
+}
+
+/// Checks that every length inside a record fits in it, before the `mcap` crate allocates
+/// what a length says (a string's length is allocated as read).
+fn fields_fit(opcode: u8, data: &[u8]) -> Result<(), String> {
+    let mut at = 0usize;
+    for f in layout(opcode) {
+        at = field_end(data, at, *f)?;
+    }
+    Ok(())
+}
+
+/// Where field `f` starting at `at` ends, if it fits in `data`.
+fn field_end(data: &[u8], at: usize, f: Field) -> Result<usize, String> {
+    let take = |at: usize, n: u64| -> Result<usize, String> {
+        let left = (data.len() - at) as u64;
+        if n > left {
+            Err(format!(
+                "a field at byte {at} claims {n} bytes; {left} are left"
+            ))
+        } else {
+            Ok(at + n as usize)
+        }
+    };
+    let len = |at: usize, w: usize| -> Result<(usize, u64), String> {
+        let body = take(at, w as u64)?;
+        let mut b = [0u8; 8];
+        b[..w].copy_from_slice(&data[at..body]);
+        Ok((body, u64::from_le_bytes(b)))
+    };
+    match f {
+        Field::Fixed(n) => take(at, n as u64),
+        Field::Len32 | Field::Len64 => {
+            let (body, n) = len(at, if matches!(f, Field::Len32) { 4 } else { 8 })?;
+            take(body, n)
+        }
+        Field::StringMap => {
+            let (body, n) = len(at, 4)?;
+            let end = take(body, n)?;
+            let map = &data[..end];
+            let mut p = body;
+            while p < end {
+                p = field_end(map, p, Field::Len32)?;
+                p = field_end(map, p, Field::Len32)?;
+            }
+            Ok(end)
+        }
+    }
 }
 
 fn options(limit: usize) -> LinearReaderOptions {
@@ -145,6 +227,10 @@ pub fn check(bytes: &[u8]) -> Check {
             return out;
         }
         let end = pos + RECORD_HEAD + rlen as usize;
+        if let Err(e) = fields_fit(opcode, &bytes[pos + RECORD_HEAD..end]) {
+            out.integrity = Integrity::Damaged(format!("{what}: {e}"));
+            return out;
+        }
         if opcode == op::CHUNK {
             let one = options(limit)
                 .with_skip_start_magic(true)

@@ -14,7 +14,7 @@ use std::process::Command;
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::config::outputs::Files;
+use upsps_twin::config::outputs::{write_atomic, Files};
 use upsps_twin::export::{write_all, MJCF_FILE, URDF_FILE};
 use upsps_twin::robot::params::DEFAULT_ROBOT_TOML;
 use upsps_twin::robot::RobotParams;
@@ -48,7 +48,8 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
         print!("{REQUIREMENTS}");
         return Ok(());
     }
-    // The report is written by the Python side; the refusal happens here, before it runs.
+    // The report is written by the Python side into the temporary directory, then moved into
+    // place whole; the refusal happens here, before anything runs.
     Files::new()
         .input("--robot", robot_path)
         .output("--report", Some(&args.report))
@@ -82,6 +83,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
     };
     let exe = std::env::current_exe().context("locating the upsps-twin binary")?;
     let report = absolute(&args.report)?;
+    let staged = root.join("validation-report.json");
     println!(
         "validating {} with {} (tests in {}, models in {})",
         robot_file.display(),
@@ -99,9 +101,14 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
         .env("UPSPS_URDF", models.join(URDF_FILE))
         .env("UPSPS_SCENARIOS", models.join("scenarios"))
         .env("UPSPS_BIN", &exe)
-        .env("UPSPS_REPORT", &report)
+        .env("UPSPS_REPORT", &staged)
         .status()
         .with_context(|| format!("{}: cannot run", python.display()))?;
+    if staged.is_file() {
+        let bytes =
+            std::fs::read(&staged).with_context(|| format!("{}: cannot read", staged.display()))?;
+        write_atomic(&report, &bytes)?;
+    }
     if !status.success() {
         bail!(
             "validation failed ({}); figures in {}",
