@@ -213,5 +213,28 @@ fn a_full_file_system_leaves_no_partial_output() {
             "{:?}",
             r.integrity
         );
+        std::fs::remove_file(&out).unwrap();
     }
+
+    // A file system full before the run starts: no empty MCAP, summary or trace is left.
+    let filler = t.join("filler");
+    let e = std::fs::write(&filler, vec![0u8; 4 << 20]).unwrap_err();
+    assert_eq!(e.kind(), std::io::ErrorKind::StorageFull, "{e}");
+    let args = [
+        "simulate",
+        "--scenario",
+        "long.toml",
+        "--out",
+        o,
+        "--summary",
+        s,
+        "--trace",
+        tr,
+    ];
+    fails_with(&args, w, &[NO_SPACE]);
+    assert_eq!(
+        listing(&t),
+        ["filler"],
+        "outputs left on a full file system"
+    );
 }

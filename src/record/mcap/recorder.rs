@@ -27,7 +27,7 @@ use super::channels::{acted, Cadence, CHANNELS};
 use super::encoder::Encoder;
 use super::metadata::{described, status_record, summary_records, write_opening, Status};
 use super::run_info::RunInfo;
-use super::writer::{mcap_msg, werr, Guarded, WriterThread};
+use super::writer::{discard_if_empty, mcap_msg, werr, Guarded, WriterThread};
 use crate::run::outcome::Summary;
 use crate::run::recorder::{RecordError, Recorder, StepSample};
 
@@ -55,6 +55,10 @@ impl McapRecorder {
     /// Creates `path` and writes the schemas, channels, the run's metadata and attachments, and
     /// the messages sent once (the URDF).
     pub fn create(path: &Path, info: RunInfo) -> Result<Self, RecordError> {
+        Self::open(path, info).inspect_err(|_| discard_if_empty(path))
+    }
+
+    fn open(path: &Path, info: RunInfo) -> Result<Self, RecordError> {
         let file = path.display().to_string();
         let enc = Encoder::new(&info).map_err(|e| werr(&file, e))?;
         let f = File::create(path).map_err(|e| werr(&file, format!("cannot create: {e}")))?;
@@ -84,7 +88,7 @@ impl McapRecorder {
         let max_channel = ids.iter().copied().max().unwrap_or(0);
         let start = info.start_ns;
         let mut rec = Self {
-            out: WriterThread::spawn(w, file, max_channel)?,
+            out: WriterThread::spawn(w, path, max_channel)?,
             ids,
             next_ns: [start; N],
             enc,

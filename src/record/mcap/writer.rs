@@ -66,6 +66,15 @@ impl std::io::Seek for Guarded {
     }
 }
 
+/// After a failed write: a file that got no byte at all is not left behind looking like an
+/// output (one with bytes is kept, without its footer: unfinished).
+pub fn discard_if_empty(path: &std::path::Path) {
+    let empty = std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file() && m.len() == 0);
+    if empty {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
 /// A write error naming the file.
 pub fn werr(file: &str, e: impl std::fmt::Display) -> RecordError {
     RecordError::Write {
@@ -131,11 +140,17 @@ pub struct WriterThread {
     /// Last sequence number per channel id.
     seq: Vec<u32>,
     file: String,
+    path: std::path::PathBuf,
 }
 
 impl WriterThread {
     /// Hands `w` (schemas and channels registered, ids up to `max_channel`) to a new thread.
-    pub fn spawn(w: McapFile, file: String, max_channel: u16) -> Result<Self, RecordError> {
+    pub fn spawn(
+        w: McapFile,
+        path: &std::path::Path,
+        max_channel: u16,
+    ) -> Result<Self, RecordError> {
+        let file = path.display().to_string();
         let (tx, rx) = sync_channel(BATCHES_IN_FLIGHT);
         let (back_tx, back) = channel();
         let thread = std::thread::Builder::new()
@@ -149,7 +164,12 @@ impl WriterThread {
             batch: Batch::default(),
             seq: vec![0; usize::from(max_channel) + 1],
             file,
+            path: path.to_path_buf(),
         })
+    }
+
+    fn discard_if_empty(&self) {
+        discard_if_empty(&self.path);
     }
 
     /// The file being written.
@@ -199,7 +219,10 @@ impl WriterThread {
         self.tx = None;
         match self.thread.take().map(|h| h.join()) {
             Some(Ok(Ok(()))) | None => Ok(()),
-            Some(Ok(Err(e))) => Err(werr(&self.file, e)),
+            Some(Ok(Err(e))) => {
+                self.discard_if_empty();
+                Err(werr(&self.file, e))
+            }
             Some(Err(_)) => Err(werr(&self.file, "the writer thread panicked")),
         }
     }
@@ -237,6 +260,7 @@ impl WriterThread {
             },
             None => "the file is already finished".to_string(),
         };
+        self.discard_if_empty();
         werr(&self.file, outcome)
     }
 }
