@@ -259,7 +259,7 @@ pub fn check(bytes: &[u8]) -> Check {
         .with_validate_summary_section_crc(true)
         .with_check_finishes_after_end_magic(true);
     if let Err(e) = read_through(bytes, whole) {
-        out.integrity = Integrity::Damaged(format!("{e}"));
+        out.integrity = Integrity::Damaged(e);
         return out;
     }
     if !matches!(mcap::Summary::read(bytes), Ok(Some(_))) {
