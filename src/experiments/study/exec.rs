@@ -188,7 +188,8 @@ fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<(StudyLock, PathBuf
         .map_err(|e| io_err(out, e))?
         .flatten()
     {
-        if e.file_name().to_string_lossy().contains(".tmp-") {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.contains(".tmp-") || crate::config::outputs::is_temporary(&name) {
             let _ = std::fs::remove_file(e.path());
         }
     }
@@ -208,7 +209,7 @@ fn scan_runs(study: &Study, runs: &Path) -> Result<(u64, Option<u64>), StudyErro
     {
         let name = entry.file_name().to_string_lossy().into_owned();
         let path = entry.path();
-        if name.contains(".tmp-") {
+        if name.contains(".tmp-") || crate::config::outputs::is_temporary(&name) {
             let _ = std::fs::remove_file(&path);
         } else if let Some(id) = name.strip_suffix(".mcap") {
             if !runs.join(format!("{id}.json")).exists() {

@@ -31,9 +31,8 @@ pub fn sha256_hex(text: &str) -> String {
         .collect()
 }
 
-/// Writes `bytes` to `path` atomically (a temporary file in the same directory, then rename).
+/// Writes `bytes` to `path` atomically, through the crate's one atomic writer.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
-    let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| io_err(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))
+    crate::config::outputs::write_atomic(path, bytes)
+        .map_err(|e| StudyError::Refused(e.to_string()))
 }

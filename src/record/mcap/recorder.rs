@@ -12,6 +12,10 @@
 //!   neither was called (a panic, an early return), dropping the recorder finalises the file with
 //!   status `incomplete`. A killed process leaves a file readable up to its last finished chunk
 //!   (`upsps-twin inspect` reads it; `mcap recover` or `rerun mcap convert --recover` repair it).
+//! - Faults: the file is written in place, streaming, so a killed run stays readable under its
+//!   name. A write that fails (a full disk) stops the run with the error, naming the file and
+//!   the cause; the file keeps what was written, without its footer: `inspect` reports it
+//!   unfinished. (A failed *run* is different: its file is finalised and says why.)
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -23,7 +27,7 @@ use super::channels::{acted, Cadence, CHANNELS};
 use super::encoder::Encoder;
 use super::metadata::{described, status_record, summary_records, write_opening, Status};
 use super::run_info::RunInfo;
-use super::writer::{werr, WriterThread};
+use super::writer::{discard_if_empty, mcap_msg, werr, Guarded, WriterThread};
 use crate::run::outcome::Summary;
 use crate::run::recorder::{RecordError, Recorder, StepSample};
 
@@ -51,6 +55,10 @@ impl McapRecorder {
     /// Creates `path` and writes the schemas, channels, the run's metadata and attachments, and
     /// the messages sent once (the URDF).
     pub fn create(path: &Path, info: RunInfo) -> Result<Self, RecordError> {
+        Self::open(path, info).inspect_err(|_| discard_if_empty(path))
+    }
+
+    fn open(path: &Path, info: RunInfo) -> Result<Self, RecordError> {
         let file = path.display().to_string();
         let enc = Encoder::new(&info).map_err(|e| werr(&file, e))?;
         let f = File::create(path).map_err(|e| werr(&file, format!("cannot create: {e}")))?;
@@ -61,9 +69,9 @@ impl McapRecorder {
             .compression_level(1) // zstd "fast": recording must cost less than the physics
             .library(format!("upsps-twin {}", env!("CARGO_PKG_VERSION")));
         let mut w = opts
-            .create(BufWriter::with_capacity(256 * 1024, f))
-            .map_err(|e| werr(&file, e))?;
-        let e = |err: mcap::McapError| werr(&file, err);
+            .create(BufWriter::with_capacity(256 * 1024, Guarded::new(f)))
+            .map_err(|e| werr(&file, mcap_msg(e)))?;
+        let e = |err: mcap::McapError| werr(&file, mcap_msg(err));
 
         let mut ids = [0u16; N];
         for (id, ch) in ids.iter_mut().zip(&CHANNELS) {
@@ -80,7 +88,7 @@ impl McapRecorder {
         let max_channel = ids.iter().copied().max().unwrap_or(0);
         let start = info.start_ns;
         let mut rec = Self {
-            out: WriterThread::spawn(w, file, max_channel)?,
+            out: WriterThread::spawn(w, path, max_channel)?,
             ids,
             next_ns: [start; N],
             enc,
