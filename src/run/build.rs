@@ -143,7 +143,7 @@ pub fn run_scenario(
     let mut sensor = Sensor::new(&scenario.sensor, scenario.seed);
     let end = run(
         &loop_config(scenario),
-        &scenario.septic(),
+        &scenario.trajectory(),
         plant.as_mut(),
         controller.as_mut(),
         &mut sensor,

@@ -17,7 +17,7 @@ use crate::run::metrics::MetricsAccumulator;
 use crate::run::outcome::{FailureKind, Outcome};
 use crate::run::recorder::{Recorder, StepSample};
 use crate::run::sensor::Sensor;
-use crate::trajectory::Septic;
+use crate::trajectory::Trajectory;
 
 /// What the loop needs to know of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,7 +43,7 @@ pub struct LoopEnd {
 /// not finished here (the caller finishes it with the summary).
 pub fn run(
     config: &LoopConfig,
-    trajectory: &Septic,
+    trajectory: &Trajectory,
     plant: &mut dyn Plant,
     controller: &mut dyn Controller,
     sensor: &mut Sensor,

@@ -15,7 +15,8 @@ use crate::plant::rapier::RapierSettings;
 use crate::robot::model::DEFAULT_COND_LIMIT;
 use crate::robot::{State, Variant};
 pub use crate::run::sensor::SensorConfig;
-use crate::trajectory::{Septic, PAPER_DURATION, PAPER_END, PAPER_START};
+pub use crate::trajectory::config::{FourierConfig, TrajectoryConfig, TrajectoryKind};
+use crate::trajectory::{Septic, Trajectory, PAPER_DURATION};
 
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../models/scenarios/paper.toml");
 
@@ -49,15 +50,6 @@ pub struct Scenario {
     pub record: RecordConfig,
     pub sensor: SensorConfig,
     pub rapier: RapierSettings,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TrajectoryConfig {
-    /// [z (m), phi_x, phi_y, phi_z (deg)].
-    pub start: [f64; 4],
-    pub end: [f64; 4],
-    pub duration: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -154,17 +146,6 @@ impl Default for Scenario {
     }
 }
 
-impl Default for TrajectoryConfig {
-    /// The paper's move (Eq. 33 corrected), as [`Septic::paper`].
-    fn default() -> Self {
-        Self {
-            start: PAPER_START,
-            end: PAPER_END,
-            duration: PAPER_DURATION,
-        }
-    }
-}
-
 impl Default for InitialConfig {
     fn default() -> Self {
         Self {
@@ -257,15 +238,20 @@ impl Scenario {
         toml::to_string(self).expect("a scenario serialises")
     }
 
-    /// The trajectory in SI units (angles converted from degrees).
+    /// The septic move of `[trajectory]` in SI units (angles converted from degrees): what a
+    /// scenario of the default kind follows; [`Self::trajectory`] is what the run follows.
     pub fn septic(&self) -> Septic {
-        let t = &self.trajectory;
-        Septic::from_degrees(t.start, t.end, t.duration)
+        self.trajectory.septic()
+    }
+
+    /// The trajectory the run follows, of the kind `[trajectory] kind` names, in SI units.
+    pub fn trajectory(&self) -> Trajectory {
+        self.trajectory.trajectory()
     }
 
     /// x(0) = x_d(0) - e0, x_dot(0) as configured.
     pub fn initial_state(&self) -> State {
-        let r = self.septic().eval(0.0);
+        let r = self.trajectory().eval(0.0);
         State {
             x: r.x - Vector4::from(self.initial.error),
             xd: r.xd + Vector4::from(self.initial.velocity),
@@ -298,10 +284,7 @@ impl Scenario {
                 ),
             ));
         }
-        let t = &self.trajectory;
-        c.range_open_closed("trajectory.duration", t.duration, 0.0, 3600.0)?;
-        c.finite_array("trajectory.start", &t.start)?;
-        c.finite_array("trajectory.end", &t.end)?;
+        self.trajectory.validate(&c)?;
         c.finite_array("initial.error", &self.initial.error)?;
         c.finite_array("initial.velocity", &self.initial.velocity)?;
         for (name, gains) in [
@@ -385,6 +368,7 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::trajectory::{PAPER_END, PAPER_START};
 
     #[test]
     fn embedded_default_is_the_paper_setup() {

@@ -9,6 +9,8 @@
 
 use nalgebra::Vector4;
 
+use super::reference::Reference;
+
 /// Start of the paper's move (Eq. 33 corrected), in a scenario file's units:
 /// [z (m), phi_x, phi_y, phi_z (deg)].
 pub const PAPER_START: [f64; 4] = [0.313, 0.0, 0.0, -10.0];
@@ -16,14 +18,6 @@ pub const PAPER_START: [f64; 4] = [0.313, 0.0, 0.0, -10.0];
 pub const PAPER_END: [f64; 4] = [0.323, 10.0, 10.0, 0.0];
 /// Duration of the paper's move (s); the paper's simulation lasts as long.
 pub const PAPER_DURATION: f64 = 10.0;
-
-/// Desired position, velocity and acceleration at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Reference {
-    pub x: Vector4<f64>,
-    pub xd: Vector4<f64>,
-    pub xdd: Vector4<f64>,
-}
 
 /// A septic rest-to-rest move of every axis from `start` to `end` over `duration` seconds;
 /// constant outside [0, duration].
@@ -61,24 +55,11 @@ impl Septic {
         Self::from_degrees(PAPER_START, PAPER_END, PAPER_DURATION)
     }
 
-    /// The shape function and its first three derivatives with respect to s.
-    fn shape(s: f64) -> [f64; 4] {
-        let s2 = s * s;
-        let s3 = s2 * s;
-        let s4 = s3 * s;
-        [
-            s4 * (35.0 - 84.0 * s + 70.0 * s2 - 20.0 * s3),
-            s3 * (140.0 - 420.0 * s + 420.0 * s2 - 140.0 * s3),
-            s2 * (420.0 - 1680.0 * s + 2100.0 * s2 - 840.0 * s3),
-            s * (840.0 - 5040.0 * s + 8400.0 * s2 - 4200.0 * s3),
-        ]
-    }
-
     /// Position, velocity, acceleration and jerk at time t.
     pub fn eval_with_jerk(&self, t: f64) -> (Reference, Vector4<f64>) {
         let tt = self.duration;
         let s = (t / tt).clamp(0.0, 1.0);
-        let [p, v, a, j] = Self::shape(s);
+        let [p, v, a, j] = septic_shape(s);
         let h = self.end - self.start;
         let inside = t > 0.0 && t < tt;
         let k = |c: f64, n: i32| if inside { c / tt.powi(n) } else { 0.0 };
@@ -95,6 +76,20 @@ impl Septic {
     pub fn eval(&self, t: f64) -> Reference {
         self.eval_with_jerk(t).0
     }
+}
+
+/// The septic shape 35 s^4 - 84 s^5 + 70 s^6 - 20 s^7 (Eq. 32 under Eq. 31) and its first
+/// three derivatives with respect to s; also the Fourier kind's ramp window.
+pub fn septic_shape(s: f64) -> [f64; 4] {
+    let s2 = s * s;
+    let s3 = s2 * s;
+    let s4 = s3 * s;
+    [
+        s4 * (35.0 - 84.0 * s + 70.0 * s2 - 20.0 * s3),
+        s3 * (140.0 - 420.0 * s + 420.0 * s2 - 140.0 * s3),
+        s2 * (420.0 - 1680.0 * s + 2100.0 * s2 - 840.0 * s3),
+        s * (840.0 - 5040.0 * s + 8400.0 * s2 - 4200.0 * s3),
+    ]
 }
 
 #[cfg(test)]
