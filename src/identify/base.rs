@@ -1,0 +1,328 @@
+//! Base parameters: the combinations of the standard parameters that the forces determine
+//! (docs/identification.md, Base parameters), found by QR with column pivoting on the
+//! column-scaled regressor, and the condition number of the base regressor that an exciting
+//! trajectory should make small.
+//!
+//! Some columns of Y are structurally zero (the cylinder mass: B_i does not move) or equal to
+//! others (cylinder and piston inertias: both bodies turn with the leg). With W the regressor
+//! stacked over rich random states and scaled to unit columns, pivoted QR orders the columns by
+//! how much new direction each adds; those with |R_kk| > [`RANK_TOL`] |R_00| are independent,
+//! and the rest are exactly W_dep = W_ind K, so Y theta = W_ind beta with
+//! beta = theta_ind + K theta_dep.
+
+use nalgebra::{DMatrix, DVector, Vector4};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::regressor::{regressor, RegressorBlock, Theta, N_PARAMS, PARAM_NAMES};
+use crate::plant::imperfections::Friction;
+use crate::robot::{ModelData, ModelError, RobotModel};
+
+/// Relative tolerance on the pivots |R_kk| / |R_00| of the unit-column regressor: structurally
+/// dependent columns give ~1e-15, the weakest identifiable ones on random states ~1e-3.
+pub const RANK_TOL: f64 = 1e-8;
+
+/// Random states the structural base is computed from (seeded; the same base every time).
+const STRUCTURAL_SAMPLES: usize = 200;
+
+/// Which standard parameters are identifiable and how the others fold into them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BaseParameters {
+    /// Independent columns (indices into [`PARAM_NAMES`]), ascending.
+    pub independent: Vec<usize>,
+    /// Dependent columns, ascending.
+    pub dependent: Vec<usize>,
+    /// beta = theta[independent] + k theta[dependent] (independent.len() x dependent.len()).
+    pub k: DMatrix<f64>,
+}
+
+impl BaseParameters {
+    /// The base of `model`'s regressor, from seeded random states across the workspace: it
+    /// depends on the structure (geometry, variant), not on any one trajectory.
+    pub fn structural(model: &RobotModel, coulomb_velocity: f64) -> Result<Self, ModelError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(0x1DE7_B45E);
+        let mut w = DMatrix::zeros(4 * STRUCTURAL_SAMPLES, N_PARAMS);
+        let mut data = ModelData::new();
+        let mut y = RegressorBlock::zeros();
+        let mut row = 0;
+        while row < w.nrows() {
+            let x = Vector4::new(
+                rng.random_range(0.29..0.34),
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-0.4..-0.08),
+            );
+            let xd = Vector4::from_fn(|_, _| rng.random_range(-0.5..0.5));
+            let xdd = Vector4::from_fn(|_, _| rng.random_range(-5.0..5.0));
+            if regressor(model, &mut data, &x, &xd, &xdd, coulomb_velocity, &mut y).is_err() {
+                continue;
+            }
+            // Velocities of random sign spread tanh over its range instead of +-1 only.
+            w.view_mut((row, 0), (4, N_PARAMS)).copy_from(&y);
+            row += 4;
+        }
+        Ok(Self::from_stacked(&w))
+    }
+
+    /// The base of a stacked regressor `w` (rows: samples x limbs; columns: [`PARAM_NAMES`]).
+    pub fn from_stacked(w: &DMatrix<f64>) -> Self {
+        let p = w.ncols();
+        let scale = column_norms(w);
+        let top = scale.iter().cloned().fold(0.0, f64::max);
+        let mut ws = w.clone();
+        for (j, s) in scale.iter().enumerate() {
+            let d = if *s > 1e-300 { *s } else { 1.0 };
+            ws.column_mut(j).scale_mut(1.0 / d);
+        }
+        // Columns that are (numerically) zero are dependent with no combination at all.
+        let (r, perm) = pivoted_qr_r(&ws);
+        let r00 = r[(0, 0)].abs();
+        let rank = (0..p)
+            .take_while(|&k| r[(k, k)].abs() > RANK_TOL * r00 && scale[perm[k]] > 1e-12 * top)
+            .count();
+        let r11 = r.view((0, 0), (rank, rank)).into_owned();
+        let r12 = r.view((0, rank), (rank, p - rank)).into_owned();
+        let ks = r11
+            .solve_upper_triangular(&r12)
+            .expect("pivots above the tolerance are non-zero");
+        // Unscale: W_d = W_i D_i^-1 K_s D_d.
+        let mut ind: Vec<(usize, usize)> = (0..rank).map(|k| (perm[k], k)).collect();
+        let mut dep: Vec<(usize, usize)> = (rank..p).map(|k| (perm[k], k - rank)).collect();
+        ind.sort_unstable();
+        dep.sort_unstable();
+        let mut k = DMatrix::zeros(rank, p - rank);
+        for (a, &(ci, ki)) in ind.iter().enumerate() {
+            for (b, &(cd, kd)) in dep.iter().enumerate() {
+                let sd = if scale[cd] > 1e-12 * top {
+                    scale[cd]
+                } else {
+                    0.0
+                };
+                k[(a, b)] = ks[(ki, kd)] * sd / scale[ci];
+            }
+        }
+        Self {
+            independent: ind.iter().map(|c| c.0).collect(),
+            dependent: dep.iter().map(|c| c.0).collect(),
+            k,
+        }
+    }
+
+    /// The base parameters beta of a standard parameter vector.
+    pub fn beta(&self, theta: &Theta) -> DVector<f64> {
+        let ti = DVector::from_iterator(
+            self.independent.len(),
+            self.independent.iter().map(|&j| theta[j]),
+        );
+        let td = DVector::from_iterator(
+            self.dependent.len(),
+            self.dependent.iter().map(|&j| theta[j]),
+        );
+        ti + &self.k * td
+    }
+
+    /// A readable name for base parameter `a`: the independent column plus what folds into it.
+    pub fn name(&self, a: usize) -> String {
+        let mut s = PARAM_NAMES[self.independent[a]].to_string();
+        for (b, &d) in self.dependent.iter().enumerate() {
+            let c = self.k[(a, b)];
+            if c.abs() > 1e-9 {
+                s.push_str(&format!(
+                    " {} {:.6} {}",
+                    if c < 0.0 { "-" } else { "+" },
+                    c.abs(),
+                    PARAM_NAMES[d]
+                ));
+            }
+        }
+        s
+    }
+}
+
+/// Euclidean norm of every column.
+pub fn column_norms(w: &DMatrix<f64>) -> Vec<f64> {
+    w.column_iter().map(|c| c.norm()).collect()
+}
+
+/// R (p x p, upper triangular) and the column order of Householder QR with column pivoting
+/// (largest remaining column norm first), W P = Q R.
+pub fn pivoted_qr_r(w: &DMatrix<f64>) -> (DMatrix<f64>, Vec<usize>) {
+    let (n, p) = w.shape();
+    let mut a = w.clone();
+    let mut perm: Vec<usize> = (0..p).collect();
+    let steps = n.min(p);
+    for k in 0..steps {
+        // Pivot: the column with the largest norm below row k (recomputed: p is small).
+        let (mut best, mut best_norm) = (k, -1.0);
+        for j in k..p {
+            let nj = a.view((k, j), (n - k, 1)).norm_squared();
+            if nj > best_norm {
+                best = j;
+                best_norm = nj;
+            }
+        }
+        a.swap_columns(k, best);
+        perm.swap(k, best);
+        let mut v = a.view((k, k), (n - k, 1)).into_owned();
+        let alpha = v.norm();
+        if alpha == 0.0 {
+            continue;
+        }
+        let sign = if v[0] >= 0.0 { 1.0 } else { -1.0 };
+        v[0] += sign * alpha;
+        let vn2 = v.norm_squared();
+        // A_k:,k: -= 2 v (v^T A) / (v^T v).
+        let mut block = a.view_mut((k, k), (n - k, p - k));
+        let vt_a = v.transpose() * &block;
+        block -= &v * vt_a * (2.0 / vn2);
+    }
+    let mut r = DMatrix::zeros(p, p);
+    for i in 0..steps {
+        for j in i..p {
+            r[(i, j)] = a[(i, j)];
+        }
+    }
+    (r, perm)
+}
+
+/// The condition number of the column-scaled base regressor stacked over `samples`
+/// ((x, x_dot, x_dd) in the model's task coordinates), which an exciting trajectory minimises.
+///
+/// The base columns are [`BaseParameters::structural`] with the default Coulomb smoothing
+/// velocity; each column is divided by its Euclidean norm over the stack (so the number does not
+/// depend on the parameters' units) and the result is sigma_max / sigma_min. Infinite when a
+/// sample is singular or a base column vanishes along the samples.
+pub fn base_regressor_condition(
+    model: &RobotModel,
+    samples: &[(Vector4<f64>, Vector4<f64>, Vector4<f64>)],
+) -> f64 {
+    let vc = Friction::default().coulomb_velocity;
+    match BaseParameters::structural(model, vc) {
+        Ok(base) => base.condition(model, samples, vc),
+        Err(_) => f64::INFINITY,
+    }
+}
+
+impl BaseParameters {
+    /// [`base_regressor_condition`] with this base (computed once, reused by an optimiser).
+    pub fn condition(
+        &self,
+        model: &RobotModel,
+        samples: &[(Vector4<f64>, Vector4<f64>, Vector4<f64>)],
+        coulomb_velocity: f64,
+    ) -> f64 {
+        let nb = self.independent.len();
+        if samples.len() * 4 < nb {
+            return f64::INFINITY;
+        }
+        let mut wb = DMatrix::zeros(4 * samples.len(), nb);
+        let mut data = ModelData::new();
+        let mut y = RegressorBlock::zeros();
+        for (s, (x, xd, xdd)) in samples.iter().enumerate() {
+            if regressor(model, &mut data, x, xd, xdd, coulomb_velocity, &mut y).is_err() {
+                return f64::INFINITY;
+            }
+            for (a, &j) in self.independent.iter().enumerate() {
+                for i in 0..4 {
+                    wb[(4 * s + i, a)] = y[(i, j)];
+                }
+            }
+        }
+        for mut c in wb.column_iter_mut() {
+            let n = c.norm();
+            if !(n > 0.0 && n.is_finite()) {
+                return f64::INFINITY;
+            }
+            c /= n;
+        }
+        // The singular values of R equal those of W (W = Q R): a small SVD.
+        let r = wb.qr().r();
+        let sv = r.singular_values();
+        let (mx, mn) = (sv.max(), sv.min());
+        if mn > 0.0 {
+            mx / mn
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::identify::regressor::{theta_from_params, LimbFriction};
+    use crate::robot::{RobotParams, Variant};
+
+    #[test]
+    fn pivoted_qr_finds_rank_and_combination() {
+        // Columns: a, 2a, b, 0, a - b: rank 2; dependents expressed exactly.
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let n = 20;
+        let a = DVector::from_fn(n, |_, _| rng.random_range(-1.0..1.0));
+        let b = DVector::from_fn(n, |_, _| rng.random_range(-1.0..1.0));
+        let w =
+            DMatrix::from_columns(&[a.clone(), &a * 2.0, b.clone(), DVector::zeros(n), &a - &b]);
+        let base = BaseParameters::from_stacked(&w);
+        assert_eq!(base.independent.len(), 2);
+        let theta = DVector::from_fn(5, |_, _| rng.random_range(-1.0..1.0));
+        let ti = DVector::from_iterator(2, base.independent.iter().map(|&j| theta[j]));
+        let td = DVector::from_iterator(3, base.dependent.iter().map(|&j| theta[j]));
+        let beta = ti + &base.k * td;
+        let wi = w.select_columns(base.independent.iter());
+        assert!((&w * &theta - wi * beta).amax() < 1e-12);
+        assert!(base.dependent.contains(&3));
+    }
+
+    #[test]
+    fn the_robot_base_reproduces_the_forces() {
+        let params = RobotParams::default();
+        let model = RobotModel::new(&params, Variant::Exact);
+        let base = BaseParameters::structural(&model, 1e-3).unwrap();
+        // The cylinder mass is not identifiable; the inertias of cylinder and piston fold.
+        assert!(base.dependent.contains(&11));
+        assert!(base.independent.len() < N_PARAMS - 2);
+        let fr = LimbFriction {
+            coulomb: [1.0, 2.0, 0.5, 1.5],
+            viscous: [5.0; 4],
+            offset: [0.1, -0.2, 0.0, 0.3],
+        };
+        let theta = theta_from_params(&params, &fr);
+        let beta = base.beta(&theta);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut data = ModelData::new();
+        let mut y = RegressorBlock::zeros();
+        for _ in 0..20 {
+            let [x, xd, xdd] = crate::identify::regressor::tests::random_state(&mut rng);
+            regressor(&model, &mut data, &x, &xd, &xdd, 1e-3, &mut y).unwrap();
+            let tau = y * theta;
+            for i in 0..4 {
+                let t: f64 = base
+                    .independent
+                    .iter()
+                    .enumerate()
+                    .map(|(a, &j)| y[(i, j)] * beta[a])
+                    .sum();
+                assert!((t - tau[i]).abs() < 1e-9 * tau.amax(), "{t} vs {}", tau[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn condition_is_finite_for_rich_motion_and_infinite_for_rest() {
+        let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let rich: Vec<_> = (0..100)
+            .map(|_| {
+                let [x, xd, xdd] = crate::identify::regressor::tests::random_state(&mut rng);
+                (x, xd, xdd)
+            })
+            .collect();
+        let c = base_regressor_condition(&model, &rich);
+        assert!(c.is_finite() && c >= 1.0, "{c}");
+        // At rest at one pose most columns are parallel or zero.
+        let x = rich[0].0;
+        let rest = vec![(x, Vector4::zeros(), Vector4::zeros()); 100];
+        let c_rest = base_regressor_condition(&model, &rest);
+        assert!(!(c_rest < 1e6 * c), "{c_rest} vs {c}");
+    }
+}
