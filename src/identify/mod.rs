@@ -5,8 +5,12 @@
 //! |---|---|
 //! | [`regressor`] | tau = Y(x, x_dot, x_dd) theta: the columns, their names, theta of a robot file |
 //! | [`base`] | the base parameters (pivoted QR) and the condition number of the base regressor |
+//! | [`excite`] | excitation trajectories: Fourier coefficients minimising that condition number |
+//! | [`excite_search`] | the excitation design's optimiser, a (1+1) evolution strategy |
 
 pub mod base;
+pub mod excite;
+pub mod excite_search;
 pub mod regressor;
 
 pub use base::{base_regressor_condition, BaseParameters};

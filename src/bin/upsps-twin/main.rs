@@ -15,6 +15,7 @@ use upsps_twin::run::scenario::{ControllerKind, PlantKind, Scenario};
 
 mod bench;
 mod compare;
+mod excite;
 mod inspect;
 mod inverse_dynamics;
 mod python_env;
@@ -56,6 +57,8 @@ enum Command {
     /// Re-prove a robot file: regenerate its URDF/MJCF and run the embedded MuJoCo, yourdfpy and
     /// Pinocchio checks on them (needs a Python venv: see --print-requirements).
     Validate(validate::ValidateArgs),
+    /// Design an excitation trajectory for identification; writes a scenario file.
+    Excite(excite::ExciteArgs),
     /// Time the twin beside MuJoCo (model, plant periods, controllers, whole runs) with accuracy.
     Bench(bench::BenchArgs),
 }
@@ -159,6 +162,7 @@ fn main() {
             Command::Inspect(a) => inspect::run(a),
             Command::Validate(a) => validate::run(&robot, cli.robot.as_deref(), a),
             Command::Bench(a) => bench::run(&robot, a),
+            Command::Excite(a) => excite::run(&robot, cli.robot.as_deref(), a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?

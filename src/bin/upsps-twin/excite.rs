@@ -1,0 +1,107 @@
+//! `upsps-twin excite`: designs an excitation trajectory and writes it as a scenario file that
+//! `simulate` runs as it is (docs/excitation.md).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+
+use upsps_twin::identify::excite::{design, ExciteSettings, DEFAULT_CENTRE};
+use upsps_twin::robot::{RobotModel, RobotParams, Variant};
+use upsps_twin::run::scenario::{FourierConfig, Scenario, TrajectoryKind};
+
+#[derive(clap::Args)]
+pub struct ExciteArgs {
+    /// Length of the trajectory and of the run (s).
+    #[arg(long, default_value_t = ExciteSettings::default().duration)]
+    duration: f64,
+    /// Seed of the optimiser (the design is the same for the same seed).
+    #[arg(long, default_value_t = ExciteSettings::default().seed)]
+    seed: u64,
+    /// Harmonics H of the Fourier series of every axis.
+    #[arg(long, default_value_t = ExciteSettings::default().harmonics)]
+    harmonics: usize,
+    /// Cost evaluations the optimiser may spend.
+    #[arg(long, default_value_t = ExciteSettings::default().evaluations)]
+    evaluations: usize,
+    /// The scenario file to write.
+    #[arg(long, default_value = "excite.toml")]
+    out: PathBuf,
+}
+
+/// Refuses an output that is an input (the robot file) or a directory.
+fn check_output(out: &Path, inputs: &[&Path]) -> Result<()> {
+    if out.is_dir() {
+        bail!("--out {}: is a directory; give a file name", out.display());
+    }
+    let canonical = |p: &Path| p.canonicalize().ok();
+    if let Some(o) = canonical(out) {
+        for i in inputs {
+            if canonical(i).as_ref() == Some(&o) {
+                bail!(
+                    "--out {}: is also an input ({}); choose another file",
+                    out.display(),
+                    i.display()
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) -> Result<()> {
+    check_output(&args.out, &robot_path.into_iter().collect::<Vec<_>>())?;
+    let settings = ExciteSettings {
+        duration: args.duration,
+        harmonics: args.harmonics,
+        seed: args.seed,
+        evaluations: args.evaluations,
+        ..Default::default()
+    };
+    let model = RobotModel::new(robot, Variant::Exact);
+    let d = design(&model, &settings)?;
+    let mut s = Scenario::default();
+    s.name = format!("excite-seed-{}", args.seed);
+    s.seed = args.seed;
+    s.duration = args.duration;
+    s.trajectory.kind = TrajectoryKind::Fourier;
+    s.trajectory.duration = args.duration;
+    let mut table = FourierConfig::from_fourier(&d.fourier);
+    // The centre as written in degrees, not read back from radians (same value, no rounding).
+    table.centre = DEFAULT_CENTRE;
+    s.trajectory.fourier = Some(table);
+    // Every control period recorded: the identification wants 1 kHz samples.
+    s.record.decimation = 1;
+    let file = args.out.display().to_string();
+    // The written file must read back as the scenario designed (and pass every check).
+    Scenario::from_toml_str(&s.to_toml(), &file).context("the designed scenario")?;
+    let e = &d.extremes;
+    let text = format!(
+        "# Excitation trajectory by `upsps-twin excite --duration {} --seed {} --harmonics {} \
+         --evaluations {}`.\n# cond(base regressor) = {:.6e} along the path sampled at 50 Hz; \
+         worst: stroke clearance {:.4} m, |q_dot| {:.4} m/s, |q_dd| {:.4} m/s^2, cond(J) {:.1}.\n{}",
+        args.duration,
+        args.seed,
+        args.harmonics,
+        args.evaluations,
+        d.condition,
+        e.stroke_clearance,
+        e.max_limb_speed,
+        e.max_limb_acceleration,
+        e.max_jacobian_condition,
+        s.to_toml()
+    );
+    std::fs::write(&args.out, text).with_context(|| format!("writing {file}"))?;
+    println!(
+        "excite: cond(base regressor) = {:.4e} after {} evaluations (seed {}); worst along the \
+         path: stroke clearance {:.1} mm, |q_dot| {:.3} m/s, |q_dd| {:.3} m/s^2, cond(J) {:.0}",
+        d.condition,
+        d.evaluations,
+        args.seed,
+        e.stroke_clearance * 1e3,
+        e.max_limb_speed,
+        e.max_limb_acceleration,
+        e.max_jacobian_condition
+    );
+    println!("wrote {file}");
+    Ok(())
+}
