@@ -323,6 +323,6 @@ mod tests {
         let x = rich[0].0;
         let rest = vec![(x, Vector4::zeros(), Vector4::zeros()); 100];
         let c_rest = base_regressor_condition(&model, &rest);
-        assert!(!(c_rest < 1e6 * c), "{c_rest} vs {c}");
+        assert!(c_rest.is_nan() || c_rest >= 1e6 * c, "{c_rest} vs {c}");
     }
 }

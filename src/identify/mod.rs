@@ -5,9 +5,16 @@
 //! |---|---|
 //! | [`regressor`] | tau = Y(x, x_dot, x_dd) theta: the columns, their names, theta of a robot file |
 //! | [`base`] | the base parameters (pivoted QR) and the condition number of the base regressor |
+//! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
+//! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
+//! | [`signal`] | resampling, zero-phase filtering, central differences |
 
 pub mod base;
+pub mod measured;
+pub mod measured_mcap;
 pub mod regressor;
+pub mod signal;
 
 pub use base::{base_regressor_condition, BaseParameters};
+pub use measured::{MeasuredError, MeasuredRun, ReadOptions, Samples};
 pub use regressor::{regressor, theta_from_params, LimbFriction, PARAM_NAMES};

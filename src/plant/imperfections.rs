@@ -166,8 +166,8 @@ impl Disturbance {
     }
 }
 
-/// 2nd-order Butterworth low-pass (bilinear transform), run forward once.
-fn butterworth2_lowpass(x: &[f64], fc: f64, fs: f64) -> Vec<f64> {
+/// 2nd-order Butterworth low-pass (bilinear transform), run forward once from rest.
+pub fn butterworth2_lowpass(x: &[f64], fc: f64, fs: f64) -> Vec<f64> {
     let k = (std::f64::consts::PI * fc / fs).tan();
     let q = std::f64::consts::FRAC_1_SQRT_2;
     let norm = 1.0 / (1.0 + k / q + k * k);
