@@ -7,11 +7,18 @@
 //! | [`base`] | the base parameters (pivoted QR) and the condition number of the base regressor |
 //! | [`excite`] | excitation trajectories: Fourier coefficients minimising that condition number |
 //! | [`excite_search`] | the excitation design's optimiser, a (1+1) evolution strategy |
+//! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
+//! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
+//! | [`signal`] | resampling, zero-phase filtering, central differences |
 
 pub mod base;
 pub mod excite;
 pub mod excite_search;
+pub mod measured;
+pub mod measured_mcap;
 pub mod regressor;
+pub mod signal;
 
 pub use base::{base_regressor_condition, BaseParameters};
+pub use measured::{MeasuredError, MeasuredRun, ReadOptions, Samples};
 pub use regressor::{regressor, theta_from_params, LimbFriction, PARAM_NAMES};
