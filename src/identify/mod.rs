@@ -9,6 +9,8 @@
 //! | [`excite_search`] | the excitation design's optimiser, a (1+1) evolution strategy |
 //! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
 //! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
+//! | [`replay`] | the model's forces along a measured run, residuals per limb and their report |
+//! | [`replay_mcap`] | the replay's MCAP: the robot moving, forces measured, predicted, residual |
 //! | [`signal`] | resampling, zero-phase filtering, central differences |
 
 pub mod base;
@@ -17,6 +19,8 @@ pub mod excite_search;
 pub mod measured;
 pub mod measured_mcap;
 pub mod regressor;
+pub mod replay;
+pub mod replay_mcap;
 pub mod signal;
 
 pub use base::{base_regressor_condition, BaseParameters};

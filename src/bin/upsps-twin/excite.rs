@@ -28,17 +28,17 @@ pub struct ExciteArgs {
     out: PathBuf,
 }
 
-/// Refuses an output that is an input (the robot file) or a directory.
-fn check_output(out: &Path, inputs: &[&Path]) -> Result<()> {
+/// Refuses an output (given by `flag`) that is an input or a directory.
+pub fn check_output(out: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
     if out.is_dir() {
-        bail!("--out {}: is a directory; give a file name", out.display());
+        bail!("{flag} {}: is a directory; give a file name", out.display());
     }
     let canonical = |p: &Path| p.canonicalize().ok();
     if let Some(o) = canonical(out) {
         for i in inputs {
             if canonical(i).as_ref() == Some(&o) {
                 bail!(
-                    "--out {}: is also an input ({}); choose another file",
+                    "{flag} {}: is also an input ({}); choose another file",
                     out.display(),
                     i.display()
                 );
@@ -49,7 +49,11 @@ fn check_output(out: &Path, inputs: &[&Path]) -> Result<()> {
 }
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) -> Result<()> {
-    check_output(&args.out, &robot_path.into_iter().collect::<Vec<_>>())?;
+    check_output(
+        &args.out,
+        "--out",
+        &robot_path.into_iter().collect::<Vec<_>>(),
+    )?;
     let settings = ExciteSettings {
         duration: args.duration,
         harmonics: args.harmonics,

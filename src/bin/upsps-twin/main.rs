@@ -19,6 +19,7 @@ mod excite;
 mod inspect;
 mod inverse_dynamics;
 mod python_env;
+mod replay;
 mod study;
 mod validate;
 
@@ -59,6 +60,8 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// Design an excitation trajectory for identification; writes a scenario file.
     Excite(excite::ExciteArgs),
+    /// The model's forces along a recorded run beside the measured ones: residuals per limb.
+    Replay(replay::ReplayArgs),
     /// Time the twin beside MuJoCo (model, plant periods, controllers, whole runs) with accuracy.
     Bench(bench::BenchArgs),
 }
@@ -163,6 +166,7 @@ fn main() {
             Command::Validate(a) => validate::run(&robot, cli.robot.as_deref(), a),
             Command::Bench(a) => bench::run(&robot, a),
             Command::Excite(a) => excite::run(&robot, cli.robot.as_deref(), a),
+            Command::Replay(a) => replay::run(&robot, cli.robot.as_deref(), a),
             Command::Models { out_dir } => {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?

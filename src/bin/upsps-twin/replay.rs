@@ -1,0 +1,77 @@
+//! `upsps-twin replay`: the model's inverse dynamics along a recorded run, beside the measured
+//! forces; an MCAP for Foxglove and Rerun and a JSON of per-limb residuals (docs/excitation.md).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use upsps_twin::identify::replay::{replay, report};
+use upsps_twin::identify::replay_mcap::write_replay_mcap;
+use upsps_twin::identify::{MeasuredRun, ReadOptions};
+use upsps_twin::robot::{RobotModel, RobotParams, Variant};
+use upsps_twin::run::scenario::Scenario;
+
+use crate::excite::check_output;
+
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    /// The recorded run: a project MCAP, any MCAP with a JointState channel, or a CSV
+    /// t,q0,q1,q2,q3,tau0,tau1,tau2,tau3.
+    #[arg(long)]
+    input: PathBuf,
+    /// A scenario file (or fragment) whose [friction] is added to the predicted forces.
+    #[arg(long)]
+    friction: Option<PathBuf>,
+    /// The MCAP to write.
+    #[arg(long, default_value = "residuals.mcap")]
+    out: PathBuf,
+    /// Also write the per-limb residuals as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) -> Result<()> {
+    let mut inputs = vec![args.input.as_path()];
+    inputs.extend(robot_path);
+    inputs.extend(args.friction.as_deref());
+    check_output(&args.out, "--out", &inputs)?;
+    if let Some(j) = &args.json {
+        check_output(j, "--json", &inputs)?;
+    }
+    let friction = match &args.friction {
+        Some(p) => {
+            let mut f = Scenario::load(p)?.friction;
+            // A fragment that names [friction] means it: on, whatever the default says.
+            f.enabled = true;
+            Some(f)
+        }
+        None => None,
+    };
+    let model = RobotModel::new(robot, Variant::Exact);
+    let input = args.input.display().to_string();
+    let run = MeasuredRun::read(&args.input, &ReadOptions::default())?;
+    let samples = run.samples(&model)?;
+    let series = replay(&model, &samples, friction.as_ref(), &input)?;
+    let rep = report(&series, &input, friction.is_some());
+    write_replay_mcap(&args.out, robot, &model, &series, &rep)?;
+    if let Some(j) = &args.json {
+        std::fs::write(j, serde_json::to_string_pretty(&rep)? + "\n")
+            .with_context(|| format!("writing {}", j.display()))?;
+    }
+    println!(
+        "replay of {input}: {} samples, {:.3} s{}",
+        rep.samples,
+        rep.duration,
+        if rep.friction { ", friction added" } else { "" }
+    );
+    println!("limb                rms (N)   worst (N)   at t (s)   rms measured (N)");
+    for l in &rep.limbs {
+        println!(
+            "{:<18} {:>8.4} {:>11.4} {:>10.3} {:>18.3}",
+            l.limb, l.rms, l.worst, l.worst_time, l.rms_measured
+        );
+    }
+    println!("rms relative residual: {:.4e}", rep.rms_relative);
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
