@@ -124,8 +124,9 @@ impl PathExtremes {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Design {
     pub fourier: Fourier,
-    /// cond of the base regressor along the path sampled at [`DESIGN_SAMPLE_RATE`].
+    /// cond of the base regressor along the path at the design samples ([`design_times`]).
     pub condition: f64,
+    /// The worst values along the path sampled at 1 kHz.
     pub extremes: PathExtremes,
     pub evaluations: usize,
 }
@@ -141,9 +142,21 @@ pub enum ExciteError {
     NoStart(String),
 }
 
-/// The sample times of the design: [`DESIGN_SAMPLE_RATE`] over [0, duration], both ends.
+/// Most samples of a design path: the cost is a QR of 4 rows per sample, so this bounds an
+/// evaluation's time whatever the duration (20 s at [`DESIGN_SAMPLE_RATE`]).
+pub const MAX_DESIGN_SAMPLES: usize = 1000;
+
+/// Longest design (s): [`MAX_DESIGN_SAMPLES`] over it still sample the highest harmonic
+/// (1 Hz at 10 harmonics of the 0.1 Hz base) 16 times a period, so a peak between samples is
+/// missed by under 2 %.
+pub const MAX_DESIGN_DURATION: f64 = 60.0;
+
+/// The sample times of the design: [`DESIGN_SAMPLE_RATE`] over [0, duration] (fewer past
+/// [`MAX_DESIGN_SAMPLES`]), both ends.
 pub fn design_times(duration: f64) -> Vec<f64> {
-    let n = (duration * DESIGN_SAMPLE_RATE).ceil().max(1.0) as usize;
+    let n = (duration * DESIGN_SAMPLE_RATE)
+        .ceil()
+        .clamp(1.0, MAX_DESIGN_SAMPLES as f64) as usize;
     (0..=n).map(|k| duration * k as f64 / n as f64).collect()
 }
 
@@ -208,9 +221,10 @@ impl ExciteSettings {
     /// Checks the settings; a message names the flag and its allowed range.
     pub fn validate(&self) -> Result<(), ExciteError> {
         let bad = |m: String| Err(ExciteError::Settings(m));
-        if !(self.duration >= 4.0 * self.ramp && self.duration <= 600.0) {
+        if !(self.duration >= 4.0 * self.ramp && self.duration <= MAX_DESIGN_DURATION) {
             return bad(format!(
-                "--duration is {}; allowed range [{}, 600] s (four window ramps of {} s at least)",
+                "--duration is {}; allowed range [{}, {MAX_DESIGN_DURATION}] s (four window ramps \
+                 of {} s at least; at most as long as the design samples resolve the motion)",
                 self.duration,
                 4.0 * self.ramp,
                 self.ramp
@@ -318,10 +332,16 @@ pub fn design(model: &RobotModel, s: &ExciteSettings) -> Result<Design, ExciteEr
     };
     let mut fourier = s.at_rest();
     set_coefficients(&mut fourier, &best);
-    let extremes = sample_path(model, &mut data, |t| fourier.eval(t), &times, &mut samples);
+    sample_path(model, &mut data, |t| fourier.eval(t), &times, &mut samples);
+    let condition = excitation_cost(&base, model, &samples);
+    // The worst values reported are those at the control rate, not only at the design samples.
+    let fine: Vec<f64> = (0..=(s.duration * 1e3).round() as usize)
+        .map(|k| (k as f64 * 1e-3).min(s.duration))
+        .collect();
+    let extremes = sample_path(model, &mut data, |t| fourier.eval(t), &fine, &mut samples);
     Ok(Design {
         fourier,
-        condition: excitation_cost(&base, model, &samples),
+        condition,
         extremes,
         evaluations: per_run * RESTARTS.min(s.evaluations),
     })

@@ -81,8 +81,8 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
     let e = &d.extremes;
     let text = format!(
         "# Excitation trajectory by `upsps-twin excite --duration {} --seed {} --harmonics {} \
-         --evaluations {}`.\n# cond(base regressor) = {:.6e} along the path sampled at 50 Hz; \
-         worst: stroke clearance {:.4} m, |q_dot| {:.4} m/s, |q_dd| {:.4} m/s^2, cond(J) {:.1}.\n{}",
+         --evaluations {}`.\n# cond(base regressor) = {:.6e} along the path sampled at 50 Hz \
+         (1000 samples at most); worst at 1 kHz: stroke clearance {:.4} m, |q_dot| {:.4} m/s, |q_dd| {:.4} m/s^2, cond(J) {:.1}.\n{}",
         args.duration,
         args.seed,
         args.harmonics,
