@@ -18,8 +18,10 @@ use upsps_twin::run::scenario::Scenario;
 
 /// A quiet 4-s run of the paper's move on the analytic plant, recorded to `path`.
 fn record(path: &Path, edit: impl Fn(&mut Scenario)) {
-    let mut s = Scenario::default();
-    s.duration = 4.0;
+    let mut s = Scenario {
+        duration: 4.0,
+        ..Default::default()
+    };
     s.trajectory.duration = 4.0;
     s.friction.enabled = false;
     s.disturbance.enabled = false;

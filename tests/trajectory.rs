@@ -17,7 +17,7 @@ kind = "fourier"
 duration = 6.0
 
 [trajectory.fourier]
-centre = [0.318, 0.0, 0.0, -5.0]
+centre = [0.317, 0.0, 0.0, -5.0]
 base_frequency = 0.25
 harmonics = 3
 ramp = 1.0
@@ -60,7 +60,7 @@ fn a_fourier_scenario_round_trips_and_starts_on_its_centre() {
     }
     // The run starts at rest on the centre, off it only by the stated initial error.
     let x0 = s.initial_state();
-    assert!((x0.x[0] - (0.318 - s.initial.error[0])).abs() < 1e-15);
+    assert!((x0.x[0] - (0.317 - s.initial.error[0])).abs() < 1e-15);
     assert_eq!(x0.xd, nalgebra::Vector4::from(s.initial.velocity));
 }
 
@@ -118,7 +118,7 @@ fn fourier_keys_are_validated_with_key_and_range() {
             "[-1000, 1000]",
         ),
         (
-            "centre = [0.318,",
+            "centre = [0.317,",
             "centre = [nan,",
             "trajectory.fourier.centre",
             "finite",

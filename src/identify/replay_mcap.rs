@@ -94,9 +94,11 @@ pub fn write_replay_mcap(
     report: &ReplayReport,
 ) -> Result<(), RecordError> {
     let file = path.display().to_string();
-    let mut scenario = Scenario::default();
-    scenario.name = format!("replay of {}", report.input);
-    scenario.duration = report.duration.max(f64::MIN_POSITIVE);
+    let scenario = Scenario {
+        name: format!("replay of {}", report.input),
+        duration: report.duration.max(f64::MIN_POSITIVE),
+        ..Default::default()
+    };
     let info = RunInfo::new(&scenario, robot);
     let mut enc = Encoder::new(&info).map_err(|e| werr(&file, e))?;
     let f = File::create(path).map_err(|e| werr(&file, format!("cannot create: {e}")))?;

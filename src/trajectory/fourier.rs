@@ -117,7 +117,7 @@ mod tests {
     use super::*;
 
     fn sample() -> Fourier {
-        let mut f = Fourier::at_rest(Vector4::new(0.318, 0.01, -0.02, 0.05), 0.2, 3, 12.0, 1.5);
+        let mut f = Fourier::at_rest(Vector4::new(0.317, 0.01, -0.02, 0.05), 0.2, 3, 12.0, 1.5);
         for i in 0..4 {
             for l in 0..3 {
                 let k = (4 * l + i) as f64;

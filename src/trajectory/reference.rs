@@ -17,6 +17,9 @@ pub struct Reference {
 
 /// A reference trajectory of any kind; each starts and ends at rest and is constant outside
 /// [0, duration].
+// Inline, not boxed: a run builds one trajectory and evaluates it every period; a box would
+// cost a pointer chase per evaluation and the Copy the callers rely on.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Trajectory {
     Septic(Septic),

@@ -63,10 +63,12 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
     };
     let model = RobotModel::new(robot, Variant::Exact);
     let d = design(&model, &settings)?;
-    let mut s = Scenario::default();
-    s.name = format!("excite-seed-{}", args.seed);
-    s.seed = args.seed;
-    s.duration = args.duration;
+    let mut s = Scenario {
+        name: format!("excite-seed-{}", args.seed),
+        seed: args.seed,
+        duration: args.duration,
+        ..Default::default()
+    };
     s.trajectory.kind = TrajectoryKind::Fourier;
     s.trajectory.duration = args.duration;
     let mut table = FourierConfig::from_fourier(&d.fourier);
