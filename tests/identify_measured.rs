@@ -63,8 +63,8 @@ fn the_twins_mcap_reads_back_into_consistent_samples() {
 
     // The model's forces (inverse dynamics + friction) along the samples explain the measured.
     let fr = LimbFriction {
-        coulomb: [s.friction.coulomb; 4],
-        viscous: [s.friction.viscous; 4],
+        coulomb: s.friction.coulomb.0,
+        viscous: s.friction.viscous.0,
         offset: [0.0; 4],
     };
     let theta = theta_from_params(&params, &fr);

@@ -5,10 +5,10 @@
 //!
 //! Some columns of Y are structurally zero (the cylinder mass: B_i does not move) or equal to
 //! others (cylinder and piston inertias: both bodies turn with the leg). With W the regressor
-//! stacked over rich random states and scaled to unit columns, pivoted QR orders the columns by
-//! how much new direction each adds; those with |R_kk| > [`RANK_TOL`] |R_00| are independent,
-//! and the rest are exactly W_dep = W_ind K, so Y theta = W_ind beta with
-//! beta = theta_ind + K theta_dep.
+//! stacked over rich random states and scaled to unit columns, QR with column pivoting takes,
+//! at each step, the first column in [`PARAM_NAMES`] order that still adds a direction (its
+//! remaining norm above [`RANK_TOL`]); those are independent, and the rest are exactly
+//! W_dep = W_ind K, so Y theta = W_ind beta with beta = theta_ind + K theta_dep.
 
 use nalgebra::{DMatrix, DVector, Vector4};
 use rand::{Rng, SeedableRng};
@@ -75,11 +75,12 @@ impl BaseParameters {
             ws.column_mut(j).scale_mut(1.0 / d);
         }
         // Columns that are (numerically) zero are dependent with no combination at all.
-        let (r, perm) = pivoted_qr_r(&ws);
-        let r00 = r[(0, 0)].abs();
-        let rank = (0..p)
-            .take_while(|&k| r[(k, k)].abs() > RANK_TOL * r00 && scale[perm[k]] > 1e-12 * top)
-            .count();
+        for (j, s) in scale.iter().enumerate() {
+            if *s <= 1e-12 * top {
+                ws.column_mut(j).fill(0.0);
+            }
+        }
+        let (r, perm, rank) = qr_with_pivots(&ws, Pivot::Priority);
         let r11 = r.view((0, 0), (rank, rank)).into_owned();
         let r12 = r.view((0, rank), (rank, p - rank)).into_owned();
         let ks = r11
@@ -144,25 +145,59 @@ pub fn column_norms(w: &DMatrix<f64>) -> Vec<f64> {
     w.column_iter().map(|c| c.norm()).collect()
 }
 
-/// R (p x p, upper triangular) and the column order of Householder QR with column pivoting
-/// (largest remaining column norm first), W P = Q R.
-pub fn pivoted_qr_r(w: &DMatrix<f64>) -> (DMatrix<f64>, Vec<usize>) {
+/// The pivot rule of [`qr_with_pivots`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pivot {
+    /// The classic rule: the largest remaining column norm first.
+    Largest,
+    /// The first column, in the given order, whose remaining norm exceeds [`RANK_TOL`] (of the
+    /// unit columns): the base parameters then keep the physical meaning of the earliest
+    /// columns (the platform's before the limbs'), and what folds into them is named.
+    Priority,
+}
+
+/// Householder QR with column pivoting of a unit-column matrix: R (p x p, upper triangular),
+/// the column order (W P = Q R) and the numerical rank (pivots |R_kk| > [`RANK_TOL`] |R_00|
+/// for [`Pivot::Largest`]; columns found for [`Pivot::Priority`]).
+pub fn qr_with_pivots(w: &DMatrix<f64>, rule: Pivot) -> (DMatrix<f64>, Vec<usize>, usize) {
     let (n, p) = w.shape();
     let mut a = w.clone();
     let mut perm: Vec<usize> = (0..p).collect();
     let steps = n.min(p);
+    let mut rank = 0;
+    let mut r00: f64 = 0.0;
     for k in 0..steps {
-        // Pivot: the column with the largest norm below row k (recomputed: p is small).
-        let (mut best, mut best_norm) = (k, -1.0);
-        for j in k..p {
-            let nj = a.view((k, j), (n - k, 1)).norm_squared();
-            if nj > best_norm {
-                best = j;
-                best_norm = nj;
+        // Remaining norms below row k (recomputed: p is small).
+        let norms: Vec<f64> = (k..p).map(|j| a.view((k, j), (n - k, 1)).norm()).collect();
+        let pick = match rule {
+            Pivot::Largest => {
+                let (j, nj) =
+                    norms
+                        .iter()
+                        .enumerate()
+                        .fold((0, -1.0), |b, (j, &v)| if v > b.1 { (j, v) } else { b });
+                if k == 0 {
+                    r00 = nj;
+                }
+                (nj > RANK_TOL * r00 && nj > 0.0).then_some(j)
             }
+            Pivot::Priority => norms.iter().position(|&v| v > RANK_TOL),
+        };
+        let Some(j) = pick else {
+            break;
+        };
+        let best = k + j;
+        rank += 1;
+        // Keep the remaining columns in their order: rotate the pick to position k.
+        if rule == Pivot::Priority {
+            for m in (k..best).rev() {
+                a.swap_columns(m, m + 1);
+                perm.swap(m, m + 1);
+            }
+        } else {
+            a.swap_columns(k, best);
+            perm.swap(k, best);
         }
-        a.swap_columns(k, best);
-        perm.swap(k, best);
         let mut v = a.view((k, k), (n - k, 1)).into_owned();
         let alpha = v.norm();
         if alpha == 0.0 {
@@ -182,7 +217,7 @@ pub fn pivoted_qr_r(w: &DMatrix<f64>) -> (DMatrix<f64>, Vec<usize>) {
             r[(i, j)] = a[(i, j)];
         }
     }
-    (r, perm)
+    (r, perm, rank)
 }
 
 /// The condition number of the column-scaled base regressor stacked over `samples`
@@ -264,6 +299,16 @@ mod tests {
             DMatrix::from_columns(&[a.clone(), &a * 2.0, b.clone(), DVector::zeros(n), &a - &b]);
         let base = BaseParameters::from_stacked(&w);
         assert_eq!(base.independent.len(), 2);
+        // The priority rule keeps the earliest columns; the classic rule finds the same rank.
+        assert_eq!(base.independent, [0, 2]);
+        let mut ws = w.clone();
+        for mut c in ws.column_iter_mut() {
+            let n = c.norm();
+            if n > 0.0 {
+                c /= n;
+            }
+        }
+        assert_eq!(qr_with_pivots(&ws, Pivot::Largest).2, 2);
         let theta = DVector::from_fn(5, |_, _| rng.random_range(-1.0..1.0));
         let ti = DVector::from_iterator(2, base.independent.iter().map(|&j| theta[j]));
         let td = DVector::from_iterator(3, base.dependent.iter().map(|&j| theta[j]));
@@ -281,6 +326,24 @@ mod tests {
         // The cylinder mass is not identifiable; the inertias of cylinder and piston fold.
         assert!(base.dependent.contains(&11));
         assert!(base.independent.len() < N_PARAMS - 2);
+        // Priority keeps the platform's ten; the classic pivoting agrees on the rank.
+        assert_eq!(base.independent[..10], [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]);
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mut w = DMatrix::zeros(400, N_PARAMS);
+        let mut data = ModelData::new();
+        let mut y = RegressorBlock::zeros();
+        for s in 0..100 {
+            let [x, xd, xdd] = crate::identify::regressor::tests::random_state(&mut rng);
+            regressor(&model, &mut data, &x, &xd, &xdd, 1e-3, &mut y).unwrap();
+            w.view_mut((4 * s, 0), (4, N_PARAMS)).copy_from(&y);
+        }
+        for mut c in w.column_iter_mut() {
+            let n = c.norm();
+            if n > 0.0 {
+                c /= n;
+            }
+        }
+        assert_eq!(qr_with_pivots(&w, Pivot::Largest).2, base.independent.len());
         let fr = LimbFriction {
             coulomb: [1.0, 2.0, 0.5, 1.5],
             viscous: [5.0; 4],
@@ -289,8 +352,6 @@ mod tests {
         let theta = theta_from_params(&params, &fr);
         let beta = base.beta(&theta);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let mut data = ModelData::new();
-        let mut y = RegressorBlock::zeros();
         for _ in 0..20 {
             let [x, xd, xdd] = crate::identify::regressor::tests::random_state(&mut rng);
             regressor(&model, &mut data, &x, &xd, &xdd, 1e-3, &mut y).unwrap();

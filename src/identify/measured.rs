@@ -92,7 +92,17 @@ pub struct Samples {
     /// Sampling period after resampling (s), and whether resampling was needed.
     pub dt: f64,
     pub resampled: bool,
+    /// The low-pass cutoff applied to positions and forces (Hz), if any.
+    pub cutoff_hz: Option<f64>,
+    /// Rates from positions low-passed at [`SHARP_CUTOFF_FACTOR`] x the cutoff (the same as
+    /// `xd` without filtering): the Coulomb columns' sign needs the reversals where they are,
+    /// not where the smoothed rate puts them.
+    pub xd_sharp: Vec<Vector4<f64>>,
 }
+
+/// The cutoff of [`Samples::xd_sharp`] relative to the main cutoff (at most a quarter of the
+/// sampling rate).
+pub const SHARP_CUTOFF_FACTOR: f64 = 5.0;
 
 impl Samples {
     pub fn len(&self) -> usize {
@@ -193,11 +203,19 @@ impl MeasuredRun {
             }
         }
         let fs = 1.0 / grid.dt;
+        let sharp = self.cutoff_hz.map(|fc| {
+            central_differences(
+                &filtfilt4(&x, (SHARP_CUTOFF_FACTOR * fc).min(0.25 * fs), fs),
+                grid.dt,
+            )
+            .0
+        });
         let (x, tau) = match self.cutoff_hz {
             Some(fc) => (filtfilt4(&x, fc, fs), filtfilt4(&tau, fc, fs)),
             None => (x, tau),
         };
         let (xd, xdd) = central_differences(&x, grid.dt);
+        let xd_sharp = sharp.unwrap_or_else(|| xd.clone());
         let edge = self
             .cutoff_hz
             .map_or(1, |fc| ((fs / fc).ceil() as usize).max(1));
@@ -214,9 +232,11 @@ impl MeasuredRun {
             x: x[r.clone()].to_vec(),
             xd: xd[r.clone()].to_vec(),
             xdd: xdd[r.clone()].to_vec(),
-            tau: tau[r].to_vec(),
+            tau: tau[r.clone()].to_vec(),
             dt: grid.dt,
             resampled: grid.resampled,
+            cutoff_hz: self.cutoff_hz,
+            xd_sharp: xd_sharp[r].to_vec(),
         })
     }
 

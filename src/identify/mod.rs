@@ -8,13 +8,20 @@
 //! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
 //! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
 //! | [`signal`] | resampling, zero-phase filtering, central differences |
+//! | [`estimate`] | the stacked regressor, OLS, per-actuator noise, WLS, covariance |
+//! | [`physical`] | nominal fill, physical consistency, robot file, parameter distribution |
+//! | [`pipeline`] | `upsps-twin identify` as a call: run in, identified robot and report out |
 
 pub mod base;
+pub mod estimate;
 pub mod measured;
 pub mod measured_mcap;
+pub mod physical;
+pub mod pipeline;
 pub mod regressor;
 pub mod signal;
 
 pub use base::{base_regressor_condition, BaseParameters};
 pub use measured::{MeasuredError, MeasuredRun, ReadOptions, Samples};
+pub use pipeline::{identify, Identified, IdentifyOptions};
 pub use regressor::{regressor, theta_from_params, LimbFriction, PARAM_NAMES};

@@ -76,7 +76,7 @@ impl AnalyticPlant {
     fn friction_forces(&self, limb_friction: &mut Vector4<f64>) -> Vector4<f64> {
         let d = &self.data;
         for i in 0..4 {
-            limb_friction[i] = self.friction.limb_force(d.qd[i]);
+            limb_friction[i] = self.friction.limb_force(i, d.qd[i]);
         }
         let mut q = d.jac.transpose() * *limb_friction;
         let b = self.friction.passive();

@@ -11,17 +11,64 @@ use serde::{Deserialize, Serialize};
 
 use crate::robot::RobotParams;
 
+/// One value per limb (q0..q3). A scenario gives one number for all four or an array of four
+/// (docs/model.md, Friction); it is written back as one number when all four are equal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PerLimb(pub [f64; 4]);
+
+impl PerLimb {
+    pub const fn all(v: f64) -> Self {
+        Self([v; 4])
+    }
+}
+
+impl std::ops::Index<usize> for PerLimb {
+    type Output = f64;
+    fn index(&self, i: usize) -> &f64 {
+        &self.0[i]
+    }
+}
+
+impl Serialize for PerLimb {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if self.0.iter().all(|v| *v == self.0[0]) {
+            s.serialize_f64(self.0[0])
+        } else {
+            self.0.serialize(s)
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PerLimb {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum OneOrFour {
+            One(f64),
+            Four([f64; 4]),
+        }
+        match OneOrFour::deserialize(d) {
+            Ok(OneOrFour::One(v)) => Ok(Self::all(v)),
+            Ok(OneOrFour::Four(v)) => Ok(Self(v)),
+            Err(_) => Err(serde::de::Error::custom(
+                "must be one number (all limbs) or an array of four (q0..q3)",
+            )),
+        }
+    }
+}
+
 /// Friction of the limbs and the passive joints.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Friction {
     pub enabled: bool,
-    /// Coulomb force on each prismatic joint (N), smoothed by tanh(v / coulomb_velocity).
-    pub coulomb: f64,
+    /// Coulomb force on each prismatic joint (N), smoothed by tanh(v / coulomb_velocity); one
+    /// value or one per limb.
+    pub coulomb: PerLimb,
     /// Smoothing velocity of the Coulomb term (m/s).
     pub coulomb_velocity: f64,
-    /// Viscous coefficient of each prismatic joint (N s/m).
-    pub viscous: f64,
+    /// Viscous coefficient of each prismatic joint (N s/m); one value or one per limb.
+    pub viscous: PerLimb,
     /// Viscous coefficient of every passive rotational joint axis (U and S) (N m s/rad).
     pub passive_viscous: f64,
 }
@@ -30,22 +77,22 @@ impl Default for Friction {
     fn default() -> Self {
         Self {
             enabled: true,
-            coulomb: 1.0,
+            coulomb: PerLimb::all(1.0),
             coulomb_velocity: 1e-3,
-            viscous: 5.0,
+            viscous: PerLimb::all(5.0),
             passive_viscous: 1e-3,
         }
     }
 }
 
 impl Friction {
-    /// Friction force along a limb at extension rate v (N, opposing v).
+    /// Friction force along limb i (0..4) at extension rate v (N, opposing v).
     #[inline]
-    pub fn limb_force(&self, v: f64) -> f64 {
+    pub fn limb_force(&self, i: usize, v: f64) -> f64 {
         if !self.enabled {
             return 0.0;
         }
-        -(self.coulomb * (v / self.coulomb_velocity).tanh() + self.viscous * v)
+        -(self.coulomb[i] * (v / self.coulomb_velocity).tanh() + self.viscous[i] * v)
     }
 
     /// Passive-joint viscous coefficient in force (0 when disabled).

@@ -240,7 +240,7 @@ impl RapierPlant {
         for i in 0..4 {
             let s = self.sliders[i];
             let (_, qd) = self.slide(&s);
-            friction[i] = self.friction.limb_force(qd);
+            friction[i] = self.friction.limb_force(i, qd);
             // The theta method on the law's secant d = -f(v) / v at this step's rate: rapier
             // applies -theta d v_end implicitly, the rest is an explicit force.
             let explicit = match s.damping {
@@ -248,8 +248,8 @@ impl RapierPlant {
                     let secant = if qd.abs() > 1e-12 {
                         -friction[i] / qd
                     } else {
-                        self.friction.coulomb / self.friction.coulomb_velocity
-                            + self.friction.viscous
+                        self.friction.coulomb[i] / self.friction.coulomb_velocity
+                            + self.friction.viscous[i]
                     };
                     h.set(&mut self.world, self.theta * secant);
                     (1.0 - self.theta) * friction[i]

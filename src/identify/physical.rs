@@ -1,0 +1,260 @@
+//! From base parameters back to a robot file (docs/identification.md, Physical parameters):
+//! the nominal values fill what the data cannot separate, a physical-consistency check with the
+//! nearest consistent set where it fails, and the distribution of the physical parameters.
+//!
+//! Fill: every dependent standard parameter keeps its nominal value, and each independent one
+//! takes beta minus what the nominal dependents fold into it (theta_ind = beta - K theta_dep).
+//! With the priority order of [`super::base`] the platform's parameters are independent, so
+//! the platform absorbs whatever moves rigidly with it (a payload), as the report says.
+
+use nalgebra::{Matrix3, Matrix4, Vector3};
+
+use super::base::BaseParameters;
+use super::estimate::Fit;
+use super::regressor::{
+    inertia_from_vec, theta_from_params, LimbFriction, Theta, COULOMB, N_PARAMS, OFFSET, VISCOUS,
+};
+use crate::robot::RobotParams;
+
+/// Smallest eigenvalue kept in the platform's pseudo-inertia, relative to its trace: a
+/// consistent body with no degenerate direction (the robot file refuses a singular inertia).
+pub const PSEUDO_INERTIA_FLOOR: f64 = 1e-6;
+
+/// theta from beta: nominal dependents, independents from beta (module docs).
+pub fn fill(base: &BaseParameters, beta: &[f64], nominal: &Theta) -> Theta {
+    let mut th = *nominal;
+    for (a, &j) in base.independent.iter().enumerate() {
+        let folded: f64 = base
+            .dependent
+            .iter()
+            .enumerate()
+            .map(|(b, &d)| base.k[(a, b)] * nominal[d])
+            .sum();
+        th[j] = beta[a] - folded;
+    }
+    th
+}
+
+/// The platform's pseudo-inertia [[tr(I)/2 1 - I, h], [h^T, m]] (about A0): positive definite
+/// exactly when the mass is positive and the inertia about the COM a physical one.
+pub fn pseudo_inertia(th: &Theta) -> Matrix4<f64> {
+    let i = inertia_from_vec(&th.as_slice()[4..10]);
+    let sigma = Matrix3::identity() * (0.5 * i.trace()) - i;
+    let mut j = Matrix4::zeros();
+    j.fixed_view_mut::<3, 3>(0, 0).copy_from(&sigma);
+    for r in 0..3 {
+        j[(r, 3)] = th[1 + r];
+        j[(3, r)] = th[1 + r];
+    }
+    j[(3, 3)] = th[0];
+    j
+}
+
+/// Writes a pseudo-inertia back into theta's platform entries.
+fn set_pseudo_inertia(th: &mut Theta, j: &Matrix4<f64>) {
+    let sigma = j.fixed_view::<3, 3>(0, 0).into_owned();
+    let i = Matrix3::identity() * sigma.trace() - sigma;
+    th[0] = j[(3, 3)];
+    for r in 0..3 {
+        th[1 + r] = j[(r, 3)];
+    }
+    let v = super::regressor::inertia_to_vec(&i);
+    th.fixed_rows_mut::<6>(4).copy_from(&v);
+}
+
+/// The nearest consistent parameters (Frobenius norm, each body on its own): the platform's
+/// pseudo-inertia with its eigenvalues clipped at [`PSEUDO_INERTIA_FLOOR`] of its trace; each
+/// leg body's offset >= 0, transverse inertia about its COM > 0 and axial inertia in
+/// (0, 2 transverse]; friction >= 0. Returns what was changed, one line each.
+pub fn make_consistent(th: &mut Theta) -> Vec<String> {
+    let mut notes = Vec::new();
+    let j = pseudo_inertia(th);
+    let eig = j.symmetric_eigen();
+    let floor = PSEUDO_INERTIA_FLOOR * j.trace().abs().max(1e-12);
+    if eig.eigenvalues.min() < floor {
+        let clipped = eig.eigenvalues.map(|l| l.max(floor));
+        let j2 = eig.eigenvectors * Matrix4::from_diagonal(&clipped) * eig.eigenvectors.transpose();
+        set_pseudo_inertia(th, &j2);
+        notes.push(format!(
+            "platform: pseudo-inertia eigenvalues {:?} clipped at {floor:e}",
+            eig.eigenvalues.as_slice()
+        ));
+    }
+    for (k, name) in [(11, "leg_cylinder"), (15, "leg_piston")] {
+        let m = th[k];
+        if th[k + 1] < 0.0 {
+            notes.push(format!("{name}: first moment {} set to 0", th[k + 1]));
+            th[k + 1] = 0.0;
+        }
+        let d = th[k + 1] / m;
+        let it_com = th[k + 2] - m * d * d;
+        let min_it = 1e-9;
+        if it_com < min_it {
+            notes.push(format!(
+                "{name}: transverse inertia about the COM {it_com:e} raised to {min_it:e}"
+            ));
+            th[k + 2] = min_it + m * d * d;
+        }
+        let it_com = th[k + 2] - m * d * d;
+        let ia = th[k + 3].clamp(min_it.min(2.0 * it_com), 2.0 * it_com);
+        if ia != th[k + 3] {
+            notes.push(format!(
+                "{name}: axial inertia {:e} clamped to {ia:e}",
+                th[k + 3]
+            ));
+            th[k + 3] = ia;
+        }
+    }
+    for j in COULOMB..OFFSET {
+        if th[j] < 0.0 {
+            notes.push(format!(
+                "{}: {} set to 0",
+                super::regressor::PARAM_NAMES[j],
+                th[j]
+            ));
+            th[j] = 0.0;
+        }
+    }
+    notes
+}
+
+/// A robot file with the inertial parameters of `th` (the rest from `nominal`).
+pub fn to_params(th: &Theta, nominal: &RobotParams) -> RobotParams {
+    let mut p = nominal.clone();
+    let m = th[0];
+    let c = Vector3::new(th[1], th[2], th[3]) / m;
+    let i_a0 = inertia_from_vec(&th.as_slice()[4..10]);
+    let i_com = i_a0 - (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * m;
+    p.platform.mass = m;
+    p.platform.com = c.into();
+    // Exactly symmetric, as the robot file requires.
+    p.platform.inertia =
+        std::array::from_fn(|r| std::array::from_fn(|s| 0.5 * (i_com[(r, s)] + i_com[(s, r)])));
+    p.central.piston_mass = th[10];
+    for (k, b) in [(11, &mut p.leg_cylinder), (15, &mut p.leg_piston)] {
+        b.mass = th[k];
+        b.com_offset = th[k + 1] / th[k];
+        b.inertia_transverse = th[k + 2] - th[k] * b.com_offset * b.com_offset;
+        b.inertia_axial = th[k + 3];
+    }
+    p
+}
+
+/// The friction entries of theta.
+pub fn friction_of(th: &Theta) -> LimbFriction {
+    LimbFriction {
+        coulomb: std::array::from_fn(|i| th[COULOMB + i]),
+        viscous: std::array::from_fn(|i| th[VISCOUS + i]),
+        offset: std::array::from_fn(|i| th[OFFSET + i]),
+    }
+}
+
+/// Mean and covariance of physical parameters, keyed by their paths in the robot file or the
+/// scenario's `[friction]`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Distribution {
+    pub keys: Vec<String>,
+    pub mean: Vec<f64>,
+    pub covariance: Vec<Vec<f64>>,
+}
+
+/// The distribution of platform mass and COM and per-limb friction: the WLS covariance of the
+/// base parameters mapped through the Jacobian of beta -> (m, c = h / m, coulomb, viscous).
+pub fn distribution(fit: &Fit, th: &Theta) -> Distribution {
+    let nb = fit.base.independent.len();
+    let pos = |j: usize| fit.base.independent.iter().position(|&i| i == j);
+    let mut keys = vec!["platform.mass".to_string()];
+    keys.extend((0..3).map(|r| format!("platform.com[{r}]")));
+    keys.extend((0..4).map(|i| format!("friction.coulomb[{i}]")));
+    keys.extend((0..4).map(|i| format!("friction.viscous[{i}]")));
+    let m = th[0];
+    let mut mean = vec![m];
+    mean.extend((0..3).map(|r| th[1 + r] / m));
+    mean.extend((0..4).map(|i| th[COULOMB + i]));
+    mean.extend((0..4).map(|i| th[VISCOUS + i]));
+    let mut jac = nalgebra::DMatrix::zeros(keys.len(), nb);
+    let mut set = |row: usize, j: usize, v: f64| {
+        if let Some(a) = pos(j) {
+            jac[(row, a)] += v;
+        }
+    };
+    set(0, 0, 1.0);
+    for r in 0..3 {
+        set(1 + r, 1 + r, 1.0 / m);
+        set(1 + r, 0, -th[1 + r] / (m * m));
+    }
+    for i in 0..4 {
+        set(4 + i, COULOMB + i, 1.0);
+        set(8 + i, VISCOUS + i, 1.0);
+    }
+    let cov = &jac * &fit.cov * jac.transpose();
+    let covariance = (0..keys.len())
+        .map(|r| {
+            (0..keys.len())
+                .map(|c| 0.5 * (cov[(r, c)] + cov[(c, r)]))
+                .collect()
+        })
+        .collect();
+    Distribution {
+        keys,
+        mean,
+        covariance,
+    }
+}
+
+/// theta of the nominal robot with zero friction (the fill's reference).
+pub fn nominal_theta(nominal: &RobotParams) -> Theta {
+    let th = theta_from_params(nominal, &LimbFriction::default());
+    debug_assert_eq!(th.len(), N_PARAMS);
+    th
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn consistent_parameters_pass_and_the_projection_repairs_the_others() {
+        let p = RobotParams::default();
+        let mut th = nominal_theta(&p);
+        assert!(make_consistent(&mut th).is_empty());
+        assert!(to_params(&th, &p).validate("t").is_ok());
+        // A platform inertia that violates the triangle inequality, a negative mass, a
+        // negative transverse inertia of a leg body, and negative friction.
+        let mut bad = th;
+        bad[9] = 10.0 * bad[4];
+        bad[15] = 0.2; // keep the piston mass, break its transverse inertia:
+        bad[17] = -1e-3;
+        bad[COULOMB] = -0.5;
+        let notes = make_consistent(&mut bad);
+        assert!(notes.iter().any(|n| n.starts_with("platform")), "{notes:?}");
+        assert!(
+            notes.iter().any(|n| n.starts_with("leg_piston")),
+            "{notes:?}"
+        );
+        assert!(notes.iter().any(|n| n.contains("coulomb[0]")), "{notes:?}");
+        assert!(pseudo_inertia(&bad).symmetric_eigenvalues().min() > 0.0);
+        to_params(&bad, &p).validate("t").unwrap();
+        // The projection moves only what was wrong.
+        assert_eq!(bad[COULOMB + 1], th[COULOMB + 1]);
+        assert_eq!(bad[16], th[16]);
+    }
+
+    #[test]
+    fn to_params_inverts_theta_from_params() {
+        let mut p = RobotParams::default();
+        p.platform.com = [0.01, -0.02, 0.03];
+        p.platform.inertia[0][1] = 0.001;
+        p.platform.inertia[1][0] = 0.001;
+        let th = nominal_theta(&p);
+        let q = to_params(&th, &p);
+        assert!((q.platform.mass - p.platform.mass).abs() < 1e-12);
+        for r in 0..3 {
+            assert!((q.platform.com[r] - p.platform.com[r]).abs() < 1e-12);
+            for c in 0..3 {
+                assert!((q.platform.inertia[r][c] - p.platform.inertia[r][c]).abs() < 1e-12);
+            }
+        }
+        assert!((q.leg_piston.inertia_transverse - p.leg_piston.inertia_transverse).abs() < 1e-12);
+    }
+}
