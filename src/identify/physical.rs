@@ -105,6 +105,13 @@ pub fn make_consistent(th: &mut Theta) -> Vec<String> {
             th[k + 3] = ia;
         }
     }
+    notes.extend(clamp_friction(th));
+    notes
+}
+
+/// Coulomb and viscous coefficients >= 0 (the scenario's range); returns what was changed.
+pub fn clamp_friction(th: &mut Theta) -> Vec<String> {
+    let mut notes = Vec::new();
     for j in COULOMB..OFFSET {
         if th[j] < 0.0 {
             notes.push(format!(

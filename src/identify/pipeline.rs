@@ -9,7 +9,8 @@ use super::base::BaseParameters;
 use super::estimate::{fit, least_squares, predict, rms_rel_residual, stack, Fit, Stacked};
 use super::measured::{MeasuredError, MeasuredRun, Samples};
 use super::physical::{
-    distribution, fill, friction_of, make_consistent, nominal_theta, to_params, Distribution,
+    clamp_friction, distribution, fill, friction_of, make_consistent, nominal_theta, to_params,
+    Distribution,
 };
 use super::regressor::{LimbFriction, Theta, COULOMB, N_FRICTION, N_INERTIAL};
 use crate::robot::{RobotModel, RobotParams, Variant};
@@ -67,7 +68,7 @@ pub fn identify(
     let mut projected = make_consistent(&mut theta);
     if !projected.is_empty() {
         refit_friction(&stacked, &mut theta, &fit);
-        projected.extend(make_consistent(&mut theta));
+        projected.extend(clamp_friction(&mut theta));
     }
     let params = to_params(&theta, nominal);
     params

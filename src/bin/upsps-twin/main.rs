@@ -15,6 +15,8 @@ use upsps_twin::run::scenario::{ControllerKind, PlantKind, Scenario};
 
 mod bench;
 mod compare;
+mod identify;
+mod identify_report;
 mod inspect;
 mod inverse_dynamics;
 mod python_env;
@@ -47,6 +49,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Print a run's MCAP: channels, message counts, duration, metadata, summary metrics.
     Inspect(inspect::InspectArgs),
+    /// Identify the robot's inertial and friction parameters from a measured run.
+    Identify(identify::IdentifyArgs),
     /// Regenerate the URDF and MJCF from the robot parameters.
     Models {
         /// Output directory.
@@ -157,6 +161,7 @@ fn main() {
             Command::InverseDynamics(a) => inverse_dynamics::run(&robot, a),
             Command::Study(a) => study::run(&robot, a),
             Command::Inspect(a) => inspect::run(a),
+            Command::Identify(a) => identify::run(&robot, a),
             Command::Validate(a) => validate::run(&robot, cli.robot.as_deref(), a),
             Command::Bench(a) => bench::run(&robot, a),
             Command::Models { out_dir } => {
