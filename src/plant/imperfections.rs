@@ -350,6 +350,22 @@ mod tests {
     }
 
     #[test]
+    fn friction_takes_one_value_or_four_and_writes_back_the_same() {
+        let f: Friction =
+            toml::from_str("coulomb = [1.0, 1.5, 2.0, 0.8]\nviscous = 3.0\n").unwrap();
+        assert_eq!(f.coulomb, PerLimb([1.0, 1.5, 2.0, 0.8]));
+        assert_eq!(f.viscous, PerLimb::all(3.0));
+        assert_eq!(f.limb_force(2, 1.0), -(2.0 * (1.0f64 / 1e-3).tanh() + 3.0));
+        let text = toml::to_string(&f).unwrap();
+        assert!(text.contains("viscous = 3.0"), "{text}");
+        assert_eq!(toml::from_str::<Friction>(&text).unwrap(), f);
+        let e = toml::from_str::<Friction>("coulomb = [1.0, 2.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("array of four"), "{e}");
+    }
+
+    #[test]
     fn mismatch_payload_conserves_mass_and_moves_the_com() {
         let nominal = RobotParams::default();
         let m = Mismatch {
