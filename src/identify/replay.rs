@@ -105,7 +105,9 @@ pub fn replay(
             }
         })?;
         // The actuator also overcomes the limb friction: limb_force is the friction's force.
-        let fric = friction.map_or(Vector4::zeros(), |f| data.qd.map(|v| -f.limb_force(v)));
+        let fric = friction.map_or(Vector4::zeros(), |f| {
+            Vector4::from_fn(|i, _| -f.limb_force(i, data.qd[i]))
+        });
         s.q.push(data.q);
         s.qd.push(data.qd);
         s.predicted.push(tau + fric);

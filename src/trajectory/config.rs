@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::{Checker, ConfigError};
 
 use super::fourier::{Fourier, MAX_HARMONICS};
-use super::reference::Trajectory;
+use super::kinds::Trajectory;
 use super::septic::{Septic, PAPER_DURATION, PAPER_END, PAPER_START};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
