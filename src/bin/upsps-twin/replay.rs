@@ -39,12 +39,8 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) ->
         check_output(j, "--json", &inputs)?;
     }
     let friction = match &args.friction {
-        Some(p) => {
-            let mut f = Scenario::load(p)?.friction;
-            // A fragment that names [friction] means it: on, whatever the default says.
-            f.enabled = true;
-            Some(f)
-        }
+        // As the plant would apply it: nothing when the file says `enabled = false`.
+        Some(p) => Some(Scenario::load(p)?.friction).filter(|f| f.enabled),
         None => None,
     };
     let model = RobotModel::new(robot, Variant::Exact);
