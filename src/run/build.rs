@@ -46,7 +46,7 @@ pub fn check_run(
     mismatched_params(&scenario.mismatch, nominal, origin)?;
     let mut model = RobotModel::new(nominal, scenario.controller.variant);
     model.cond_limit = scenario.limits.max_jacobian_condition;
-    let reference = scenario.septic();
+    let reference = scenario.trajectory();
     check_reference(
         &model,
         scenario.duration,
@@ -185,7 +185,7 @@ pub fn run_scenario_with(
     let mut sensor = Sensor::new(&scenario.sensor, scenario.seed);
     let end = run(
         &loop_config(scenario),
-        &scenario.septic(),
+        &scenario.trajectory(),
         plant.as_mut(),
         controller.as_mut(),
         &mut sensor,

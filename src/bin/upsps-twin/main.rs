@@ -18,9 +18,13 @@ use upsps_twin::run::scenario::{ControllerKind, PlantKind, Scenario};
 
 mod bench;
 mod compare;
+mod excite;
+mod identify;
+mod identify_report;
 mod inspect;
 mod inverse_dynamics;
 mod python_env;
+mod replay;
 mod study;
 mod validate;
 
@@ -50,6 +54,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Print a run's MCAP: channels, message counts, duration, metadata, summary metrics.
     Inspect(inspect::InspectArgs),
+    /// Identify the robot's inertial and friction parameters from a measured run.
+    Identify(identify::IdentifyArgs),
     /// Regenerate the URDF and MJCF from the robot parameters.
     Models {
         /// Output directory.
@@ -59,6 +65,10 @@ enum Command {
     /// Re-prove a robot file: regenerate its URDF/MJCF and run the embedded MuJoCo, yourdfpy and
     /// Pinocchio checks on them (needs a Python venv: see --print-requirements).
     Validate(validate::ValidateArgs),
+    /// Design an excitation trajectory for identification; writes a scenario file.
+    Excite(excite::ExciteArgs),
+    /// The model's forces along a recorded run beside the measured ones: residuals per limb.
+    Replay(replay::ReplayArgs),
     /// Time the twin beside MuJoCo (model, plant periods, controllers, whole runs) with accuracy.
     Bench(bench::BenchArgs),
 }
@@ -200,8 +210,11 @@ fn main() {
             Command::InverseDynamics(a) => inverse_dynamics::run(&robot, cli.robot.as_deref(), a),
             Command::Study(a) => study::run(cli.robot.as_deref(), a),
             Command::Inspect(a) => inspect::run(a),
+            Command::Identify(a) => identify::run(&robot, a),
             Command::Validate(a) => validate::run(&robot, cli.robot.as_deref(), a),
             Command::Bench(a) => bench::run(&robot, cli.robot.as_deref(), a),
+            Command::Excite(a) => excite::run(&robot, cli.robot.as_deref(), a),
+            Command::Replay(a) => replay::run(&robot, cli.robot.as_deref(), a),
             Command::Models { out_dir } => {
                 use upsps_twin::export::{MJCF_FILE, URDF_FILE};
                 Files::new()
