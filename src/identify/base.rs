@@ -11,10 +11,10 @@
 //! W_dep = W_ind K, so Y theta = W_ind beta with beta = theta_ind + K theta_dep.
 
 use nalgebra::{DMatrix, DVector, Vector4};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::regressor::{regressor, RegressorBlock, Theta, N_PARAMS, PARAM_NAMES};
+use super::regressor::{random_state, regressor, RegressorBlock, Theta, N_PARAMS, PARAM_NAMES};
 use crate::plant::imperfections::Friction;
 use crate::robot::{ModelData, ModelError, RobotModel};
 
@@ -32,7 +32,7 @@ pub struct BaseParameters {
     pub independent: Vec<usize>,
     /// Dependent columns, ascending.
     pub dependent: Vec<usize>,
-    /// beta = theta[independent] + k theta[dependent] (independent.len() x dependent.len()).
+    /// beta = theta_ind + k theta_dep (independent.len() x dependent.len()).
     pub k: DMatrix<f64>,
 }
 
@@ -46,18 +46,10 @@ impl BaseParameters {
         let mut y = RegressorBlock::zeros();
         let mut row = 0;
         while row < w.nrows() {
-            let x = Vector4::new(
-                rng.random_range(0.29..0.34),
-                rng.random_range(-0.2..0.2),
-                rng.random_range(-0.2..0.2),
-                rng.random_range(-0.4..-0.08),
-            );
-            let xd = Vector4::from_fn(|_, _| rng.random_range(-0.5..0.5));
-            let xdd = Vector4::from_fn(|_, _| rng.random_range(-5.0..5.0));
+            let [x, xd, xdd] = random_state(&mut rng);
             if regressor(model, &mut data, &x, &xd, &xdd, coulomb_velocity, &mut y).is_err() {
                 continue;
             }
-            // Velocities of random sign spread tanh over its range instead of +-1 only.
             w.view_mut((row, 0), (4, N_PARAMS)).copy_from(&y);
             row += 4;
         }
@@ -287,6 +279,7 @@ mod tests {
     use super::*;
     use crate::identify::regressor::{theta_from_params, LimbFriction};
     use crate::robot::{RobotParams, Variant};
+    use rand::Rng;
 
     #[test]
     fn pivoted_qr_finds_rank_and_combination() {

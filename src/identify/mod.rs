@@ -3,7 +3,7 @@
 //!
 //! | file | holds |
 //! |---|---|
-//! | [`regressor`] | tau = Y(x, x_dot, x_dd) theta: the columns, their names, theta of a robot file |
+//! | [`regressor`](mod@regressor) | tau = Y(x, x_dot, x_dd) theta: the columns, their names, theta of a robot file |
 //! | [`base`] | the base parameters (pivoted QR) and the condition number of the base regressor |
 //! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
 //! | [`measured_mcap`] | the MCAP JointState reader (CDR) |

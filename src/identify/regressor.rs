@@ -234,6 +234,21 @@ pub fn regressor(
     Ok(())
 }
 
+/// A random state (x, x_dot, x_dd) across the reference robot's workspace, clear of the yaw
+/// singularity at phi_z = 0; rates of both signs, so that tanh spans its range.
+pub fn random_state(rng: &mut rand_chacha::ChaCha8Rng) -> [Vector4<f64>; 3] {
+    use rand::Rng;
+    let x = Vector4::new(
+        rng.random_range(0.29..0.34),
+        rng.random_range(-0.2..0.2),
+        rng.random_range(-0.2..0.2),
+        rng.random_range(-0.4..-0.08),
+    );
+    let xd = Vector4::from_fn(|_, _| rng.random_range(-0.5..0.5));
+    let xdd = Vector4::from_fn(|_, _| rng.random_range(-5.0..5.0));
+    [x, xd, xdd]
+}
+
 /// The part of `a` perpendicular to the unit vector `w`.
 #[inline]
 fn alpha_perp(a: &Vector3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
@@ -242,24 +257,12 @@ fn alpha_perp(a: &Vector3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
 
 #[cfg(test)]
 pub(crate) mod tests {
+    pub(crate) use super::random_state;
     use super::*;
     use crate::robot::dynamics::{evaluate, inverse_dynamics};
     use crate::robot::Variant;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    /// A random pose in the workspace away from the yaw singularity, rate and acceleration.
-    pub(crate) fn random_state(rng: &mut ChaCha8Rng) -> [Vector4<f64>; 3] {
-        let x = Vector4::new(
-            rng.random_range(0.30..0.33),
-            rng.random_range(-0.15..0.15),
-            rng.random_range(-0.15..0.15),
-            rng.random_range(-0.3..-0.1),
-        );
-        let xd = Vector4::from_fn(|_, _| rng.random_range(-0.5..0.5));
-        let xdd = Vector4::from_fn(|_, _| rng.random_range(-3.0..3.0));
-        [x, xd, xdd]
-    }
 
     /// Random valid parameters: every inertial value scaled, the COMs moved.
     fn random_params(rng: &mut ChaCha8Rng) -> RobotParams {
