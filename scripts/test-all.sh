@@ -3,7 +3,8 @@
 # and closed-loop tests are slow in debug) and the Python validation (MuJoCo cross-check,
 # Pinocchio and yourdfpy model checks, MCAP read-back, Rerun conversion, and the installed
 # binary: `cargo install` from a copy of the repository, then `validate` and `bench --quick`
-# without it) in a virtual environment under target/venv.
+# without it; the Slurm batch script on a single-node cluster) in a virtual environment under
+# target/venv. Slurm (Debian's slurm-wlm and munge) is installed when missing, which needs root.
 # Fails if any step fails; no check skips (a skipped test fails the run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,6 +19,10 @@ if [ ! -x "$VENV/bin/python" ] || ! cmp -s "$REQ" "$VENV/.requirements.txt"; the
   cp "$REQ" "$VENV/.requirements.txt"
 fi
 "$VENV/bin/python" -c "import mujoco, pinocchio; print('mujoco', mujoco.__version__, 'pinocchio', pinocchio.__version__)"
+
+echo "==> Slurm, for validation/test_slurm.py"
+bash scripts/slurm-cluster.sh install
+sbatch --version
 
 echo "==> cargo build --release"
 cargo build --release --all-targets --locked
