@@ -31,12 +31,64 @@ impl Default for Gains {
     }
 }
 
-/// The CTC law with a given model (the controller's belief, nominal parameters).
+/// Limb friction the controller believes in and cancels: the force it adds to Eq. 43's tau,
+/// c_i tanh(qd_i / v_c) + b_i qd_i along limb i (central, leg1..3). The same law as the plants'
+/// limb friction, with per-limb coefficients (e.g. an identification's estimate); all zeros
+/// cancel nothing. The limb rates qd are the reference's (J(x) x_dot_d, the default) or the
+/// measured state's ([`RateSource`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrictionCompensation {
+    /// Coulomb force per limb (N).
+    pub coulomb: [f64; 4],
+    /// Viscous coefficient per limb (N s/m).
+    pub viscous: [f64; 4],
+    /// Smoothing velocity of the Coulomb term (m/s), as the plants' `friction.coulomb_velocity`.
+    pub coulomb_velocity: f64,
+    /// Which limb rates the law is evaluated at.
+    pub rates: RateSource,
+}
+
+/// The limb rates a friction feedforward uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RateSource {
+    /// J(x) x_dot_d: the rates the reference asks for, free of measurement noise and of the
+    /// loop's own error (the usual choice for Coulomb feedforward).
+    Desired,
+    /// J(x) x_dot at the measured state.
+    Measured,
+}
+
+impl Default for FrictionCompensation {
+    fn default() -> Self {
+        Self {
+            coulomb: [0.0; 4],
+            viscous: [0.0; 4],
+            coulomb_velocity: 1e-3,
+            rates: RateSource::Desired,
+        }
+    }
+}
+
+impl FrictionCompensation {
+    /// The force that cancels the believed friction at limb rates `qd` (N, along each limb).
+    #[inline]
+    pub fn force(&self, qd: &Vector4<f64>) -> Vector4<f64> {
+        Vector4::from_fn(|i, _| {
+            self.coulomb[i] * (qd[i] / self.coulomb_velocity).tanh() + self.viscous[i] * qd[i]
+        })
+    }
+}
+
+/// The CTC law with a given model (the controller's belief: nominal or identified parameters).
 pub struct CtcLaw {
     pub model: RobotModel,
     pub data: ModelData,
     /// Optional symmetric actuator force limits |tau_i| <= limit_i (N).
     pub force_limit: Option<Vector4<f64>>,
+    /// Optional limb-friction feedforward, added before the force limit.
+    pub friction: Option<FrictionCompensation>,
 }
 
 impl CtcLaw {
@@ -45,6 +97,7 @@ impl CtcLaw {
             model,
             data: ModelData::new(),
             force_limit,
+            friction: None,
         }
     }
 
@@ -66,6 +119,12 @@ impl CtcLaw {
         let ed = reference.xd - measured.xd;
         let u = reference.xdd + kd.component_mul(&ed) + kp.component_mul(&e);
         let mut tau = inverse_dynamics(&self.data, &u, &Vector4::zeros())?;
+        if let Some(f) = &self.friction {
+            tau += match f.rates {
+                RateSource::Desired => f.force(&(self.data.jac * reference.xd)),
+                RateSource::Measured => f.force(&self.data.qd),
+            };
+        }
         let mut saturated = false;
         if let Some(lim) = self.force_limit {
             for i in 0..4 {
@@ -128,5 +187,55 @@ impl Controller for Ctc {
             jacobian_condition: cond,
             saturated,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::{RobotParams, Variant};
+    use crate::trajectory::Septic;
+
+    #[test]
+    fn friction_compensation_adds_the_friction_law_at_the_limb_rates() {
+        let f = FrictionCompensation {
+            coulomb: [1.0, 2.0, 3.0, 4.0],
+            viscous: [5.0, 6.0, 7.0, 8.0],
+            coulomb_velocity: 1e-3,
+            rates: RateSource::Measured,
+        };
+        let v = Vector4::new(0.01, -0.01, 0.0, 1e-4);
+        let got = f.force(&v);
+        assert!((got[0] - (1.0 * 10f64.tanh() + 0.05)).abs() < 1e-12);
+        assert!((got[1] + (2.0 * 10f64.tanh() + 0.06)).abs() < 1e-12);
+        assert_eq!(got[2], 0.0);
+        assert!((got[3] - (4.0 * 0.1f64.tanh() + 8e-4)).abs() < 1e-12);
+
+        // In the law: the forces differ from plain CTC by exactly the compensation at the
+        // limb rates of the state (measured) or of the reference (desired).
+        let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
+        let reference = Septic::paper().eval(4.0);
+        let measured = State {
+            x: reference.x + Vector4::new(1e-4, -2e-4, 1e-4, 0.0),
+            xd: reference.xd * 1.1,
+        };
+        let (kp, kd) = (Vector4::repeat(5000.0), Vector4::repeat(2000.0));
+        let mut plain = CtcLaw::new(model.clone(), None);
+        plain.prepare(&measured).unwrap();
+        let (t0, _) = plain.forces(&reference, &measured, &kp, &kd).unwrap();
+        for rates in [RateSource::Measured, RateSource::Desired] {
+            let mut law = CtcLaw::new(model.clone(), None);
+            law.friction = Some(FrictionCompensation { rates, ..f });
+            law.prepare(&measured).unwrap();
+            let (t1, _) = law.forces(&reference, &measured, &kp, &kd).unwrap();
+            let qd = match rates {
+                RateSource::Measured => law.data.qd,
+                RateSource::Desired => law.data.jac * reference.xd,
+            };
+            assert!((t1 - t0 - f.force(&qd)).norm() < 1e-9, "{rates:?}");
+            assert!(f.force(&qd).norm() > 1.0, "the rates move the limbs");
+        }
+        // The Jacobian maps platform rates to limb rates.
+        assert!((plain.data.jac * measured.xd - plain.data.qd).norm() < 1e-12);
     }
 }

@@ -1,9 +1,11 @@
-//! Assembles a run from a scenario: the controller on the nominal model, the plant with
+//! Assembles a run from a scenario: the controller on the nominal model (or the scenario's
+//! `controller.robot`, with its friction compensation), the plant with
 //! mismatched parameters and imperfections, the sensor, the trajectory; runs the closed loop
 //! and writes the run's [`Summary`].
 
 use nalgebra::Vector4;
 
+use crate::config::ConfigError;
 use crate::control::ctc::Ctc;
 use crate::control::feedforward::Feedforward;
 use crate::control::ga::GaCtc;
@@ -24,25 +26,46 @@ use crate::run::sensor::Sensor;
 pub enum BuildError {
     #[error(transparent)]
     Plant(#[from] PlantError),
+    /// The controller's robot file (`controller.robot`) cannot be read.
+    #[error("controller.robot: {0}")]
+    ControllerRobot(ConfigError),
 }
 
-/// The controller the scenario asks for, on the nominal model.
+/// The controller the scenario asks for, on the nominal model or on `controller.robot`, with
+/// `controller.friction_compensation` (CTC and GA-CTC; the open loop has no friction term).
 pub fn build_controller(
     scenario: &Scenario,
     nominal: &RobotParams,
 ) -> Result<Box<dyn Controller>, BuildError> {
-    let mut model = RobotModel::new(nominal, scenario.controller.variant);
+    let own;
+    let params = match &scenario.controller.robot {
+        Some(path) => {
+            own = RobotParams::load(path).map_err(BuildError::ControllerRobot)?;
+            &own
+        }
+        None => nominal,
+    };
+    let mut model = RobotModel::new(params, scenario.controller.variant);
     model.cond_limit = scenario.limits.max_jacobian_condition;
     let limit = scenario.controller.force_limit.map(Vector4::from);
+    let friction = scenario.controller.friction_compensation;
     match scenario.controller.kind {
-        ControllerKind::Ctc => Ok(Box::new(Ctc::new(model, scenario.gains(), limit))),
-        ControllerKind::GaCtc => Ok(Box::new(GaCtc::new(
-            model,
-            scenario.controller.ga.clone(),
-            scenario.control_period,
-            scenario.seed,
-            limit,
-        ))),
+        ControllerKind::Ctc => {
+            let mut c = Ctc::new(model, scenario.gains(), limit);
+            c.law.friction = friction;
+            Ok(Box::new(c))
+        }
+        ControllerKind::GaCtc => {
+            let mut c = GaCtc::new(
+                model,
+                scenario.controller.ga.clone(),
+                scenario.control_period,
+                scenario.seed,
+                limit,
+            );
+            c.law.friction = friction;
+            Ok(Box::new(c))
+        }
         ControllerKind::Feedforward => Ok(Box::new(Feedforward::new(model))),
     }
 }

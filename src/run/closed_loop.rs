@@ -67,6 +67,7 @@ pub fn run(
         metrics.error(t, &e);
         let telemetry = plant.telemetry();
         metrics.closure(telemetry.closure_error);
+        let telemetry = sensor.record_limbs(telemetry);
         let sample = |control| StepSample {
             t,
             reference,
@@ -105,7 +106,7 @@ pub fn run(
                 break;
             }
         }
-        if let Err(err) = plant.step(&out.tau) {
+        if let Err(err) = plant.step(&sensor.actuate(&out.tau)) {
             outcome = Outcome::failed(
                 FailureKind::of_plant(&err),
                 format!("{} plant at t = {:.3} s: {err}", plant.name(), t + dt),

@@ -2,13 +2,13 @@
 //! disturbance, mismatch, limits, duration and seed. The paper's Section 4 setup
 //! (`models/scenarios/paper.toml`) is embedded as the default.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Checker, ConfigError};
-use crate::control::ctc::Gains;
+use crate::control::ctc::{FrictionCompensation, Gains};
 use crate::control::ga::GaSettings;
 use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
 use crate::plant::rapier::RapierSettings;
@@ -102,6 +102,11 @@ pub struct ControllerConfig {
     pub kd: [f64; 4],
     pub force_limit: Option<[f64; 4]>,
     pub ga: GaSettings,
+    /// A robot file for the controller's model (e.g. an identification's estimate), relative to
+    /// the scenario file; default: the run's robot, which the plant also starts from.
+    pub robot: Option<PathBuf>,
+    /// Limb friction the controller cancels in its feedforward (default: none).
+    pub friction_compensation: Option<FrictionCompensation>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -184,6 +189,8 @@ impl Default for ControllerConfig {
             kd: g.kd,
             force_limit: None,
             ga: GaSettings::default(),
+            robot: None,
+            friction_compensation: None,
         }
     }
 }
@@ -238,10 +245,15 @@ impl Scenario {
     }
 
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        Self::from_toml_str(
+        let mut s = Self::from_toml_str(
             &crate::config::read_config(path)?,
             &path.display().to_string(),
-        )
+        )?;
+        // The controller's robot file is named relative to the scenario file.
+        if let (Some(r), Some(dir)) = (&s.controller.robot, path.parent()) {
+            s.controller.robot = Some(dir.join(r));
+        }
+        Ok(s)
     }
 
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
@@ -314,6 +326,22 @@ impl Scenario {
         if let Some(l) = &self.controller.force_limit {
             c.each("controller.force_limit", l, Checker::positive)?;
         }
+        if let Some(f) = &self.controller.friction_compensation {
+            c.each(
+                "controller.friction_compensation.coulomb",
+                &f.coulomb,
+                Checker::non_negative,
+            )?;
+            c.each(
+                "controller.friction_compensation.viscous",
+                &f.viscous,
+                Checker::non_negative,
+            )?;
+            c.positive(
+                "controller.friction_compensation.coulomb_velocity",
+                f.coulomb_velocity,
+            )?;
+        }
         c.int_range("plant.substeps", self.plant.substeps, 1, 1000)?;
         let f = &self.friction;
         c.non_negative("friction.coulomb", f.coulomb)?;
@@ -375,6 +403,11 @@ impl Scenario {
             &self.sensor.velocity_noise_std,
             Checker::non_negative,
         )?;
+        c.non_negative(
+            "sensor.limb_length_noise_std",
+            self.sensor.limb_length_noise_std,
+        )?;
+        c.non_negative("sensor.force_noise_std", self.sensor.force_noise_std)?;
         c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
         self.controller.ga.validate(origin)?;
         self.rapier.validate(origin)?;
