@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::ctc::FrictionCompensation;
 use crate::experiments::plot::{axis_figure, Curve, PlotError, CTC_COLOR, GA_COLOR};
 use crate::plant::PlantError;
 use crate::record::series::{SeriesRecorder, SeriesSample};
@@ -43,7 +44,7 @@ impl PlantChoice {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CompareRow {
     pub plant: String,
-    /// `ctc` or `ga-ctc`.
+    /// The contender: `ctc` or `ga-ctc`, or `ctc-nominal` and `ctc-identified`.
     pub controller: String,
     pub axis: String,
     /// RMS of e over the whole run (m or rad).
@@ -67,6 +68,8 @@ pub struct CompareRow {
 pub struct CompareRun {
     pub plant: PlantKind,
     pub controller: ControllerKind,
+    /// The contender's label ([`Contender::label`]).
+    pub label: String,
     pub summary: Summary,
     pub trace: Vec<SeriesSample>,
     /// The run's MCAP, when the recorder wrote one.
@@ -107,6 +110,56 @@ pub fn mcap_recorder(
 /// The two controllers of the comparison, in table order.
 pub const CONTROLLERS: [ControllerKind; 2] = [ControllerKind::Ctc, ControllerKind::GaCtc];
 
+/// One side of a comparison: a label (the rows' `controller`, the MCAP's and the figures' name)
+/// and the scenario it runs (its plant kind is set per plant).
+#[derive(Debug, Clone)]
+pub struct Contender {
+    pub label: String,
+    pub scenario: Scenario,
+}
+
+/// The paper's comparison: CTC and GA-CTC on the scenario.
+pub fn ctc_vs_ga(scenario: &Scenario) -> Vec<Contender> {
+    CONTROLLERS
+        .iter()
+        .map(|&c| {
+            let mut s = scenario.clone();
+            s.controller.kind = c;
+            Contender {
+                label: c.as_str().into(),
+                scenario: s,
+            }
+        })
+        .collect()
+}
+
+/// Model-based control with the nominal model against the identified one: CTC on the run's
+/// robot without friction compensation (`ctc-nominal`), and CTC on `identified` (a robot file)
+/// with `friction` compensated (`ctc-identified`). Everything else is the scenario's.
+pub fn nominal_vs_identified(
+    scenario: &Scenario,
+    identified: &Path,
+    friction: Option<FrictionCompensation>,
+) -> Vec<Contender> {
+    let mut nominal = scenario.clone();
+    nominal.controller.kind = ControllerKind::Ctc;
+    nominal.controller.robot = None;
+    nominal.controller.friction_compensation = None;
+    let mut ident = nominal.clone();
+    ident.controller.robot = Some(identified.to_path_buf());
+    ident.controller.friction_compensation = friction;
+    vec![
+        Contender {
+            label: "ctc-nominal".into(),
+            scenario: nominal,
+        },
+        Contender {
+            label: "ctc-identified".into(),
+            scenario: ident,
+        },
+    ]
+}
+
 /// Runs CTC and GA-CTC on each plant of `plants`. A plant that cannot be built is skipped with
 /// a note when others remain, and is an error when it is the only one asked for.
 pub fn run_compare(
@@ -115,13 +168,23 @@ pub fn run_compare(
     plants: &[PlantKind],
     out_dir: &Path,
 ) -> Result<CompareReport, CompareError> {
+    run_contenders(&ctc_vs_ga(scenario), robot, plants, out_dir)
+}
+
+/// Runs every contender on each plant of `plants` (as [`run_compare`]).
+pub fn run_contenders(
+    contenders: &[Contender],
+    robot: &RobotParams,
+    plants: &[PlantKind],
+    out_dir: &Path,
+) -> Result<CompareReport, CompareError> {
     let mut report = CompareReport::default();
     for &plant in plants {
-        for controller in CONTROLLERS {
-            let mut s = scenario.clone();
+        for contender in contenders {
+            let mut s = contender.scenario.clone();
             s.plant.kind = plant;
-            s.controller.kind = controller;
-            let mcap = out_dir.join(format!("{}-{}.mcap", plant.as_str(), controller.as_str()));
+            let label = contender.label.as_str();
+            let mcap = out_dir.join(format!("{}-{label}.mcap", plant.as_str()));
             let mut writer = mcap_recorder(&mcap, &s, robot)?;
             let mut trace = SeriesRecorder::with_capacity(s.steps() / s.record.decimation + 2);
             let mut tee = Tee(&mut trace, writer.as_mut());
@@ -144,16 +207,16 @@ pub fn run_compare(
             };
             if let Some(e) = result.error() {
                 report.notes.push(format!(
-                    "{} / {} stopped early at {:.3} s: {e}; its rows cover the part that ran",
+                    "{} / {label} stopped early at {:.3} s: {e}; its rows cover the part that ran",
                     plant.as_str(),
-                    controller.as_str(),
                     result.simulated_time
                 ));
             }
-            report.rows.extend(rows_of(&result, plant, controller));
+            report.rows.extend(rows_of(&result, plant, label));
             report.runs.push(CompareRun {
                 plant,
-                controller,
+                controller: s.controller.kind,
+                label: label.to_string(),
                 summary: result,
                 trace: trace.samples,
                 mcap: mcap.exists().then_some(mcap),
@@ -164,13 +227,13 @@ pub fn run_compare(
 }
 
 /// The four table rows of one run.
-pub fn rows_of(s: &Summary, plant: PlantKind, controller: ControllerKind) -> Vec<CompareRow> {
+pub fn rows_of(s: &Summary, plant: PlantKind, label: &str) -> Vec<CompareRow> {
     (0..4)
         .map(|i| {
             let a = s.axes.get(i);
             CompareRow {
                 plant: plant.as_str().into(),
-                controller: controller.as_str().into(),
+                controller: label.into(),
                 axis: AXIS_NAMES[i].into(),
                 rms_error: a.rms_error,
                 max_abs_error_after_1s: a.max_abs_error_after_1s,
@@ -232,7 +295,7 @@ pub fn markdown(report: &CompareReport) -> String {
 /// The table as plain text for the terminal.
 pub fn text_table(report: &CompareReport) -> String {
     let mut out = format!(
-        "{:<9} {:<7} {:<6} {:>10} {:>12} {:>10} {:>10} {:>10} {:>15} {:>13}\n",
+        "{:<9} {:<14} {:<6} {:>10} {:>12} {:>10} {:>10} {:>10} {:>15} {:>13}\n",
         "plant",
         "ctrl",
         "axis",
@@ -246,7 +309,7 @@ pub fn text_table(report: &CompareReport) -> String {
     );
     for r in &report.rows {
         out += &format!(
-            "{:<9} {:<7} {:<6} {:>10.3e} {:>12.3e} {:>10} {:>10.3e} {:>10.1} {:>15} {:>13}\n",
+            "{:<9} {:<14} {:<6} {:>10.3e} {:>12.3e} {:>10} {:>10.3e} {:>10.1} {:>15} {:>13}\n",
             r.plant,
             r.controller,
             r.axis,
@@ -270,38 +333,40 @@ pub fn json(report: &CompareReport) -> String {
     serde_json::to_string_pretty(&report.rows).expect("rows serialise") + "\n"
 }
 
-/// Writes the per-axis figures of every plant that ran (`<plant>_<axis>.png/.svg`).
+/// Writes the per-axis figures of every plant that ran (`<plant>_<axis>.png/.svg`), the
+/// contenders' curves in their order (the first in the CTC colour, the second in the GA's).
 pub fn write_plots(report: &CompareReport, out_dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let mut written = Vec::new();
     let mut plants: Vec<PlantKind> = report.runs.iter().map(|r| r.plant).collect();
     plants.dedup();
     for plant in plants {
-        let run = |c: ControllerKind| {
-            report
-                .runs
-                .iter()
-                .find(|r| r.plant == plant && r.controller == c)
-        };
-        let mut curves = Vec::new();
-        if let Some(r) = run(ControllerKind::Ctc) {
-            curves.push(Curve {
-                label: "CTC",
-                color: CTC_COLOR,
+        let runs: Vec<&CompareRun> = report.runs.iter().filter(|r| r.plant == plant).collect();
+        let curves: Vec<Curve> = runs
+            .iter()
+            .zip([CTC_COLOR, GA_COLOR].into_iter().cycle())
+            .map(|(r, color)| Curve {
+                label: display_label(&r.label),
+                color,
                 samples: &r.trace,
-            });
-        }
-        if let Some(r) = run(ControllerKind::GaCtc) {
-            curves.push(Curve {
-                label: "GA-CTC",
-                color: GA_COLOR,
-                samples: &r.trace,
-            });
-        }
+            })
+            .collect();
+        let names: Vec<&str> = curves.iter().map(|c| c.label).collect();
         for (axis, name) in AXIS_NAMES.iter().enumerate() {
-            let title = format!("{name}: CTC vs GA-CTC, {} plant", plant.as_str());
+            let title = format!("{name}: {}, {} plant", names.join(" vs "), plant.as_str());
             let base = out_dir.join(format!("{}_{name}", plant.as_str()));
             written.extend(axis_figure(&base, &title, axis, &curves)?);
         }
     }
     Ok(written)
+}
+
+/// The name a contender has on a figure.
+fn display_label(label: &str) -> &str {
+    match label {
+        "ctc" => "CTC",
+        "ga-ctc" => "GA-CTC",
+        "ctc-nominal" => "CTC, nominal model",
+        "ctc-identified" => "CTC, identified model",
+        other => other,
+    }
 }

@@ -1,12 +1,15 @@
-//! `upsps-twin compare`: traditional CTC vs GA-CTC (paper Section 4) on one plant or both.
+//! `upsps-twin compare`: traditional CTC vs GA-CTC (paper Section 4) on one plant or both; with
+//! `--identified`, CTC on the nominal model vs CTC on an identified one.
 
 use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
+use upsps_twin::control::ctc::FrictionCompensation;
 use upsps_twin::experiments::compare::{
-    json, markdown, run_compare, text_table, write_plots, PlantChoice,
+    ctc_vs_ga, json, markdown, nominal_vs_identified, run_contenders, text_table, write_plots,
+    PlantChoice,
 };
 use upsps_twin::robot::RobotParams;
 use upsps_twin::run::scenario::Scenario;
@@ -29,6 +32,49 @@ pub struct CompareArgs {
     /// Skip the figures.
     #[arg(long)]
     no_plots: bool,
+    /// Compare CTC on the nominal model (the run's --robot, no friction compensation) with CTC
+    /// on this robot file (e.g. an identification's estimate) instead of CTC vs GA-CTC.
+    #[arg(long, value_name = "ROBOT")]
+    identified: Option<PathBuf>,
+    /// With --identified: compensate the limb friction of this identification report (its
+    /// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each).
+    #[arg(long, value_name = "REPORT_JSON", requires = "identified")]
+    friction: Option<PathBuf>,
+}
+
+/// The limb friction of an identification report, as a feedforward.
+fn friction_of_report(path: &PathBuf) -> Result<FrictionCompensation> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let four = |key: &str| -> Result<[f64; 4]> {
+        let a = v.get(key).and_then(|a| a.as_array()).with_context(|| {
+            format!("{}: no `{key}` (an array of four numbers)", path.display())
+        })?;
+        let n: Vec<f64> = a.iter().filter_map(|x| x.as_f64()).collect();
+        let ok = n.len() == 4 && a.len() == 4 && n.iter().all(|x| x.is_finite() && *x >= 0.0);
+        anyhow::ensure!(
+            ok,
+            "{}: `{key}` must be four finite numbers >= 0",
+            path.display()
+        );
+        Ok([n[0], n[1], n[2], n[3]])
+    };
+    let mut f = FrictionCompensation {
+        coulomb: four("limb_coulomb_n")?,
+        viscous: four("limb_viscous_ns_per_m")?,
+        ..Default::default()
+    };
+    if let Some(vc) = v.get("coulomb_velocity_m_per_s").and_then(|x| x.as_f64()) {
+        anyhow::ensure!(
+            vc.is_finite() && vc > 0.0,
+            "{}: `coulomb_velocity_m_per_s` must be > 0",
+            path.display()
+        );
+        f.coulomb_velocity = vc;
+    }
+    Ok(f)
 }
 
 pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
@@ -36,9 +82,18 @@ pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
     };
+    let contenders = match &args.identified {
+        Some(robot_file) => {
+            // Read before anything is written: a bad file leaves no output behind.
+            upsps_twin::robot::RobotParams::load(robot_file)?;
+            let friction = args.friction.as_ref().map(friction_of_report).transpose()?;
+            nominal_vs_identified(&scenario, robot_file, friction)
+        }
+        None => ctc_vs_ga(&scenario),
+    };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the directory", args.out.display()))?;
-    let report = run_compare(&scenario, robot, args.plant.plants(), &args.out)?;
+    let report = run_contenders(&contenders, robot, args.plant.plants(), &args.out)?;
     // Written, not printed: a closed pipe (`| head`) is an error, not a panic.
     let mut out = std::io::stdout().lock();
     write!(out, "{}", text_table(&report))?;
