@@ -52,8 +52,8 @@ class Truth:
 class Excitation:
     """Multi-sine of x = [z, phi_x, phi_y, phi_z] about `centre` (m, rad)."""
 
-    centre: tuple = (0.318, 0.0, 0.0, np.radians(-5.0))
-    amplitude: tuple = (0.006, np.radians(6.0), np.radians(6.0), np.radians(8.0))
+    centre: tuple = (0.318, 0.0, 0.0, np.radians(-12.0))  # yaw away from the singular 0
+    amplitude: tuple = (0.006, np.radians(6.0), np.radians(6.0), np.radians(4.0))
     harmonics: int = 5
     f_low: float = 0.15  # Hz
     f_high: float = 1.6  # Hz
