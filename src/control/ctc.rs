@@ -34,8 +34,8 @@ impl Default for Gains {
 /// Limb friction the controller believes in and cancels: the force it adds to Eq. 43's tau,
 /// c_i tanh(qd_i / v_c) + b_i qd_i along limb i (central, leg1..3). The same law as the plants'
 /// limb friction, with per-limb coefficients (e.g. an identification's estimate); all zeros
-/// cancel nothing. The limb rates qd are the reference's (J(x) x_dot_d, the default) or the
-/// measured state's ([`RateSource`]).
+/// cancel nothing. The limb rates qd are the measured state's (the default) or the reference's
+/// (J(x) x_dot_d) ([`RateSource`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FrictionCompensation {
@@ -53,11 +53,11 @@ pub struct FrictionCompensation {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RateSource {
-    /// J(x) x_dot_d: the rates the reference asks for, free of measurement noise and of the
-    /// loop's own error (the usual choice for Coulomb feedforward).
-    Desired,
-    /// J(x) x_dot at the measured state.
+    /// J(x) x_dot at the measured state: cancels the friction the plant actually has.
     Measured,
+    /// J(x) x_dot_d: the rates the reference asks for, free of measurement noise, but not the
+    /// plant's own near rest, where the Coulomb term is steep.
+    Desired,
 }
 
 impl Default for FrictionCompensation {
@@ -66,7 +66,7 @@ impl Default for FrictionCompensation {
             coulomb: [0.0; 4],
             viscous: [0.0; 4],
             coulomb_velocity: 1e-3,
-            rates: RateSource::Desired,
+            rates: RateSource::Measured,
         }
     }
 }

@@ -230,9 +230,15 @@ impl Scenario {
             &crate::config::read_config(path)?,
             &path.display().to_string(),
         )?;
-        // The controller's robot file is named relative to the scenario file.
+        // The controller's robot file is named relative to the scenario file, and read now so
+        // that a bad one is refused before any output exists.
         if let (Some(r), Some(dir)) = (&s.controller.robot, path.parent()) {
-            s.controller.robot = Some(dir.join(r));
+            let r = dir.join(r);
+            if let Err(e) = crate::robot::RobotParams::load(&r) {
+                let origin = path.display().to_string();
+                return Err(Checker::new(&origin).invalid("controller.robot", e.to_string()));
+            }
+            s.controller.robot = Some(r);
         }
         Ok(s)
     }

@@ -38,7 +38,7 @@ pub struct CompareArgs {
     identified: Option<PathBuf>,
     /// With --identified: compensate the limb friction of this identification report (its
     /// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each).
-    #[arg(long, value_name = "REPORT_JSON", requires = "identified")]
+    #[arg(long, value_name = "REPORT_JSON")]
     friction: Option<PathBuf>,
 }
 
@@ -85,9 +85,12 @@ pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
     let contenders = match &args.identified {
         Some(robot_file) => {
             // Read before anything is written: a bad file leaves no output behind.
-            upsps_twin::robot::RobotParams::load(robot_file)?;
             let friction = args.friction.as_ref().map(friction_of_report).transpose()?;
+            upsps_twin::robot::RobotParams::load(robot_file)?;
             nominal_vs_identified(&scenario, robot_file, friction)
+        }
+        None if args.friction.is_some() => {
+            anyhow::bail!("--friction compensates an identified model: give --identified ROBOT too")
         }
         None => ctc_vs_ga(&scenario),
     };
