@@ -160,6 +160,32 @@ pub fn nominal_vs_identified(
     ]
 }
 
+/// The limb friction of an identification report (`upsps-twin identify --json`): its
+/// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each, as a feedforward. `origin`
+/// names the file in the one-line error.
+pub fn friction_of_report(text: &str, origin: &str) -> Result<FrictionCompensation, String> {
+    let v: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| format!("{origin}: not JSON: {e}"))?;
+    let four = |key: &str| -> Result<[f64; 4], String> {
+        let a = v
+            .get(key)
+            .and_then(|a| a.as_array())
+            .ok_or_else(|| format!("{origin}: no `{key}` (an array of four numbers)"))?;
+        let n: Vec<f64> = a.iter().filter_map(|x| x.as_f64()).collect();
+        if n.len() != 4 || a.len() != 4 || !n.iter().all(|x| x.is_finite() && *x >= 0.0) {
+            return Err(format!(
+                "{origin}: `{key}` must be four finite numbers >= 0"
+            ));
+        }
+        Ok([n[0], n[1], n[2], n[3]])
+    };
+    Ok(FrictionCompensation {
+        coulomb: four("limb_coulomb_n")?,
+        viscous: four("limb_viscous_ns_per_m")?,
+        ..Default::default()
+    })
+}
+
 /// Runs CTC and GA-CTC on each plant of `plants`. A plant that cannot be built is skipped with
 /// a note when others remain, and is an error when it is the only one asked for.
 pub fn run_compare(

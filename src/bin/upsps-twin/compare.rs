@@ -8,8 +8,8 @@ use anyhow::{Context, Result};
 
 use upsps_twin::control::ctc::FrictionCompensation;
 use upsps_twin::experiments::compare::{
-    ctc_vs_ga, json, markdown, nominal_vs_identified, run_contenders, text_table, write_plots,
-    PlantChoice,
+    self, ctc_vs_ga, json, markdown, nominal_vs_identified, run_contenders, text_table,
+    write_plots, PlantChoice,
 };
 use upsps_twin::robot::RobotParams;
 use upsps_twin::run::scenario::Scenario;
@@ -46,35 +46,7 @@ pub struct CompareArgs {
 fn friction_of_report(path: &PathBuf) -> Result<FrictionCompensation> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read", path.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    let four = |key: &str| -> Result<[f64; 4]> {
-        let a = v.get(key).and_then(|a| a.as_array()).with_context(|| {
-            format!("{}: no `{key}` (an array of four numbers)", path.display())
-        })?;
-        let n: Vec<f64> = a.iter().filter_map(|x| x.as_f64()).collect();
-        let ok = n.len() == 4 && a.len() == 4 && n.iter().all(|x| x.is_finite() && *x >= 0.0);
-        anyhow::ensure!(
-            ok,
-            "{}: `{key}` must be four finite numbers >= 0",
-            path.display()
-        );
-        Ok([n[0], n[1], n[2], n[3]])
-    };
-    let mut f = FrictionCompensation {
-        coulomb: four("limb_coulomb_n")?,
-        viscous: four("limb_viscous_ns_per_m")?,
-        ..Default::default()
-    };
-    if let Some(vc) = v.get("coulomb_velocity_m_per_s").and_then(|x| x.as_f64()) {
-        anyhow::ensure!(
-            vc.is_finite() && vc > 0.0,
-            "{}: `coulomb_velocity_m_per_s` must be > 0",
-            path.display()
-        );
-        f.coulomb_velocity = vc;
-    }
-    Ok(f)
+    compare::friction_of_report(&text, &path.display().to_string()).map_err(anyhow::Error::msg)
 }
 
 pub fn run(robot: &RobotParams, args: &CompareArgs) -> Result<()> {
