@@ -75,7 +75,7 @@ impl Sensor {
             on: config.is_noisy(),
             limb_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x1140_0B5E),
             limb_std: config.limb_length_noise_std,
-            force_rng: ChaCha8Rng::seed_from_u64(seed ^ 0xF0ACE_0B5E),
+            force_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x000F_0ACE_0B5E),
             force_std: config.force_noise_std,
         }
     }
