@@ -1,0 +1,213 @@
+//! The identification proven against a plant whose truth is known, and what it buys the control:
+//! the rapier plant of `models/scenarios/identify_plant.toml` (platform 15 % heavier, a 0.8 kg
+//! payload at (30, -20, 10) mm, limb Coulomb 2.5 N and viscous 9 N s/m) is run on one Fourier
+//! excitation (`identify_excite.toml`, limb lengths recorded with 1e-5 m and forces with 0.2 N of
+//! noise), identified (`identify::pipeline`, what `upsps-twin identify` runs), and checked against the truth and against a
+//! second, different excitation (`identify_validate.toml`). Then CTC on the identified model, its
+//! friction compensated, against CTC on the nominal model on the paper's trajectory.
+//!
+//! Bounds: platform mass within 1 %, centre of mass within 1 mm, Coulomb within 10 %, viscous
+//! within 5 %, validation force residual under 3 % RMS; the max tracking error after 1 s at least
+//! 5x lower on every axis. `-- --nocapture` prints the figures (docs/performance.md).
+//!
+//! Both tests are ignored for now, with their bounds as stated: the identification does not yet
+//! reach them on this plant (the measured figures and the reasons are in docs/performance.md,
+//! "Identification against known plants"). Run them with
+//! `cargo test --release --test identify_rapier -- --ignored --nocapture`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use upsps_twin::control::ctc::FrictionCompensation;
+use upsps_twin::experiments::compare::{nominal_vs_identified, run_contenders};
+use upsps_twin::identify::measured::{MeasuredRun, ReadOptions};
+use upsps_twin::identify::pipeline::{identify, validate, IdentifyOptions};
+use upsps_twin::identify::Identified as Estimate;
+use upsps_twin::robot::names::AXIS_NAMES;
+use upsps_twin::robot::RobotParams;
+use upsps_twin::run::scenario::{PlantKind, Scenario};
+
+const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
+
+/// The truth of identify_plant.toml's [mismatch] and [friction] on the nominal robot.
+struct Truth {
+    mass: f64,
+    com: [f64; 3],
+    coulomb: f64,
+    viscous: f64,
+}
+
+fn truth() -> Truth {
+    let s = Scenario::load(&Path::new(SCENARIOS).join("identify_plant.toml")).unwrap();
+    let plant = s.mismatch.apply(&RobotParams::default());
+    Truth {
+        mass: plant.platform.mass,
+        com: plant.platform.com,
+        coulomb: s.friction.coulomb[0],
+        viscous: s.friction.viscous[0],
+    }
+}
+
+struct Identified {
+    _dir: tempfile::TempDir,
+    /// `identified.toml`, the controller's robot file.
+    robot: PathBuf,
+    estimate: Estimate,
+    validation_residual: f64,
+}
+
+fn twin(args: &[&str]) {
+    let out = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "upsps-twin {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Measure (two runs), identify, validate: once for every test of this file.
+fn identified() -> &'static Identified {
+    static ONCE: OnceLock<Identified> = OnceLock::new();
+    ONCE.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let p = |name: &str| dir.path().join(name);
+        let mut runs = Vec::new();
+        for run in ["identify_excite", "identify_validate"] {
+            let scenario = format!("{SCENARIOS}/{run}.toml");
+            let mcap = p(&format!("{run}.mcap"));
+            twin(&[
+                "simulate",
+                "--scenario",
+                &scenario,
+                "--out",
+                &mcap.display().to_string(),
+            ]);
+            runs.push(MeasuredRun::read(&mcap, &ReadOptions::default()).unwrap());
+        }
+        let nominal = RobotParams::default();
+        let opts = IdentifyOptions::default();
+        let estimate = identify(&runs[0], &nominal, &opts).unwrap();
+        let validation_residual = validate(&estimate, &runs[1], opts.variant).unwrap();
+        let robot = p("identified.toml");
+        std::fs::write(&robot, estimate.robot_toml("identify_excite.mcap")).unwrap();
+        Identified {
+            _dir: dir,
+            robot,
+            estimate,
+            validation_residual,
+        }
+    })
+}
+
+#[test]
+#[ignore = "not yet within its bounds: docs/performance.md, Identification against known plants"]
+fn identification_recovers_the_rapier_plant_within_its_bounds() {
+    let t = truth();
+    let id = identified();
+    let r = id
+        .estimate
+        .report("identify_excite.mcap", None, Some(id.validation_residual));
+    let (mass, com) = (r.platform_mass_kg, r.platform_com_m);
+    let (coulomb, viscous) = (r.limb_coulomb_n, r.limb_viscous_ns_per_m);
+    let residual = id.validation_residual;
+    let com_err = (0..3)
+        .map(|i| (com[i] - t.com[i]).abs())
+        .fold(0.0, f64::max);
+    let rel = |x: f64, truth: f64| (x - truth).abs() / truth;
+    let worst = |v: &[f64], truth: f64| v.iter().map(|x| rel(*x, truth)).fold(0.0, f64::max);
+    println!(
+        "platform mass {mass:.4} kg (truth {:.4}, {:.3} %); COM {:?} m (truth {:?}, worst {:.3} mm); \
+         Coulomb {coulomb:?} N (worst {:.2} %); viscous {viscous:?} N s/m (worst {:.2} %); \
+         validation residual {:.3} % RMS",
+        t.mass,
+        100.0 * rel(mass, t.mass),
+        com,
+        t.com,
+        1e3 * com_err,
+        100.0 * worst(&coulomb, t.coulomb),
+        100.0 * worst(&viscous, t.viscous),
+        100.0 * residual
+    );
+    assert!(
+        rel(mass, t.mass) <= 0.01,
+        "platform mass {mass} vs {}",
+        t.mass
+    );
+    assert!(com_err <= 1e-3, "centre of mass {com:?} vs {:?}", t.com);
+    assert!(worst(&coulomb, t.coulomb) <= 0.10, "Coulomb {coulomb:?}");
+    assert!(worst(&viscous, t.viscous) <= 0.05, "viscous {viscous:?}");
+    assert!(residual <= 0.03, "validation residual {residual}");
+}
+
+/// max |e| after 1 s per axis of CTC on the nominal and on the identified model.
+fn nominal_and_identified(scenario: &Scenario) -> ([f64; 4], [f64; 4]) {
+    let id = identified();
+    let f = &id.estimate.friction;
+    let friction = FrictionCompensation {
+        coulomb: f.coulomb,
+        viscous: f.viscous,
+        coulomb_velocity: id.estimate.coulomb_velocity,
+        ..Default::default()
+    };
+    let contenders = nominal_vs_identified(scenario, &id.robot, Some(friction));
+    let out = tempfile::tempdir().unwrap();
+    let report = run_contenders(
+        &contenders,
+        &RobotParams::default(),
+        &[PlantKind::Rapier],
+        out.path(),
+    )
+    .unwrap();
+    assert!(report.notes.is_empty(), "{:?}", report.notes);
+    let max = |label: &str| -> [f64; 4] {
+        std::array::from_fn(|i| {
+            report
+                .rows
+                .iter()
+                .find(|r| r.controller == label && r.axis == AXIS_NAMES[i])
+                .unwrap()
+                .max_abs_error_after_1s
+        })
+    };
+    (max("ctc-nominal"), max("ctc-identified"))
+}
+
+#[test]
+#[ignore = "not yet within its bounds: docs/performance.md, Identification against known plants"]
+fn ctc_on_the_identified_model_tracks_at_least_5x_better_on_every_axis() {
+    let path = Path::new(SCENARIOS).join("identify_plant.toml");
+    let scenario = Scenario::load(&path).unwrap();
+    assert!(!scenario.disturbance.enabled && scenario.initial.error == [0.0; 4]);
+    let (nominal, ident) = nominal_and_identified(&scenario);
+    // The same comparison with the paper's disturbance and initial error, reported beside it.
+    let mut disturbed = scenario.clone();
+    disturbed.disturbance = Scenario::default().disturbance;
+    disturbed.initial = Scenario::default().initial;
+    let (nominal_d, ident_d) = nominal_and_identified(&disturbed);
+    for i in 0..4 {
+        println!(
+            "{:<6} max |e| after 1 s: nominal {:.3e}, identified {:.3e} ({:.1}x); \
+             with disturbance and e0: {:.3e}, {:.3e} ({:.1}x)",
+            AXIS_NAMES[i],
+            nominal[i],
+            ident[i],
+            nominal[i] / ident[i],
+            nominal_d[i],
+            ident_d[i],
+            nominal_d[i] / ident_d[i]
+        );
+    }
+    for i in 0..4 {
+        assert!(
+            nominal[i] >= 5.0 * ident[i],
+            "{}: nominal {:.3e} vs identified {:.3e}",
+            AXIS_NAMES[i],
+            nominal[i],
+            ident[i]
+        );
+    }
+}
