@@ -53,10 +53,12 @@ class Excitation:
     """Multi-sine of x = [z, phi_x, phi_y, phi_z] about `centre` (m, rad)."""
 
     centre: tuple = (0.318, 0.0, 0.0, np.radians(-12.0))  # yaw away from the singular 0
-    amplitude: tuple = (0.006, np.radians(6.0), np.radians(6.0), np.radians(4.0))
-    harmonics: int = 5
-    f_low: float = 0.15  # Hz
-    f_high: float = 1.6  # Hz
+    amplitude: tuple = (0.012, np.radians(8.0), np.radians(8.0), np.radians(4.0))
+    # Up to 4 Hz: z accelerations of about 1 m/s^2 tell the platform's mass from a constant
+    # force offset, which gravity alone cannot.
+    harmonics: int = 8
+    f_low: float = 0.5  # Hz
+    f_high: float = 4.0  # Hz
 
 
 def truth_mjcf(src: Path, dst: Path, truth: Truth) -> None:
