@@ -1,0 +1,93 @@
+//! The README's chain end to end, through the CLI: measure (simulate an excitation), identify,
+//! study the robot drawn from the identification (`robot_from`), report the probability of
+//! meeting a tracking bound with its Wilson interval. On the analytic plant, to stay quick.
+//! Ignored until the `identify` subcommand exists (the library pipeline has landed, the command
+//! not yet): `cargo test --release --test identify_study_chain -- --ignored`.
+
+use std::process::Command;
+
+const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
+
+fn twin(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "upsps-twin {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+#[ignore = "needs the `upsps-twin identify` subcommand"]
+fn measure_identify_study_report_runs_and_reports_a_probability() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).display().to_string();
+    let excite = format!("{SCENARIOS}/identify_excite.toml");
+    twin(&[
+        "simulate",
+        "--scenario",
+        &excite,
+        "--plant",
+        "analytic",
+        "--out",
+        &p("measured.mcap"),
+    ]);
+    twin(&[
+        "identify",
+        "--input",
+        &p("measured.mcap"),
+        "--out",
+        &p("identified.toml"),
+        "--json",
+        &p("report.json"),
+    ]);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("report.json")).unwrap()).unwrap();
+    let keys = report["robot_distribution"]["keys"].as_array().unwrap();
+    assert!(!keys.is_empty(), "report.json has a robot distribution");
+    std::fs::write(
+        p("study.toml"),
+        "name = \"chain\"\nseed = 3\nrobot_from = \"report.json\"\ncontrollers = [\"ctc\"]\n\
+         plants = [\"analytic\"]\nsamples = 12\n\n[scenario]\nduration = 2.0\n",
+    )
+    .unwrap();
+    twin(&[
+        "study",
+        "--config",
+        &p("study.toml"),
+        "--out",
+        &p("study"),
+        "--no-mcap",
+    ]);
+    let rows = std::fs::read_to_string(dir.path().join("study/results.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 13, "12 runs and the header");
+    twin(&["study", "report", &p("study"), "--bound", "1e-3"]);
+    let md = std::fs::read_to_string(dir.path().join("study/report/report.md")).unwrap();
+    let line = md
+        .lines()
+        .find(|l| l.starts_with("| analytic | ctc |"))
+        .unwrap_or_else(|| panic!("no probability row in\n{md}"));
+    // | analytic | ctc | k / 12 | p | [lo, hi] |: p inside its interval, both in [0, 1].
+    let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+    let p_hat: f64 = cells[4].parse().unwrap();
+    let (lo, hi) = cells[5]
+        .trim_matches(|c| c == '[' || c == ']')
+        .split_once(',')
+        .map(|(a, b)| {
+            (
+                a.trim().parse::<f64>().unwrap(),
+                b.trim().parse::<f64>().unwrap(),
+            )
+        })
+        .unwrap();
+    assert!(cells[3].ends_with("/ 12"), "{line}");
+    assert!(
+        (0.0..=p_hat).contains(&lo) && (p_hat..=1.0).contains(&hi),
+        "{line}"
+    );
+    assert!(hi - lo > 0.0, "a 12-run interval has width: {line}");
+}
