@@ -198,6 +198,30 @@ mod tests {
     use crate::run::recorder::NullRecorder;
 
     #[test]
+    fn controller_robot_is_read_relative_to_the_scenario_and_changes_the_forces() {
+        use crate::record::series::SeriesRecorder;
+        use crate::robot::params::DEFAULT_ROBOT_TOML;
+        let dir = tempfile::tempdir().unwrap();
+        let heavy = DEFAULT_ROBOT_TOML.replacen("mass = 5.5\n", "mass = 7.0\n", 1);
+        assert_ne!(heavy, DEFAULT_ROBOT_TOML);
+        std::fs::write(dir.path().join("heavy.toml"), heavy).unwrap();
+        let text = "duration = 0.01\n[initial]\nerror = [0.0, 0.0, 0.0, 0.0]\n[friction]\nenabled = false\n[disturbance]\nenabled = false\n";
+        std::fs::write(dir.path().join("a.toml"), text).unwrap();
+        let with = format!("{text}[controller]\nrobot = \"heavy.toml\"\n");
+        std::fs::write(dir.path().join("b.toml"), with).unwrap();
+        let first_tau = |name: &str| {
+            let s = Scenario::load(&dir.path().join(name)).unwrap();
+            let mut rec = SeriesRecorder::default();
+            let r = run_scenario(&s, &Default::default(), &mut rec).unwrap();
+            assert!(r.completed(), "{:?}", r.error());
+            rec.samples[0].tau
+        };
+        let (a, b) = (first_tau("a.toml"), first_tau("b.toml"));
+        // At rest on the reference the central limb carries the platform's weight: 1.5 kg more.
+        assert!((b[0] - a[0] - 1.5 * 9.81).abs() < 1e-6, "{a:?} vs {b:?}");
+    }
+
+    #[test]
     fn open_loop_scenario_file_runs() {
         let s = Scenario::from_toml_str(
             include_str!("../../models/scenarios/open_loop.toml"),
