@@ -11,14 +11,19 @@ gives other frequencies and phases), faded in from rest over the first second, t
 lengths by robot.py's inverse kinematics.
 
     python validation/sysid_mujoco.py --seed 1 --out run.csv [--truth truth.json] [--seconds 20]
+    python validation/sysid_mujoco.py --check [--bin target/release/upsps-twin]
 
-The test is test_sysid_mujoco.py.
+`--check` is the proof: two runs (seeds 1 and 2), `upsps-twin identify` on the first validated on
+the second, each figure against its bound (platform mass 1 %, centre of mass 1 mm, Coulomb 10 %,
+viscous 5 %, validation residual 3 % RMS); exit 1 when one is missed. It is not yet a pytest
+because the bounds are not met yet (docs/performance.md, Identification against known plants).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
@@ -169,15 +174,60 @@ def make_run(
     write_csv(rows, out)
 
 
+BOUNDS = {
+    "mass_rel_error": 0.01,
+    "com_error_m": 1e-3,
+    "coulomb_max_rel_error": 0.10,
+    "viscous_max_rel_error": 0.05,
+    "validation_rms_rel_residual": 0.03,
+}
+
+
+def check(binary: Path, work: Path, seconds: float = 20.0) -> dict[str, float]:
+    """The proof's figures (keys of BOUNDS) from two runs identified with `binary`."""
+    truth = Truth()
+    runs = [work / "excite.csv", work / "validate.csv"]
+    for seed, run in enumerate(runs, start=1):
+        make_run(run, seed=seed, seconds=seconds, truth=truth)
+    report = work / "report.json"
+    cmd = [str(binary), "identify", "--input", str(runs[0]), "--validate", str(runs[1])]
+    cmd += ["--out", str(work / "identified.toml"), "--json", str(report)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"`{' '.join(cmd)}` failed ({r.returncode}): {r.stderr.strip()}")
+    rep = json.loads(report.read_text())
+    com = np.array(rep["platform_com_m"], dtype=float)
+    coulomb = np.array(rep["limb_coulomb_n"], dtype=float)
+    viscous = np.array(rep["limb_viscous_ns_per_m"], dtype=float)
+    return {
+        "mass_rel_error": abs(float(rep["platform_mass_kg"]) / truth.platform_mass_kg - 1),
+        "com_error_m": float(np.max(np.abs(com - truth.platform_com_m))),
+        "coulomb_max_rel_error": float(np.max(np.abs(coulomb / truth.limb_coulomb_n - 1))),
+        "viscous_max_rel_error": float(np.max(np.abs(viscous / truth.limb_viscous_ns_per_m - 1))),
+        "validation_rms_rel_residual": float(rep["validation_rms_rel_residual"]),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--seconds", type=float, default=20.0)
-    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--out", type=Path)
     ap.add_argument("--truth", type=Path, help="write the truth as JSON here")
     ap.add_argument("--q-noise", type=float, default=0.0, help="std of the recorded limb lengths (m)")
     ap.add_argument("--tau-noise", type=float, default=0.0, help="std of the recorded forces (N)")
+    ap.add_argument("--check", action="store_true", help="the proof: identify and compare with the truth")
+    ap.add_argument("--bin", type=Path, default=Path(__file__).resolve().parent.parent / "target/release/upsps-twin")
     a = ap.parse_args()
+    if a.check:
+        with tempfile.TemporaryDirectory() as tmp:
+            figures = check(a.bin, Path(tmp), a.seconds)
+        missed = [k for k, v in figures.items() if not v <= BOUNDS[k]]
+        for k, v in figures.items():
+            print(f"{k:<32} {v:>10.4g}  bound {BOUNDS[k]:g}  {'NO' if k in missed else 'ok'}")
+        sys.exit(1 if missed else 0)
+    if a.out is None:
+        ap.error("--out is required (or --check)")
     truth = Truth()
     make_run(a.out, a.seed, a.seconds, truth, q_noise=a.q_noise, tau_noise=a.tau_noise)
     if a.truth:
