@@ -54,8 +54,18 @@ pub fn check_initial(
 /// `[friction]`.
 pub fn check_friction(c: &Checker, f: &Friction) -> Result<(), ConfigError> {
     for i in 0..4 {
-        c.range_closed(&format!("friction.coulomb[{i}]"), f.coulomb[i], 0.0, MAX_FORCE)?;
-        c.range_closed(&format!("friction.viscous[{i}]"), f.viscous[i], 0.0, MAX_VISCOUS)?;
+        c.range_closed(
+            &format!("friction.coulomb[{i}]"),
+            f.coulomb[i],
+            0.0,
+            MAX_FORCE,
+        )?;
+        c.range_closed(
+            &format!("friction.viscous[{i}]"),
+            f.viscous[i],
+            0.0,
+            MAX_VISCOUS,
+        )?;
     }
     c.range_closed(
         "friction.passive_viscous",

@@ -1,4 +1,5 @@
-//! Assembles a run from a scenario: the controller on the nominal model, the plant with
+//! Assembles a run from a scenario: the controller on the nominal model (or the scenario's
+//! `controller.robot`, with its friction compensation), the plant with
 //! mismatched parameters and imperfections, the sensor, the trajectory; runs the closed loop
 //! and writes the run's [`Summary`].
 
@@ -28,6 +29,9 @@ use crate::run::sensor::Sensor;
 pub enum BuildError {
     #[error(transparent)]
     Plant(#[from] PlantError),
+    /// The controller's robot file (`controller.robot`) cannot be read.
+    #[error("controller.robot: {0}")]
+    ControllerRobot(ConfigError),
 }
 
 /// The checks of a run before it starts (docs/model.md, Checks): its budget against the limits
@@ -57,23 +61,41 @@ pub fn check_run(
     Ok(budget)
 }
 
-/// The controller the scenario asks for, on the nominal model.
+/// The controller the scenario asks for, on the nominal model or on `controller.robot`, with
+/// `controller.friction_compensation` (CTC and GA-CTC; the open loop has no friction term).
 pub fn build_controller(
     scenario: &Scenario,
     nominal: &RobotParams,
 ) -> Result<Box<dyn Controller>, BuildError> {
-    let mut model = RobotModel::new(nominal, scenario.controller.variant);
+    let own;
+    let params = match &scenario.controller.robot {
+        Some(path) => {
+            own = RobotParams::load(path).map_err(BuildError::ControllerRobot)?;
+            &own
+        }
+        None => nominal,
+    };
+    let mut model = RobotModel::new(params, scenario.controller.variant);
     model.cond_limit = scenario.limits.max_jacobian_condition;
     let limit = scenario.controller.force_limit.map(Vector4::from);
+    let friction = scenario.controller.friction_compensation;
     match scenario.controller.kind {
-        ControllerKind::Ctc => Ok(Box::new(Ctc::new(model, scenario.gains(), limit))),
-        ControllerKind::GaCtc => Ok(Box::new(GaCtc::new(
-            model,
-            scenario.controller.ga.clone(),
-            scenario.control_period,
-            scenario.seed,
-            limit,
-        ))),
+        ControllerKind::Ctc => {
+            let mut c = Ctc::new(model, scenario.gains(), limit);
+            c.law.friction = friction;
+            Ok(Box::new(c))
+        }
+        ControllerKind::GaCtc => {
+            let mut c = GaCtc::new(
+                model,
+                scenario.controller.ga.clone(),
+                scenario.control_period,
+                scenario.seed,
+                limit,
+            );
+            c.law.friction = friction;
+            Ok(Box::new(c))
+        }
         ControllerKind::Feedforward => Ok(Box::new(Feedforward::new(model))),
     }
 }
@@ -204,6 +226,30 @@ pub fn run_scenario_with(
 mod tests {
     use super::*;
     use crate::run::recorder::NullRecorder;
+
+    #[test]
+    fn controller_robot_is_read_relative_to_the_scenario_and_changes_the_forces() {
+        use crate::record::series::SeriesRecorder;
+        use crate::robot::params::DEFAULT_ROBOT_TOML;
+        let dir = tempfile::tempdir().unwrap();
+        let heavy = DEFAULT_ROBOT_TOML.replacen("mass = 5.5\n", "mass = 7.0\n", 1);
+        assert_ne!(heavy, DEFAULT_ROBOT_TOML);
+        std::fs::write(dir.path().join("heavy.toml"), heavy).unwrap();
+        let text = "duration = 0.01\n[initial]\nerror = [0.0, 0.0, 0.0, 0.0]\n[friction]\nenabled = false\n[disturbance]\nenabled = false\n";
+        std::fs::write(dir.path().join("a.toml"), text).unwrap();
+        let with = format!("{text}[controller]\nrobot = \"heavy.toml\"\n");
+        std::fs::write(dir.path().join("b.toml"), with).unwrap();
+        let first_tau = |name: &str| {
+            let s = Scenario::load(&dir.path().join(name)).unwrap();
+            let mut rec = SeriesRecorder::default();
+            let r = run_scenario(&s, &Default::default(), &mut rec).unwrap();
+            assert!(r.completed(), "{:?}", r.error());
+            rec.samples[0].tau
+        };
+        let (a, b) = (first_tau("a.toml"), first_tau("b.toml"));
+        // At rest on the reference the central limb carries the platform's weight: 1.5 kg more.
+        assert!((b[0] - a[0] - 1.5 * 9.81).abs() < 1e-6, "{a:?} vs {b:?}");
+    }
 
     #[test]
     fn open_loop_scenario_file_runs() {

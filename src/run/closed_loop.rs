@@ -67,6 +67,7 @@ pub fn run(
         metrics.error(t, &e);
         let telemetry = plant.telemetry();
         metrics.closure(telemetry.closure_error);
+        let telemetry = sensor.record_limbs(telemetry);
         let sample = |control| StepSample {
             t,
             reference,
@@ -113,7 +114,7 @@ pub fn run(
                 break;
             }
         }
-        if let Err(err) = plant.step(&out.tau) {
+        if let Err(err) = plant.step(&sensor.actuate(&out.tau)) {
             let message = match &err {
                 PlantError::Diverged { what, t } => format!(
                     "diverged at t = {t:.3} s: {what} is not finite ({} plant)",

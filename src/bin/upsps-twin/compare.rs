@@ -1,4 +1,5 @@
-//! `upsps-twin compare`: traditional CTC vs GA-CTC (paper Section 4) on one plant or both.
+//! `upsps-twin compare`: traditional CTC vs GA-CTC (paper Section 4) on one plant or both; with
+//! `--identified`, CTC on the nominal model vs CTC on an identified one.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -6,8 +7,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 use upsps_twin::config::outputs::{write_atomic, Files};
+use upsps_twin::control::ctc::FrictionCompensation;
 use upsps_twin::experiments::compare::{
-    json, markdown, run_compare, text_table, write_plots, PlantChoice, CONTROLLERS,
+    self, ctc_vs_ga, json, markdown, nominal_vs_identified, run_contenders, text_table,
+    write_plots, Contender, PlantChoice,
 };
 use upsps_twin::record::mcap::size::estimate_mcap_bytes;
 use upsps_twin::record::series::SeriesSample;
@@ -39,14 +42,29 @@ pub struct CompareArgs {
     /// Largest MCAP to write per run, estimated before compression (bytes).
     #[arg(long, default_value_t = DEFAULT_MAX_MCAP_BYTES, value_parser = crate::parse_max_bytes)]
     max_mcap_bytes: f64,
+    /// Compare CTC on the nominal model (the run's --robot, no friction compensation) with CTC
+    /// on this robot file (e.g. an identification's estimate) instead of CTC vs GA-CTC.
+    #[arg(long, value_name = "ROBOT")]
+    identified: Option<PathBuf>,
+    /// With --identified: compensate the limb friction of this identification report (its
+    /// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each).
+    #[arg(long, value_name = "REPORT_JSON")]
+    friction: Option<PathBuf>,
+}
+
+/// The limb friction of an identification report, as a feedforward.
+fn friction_of_report(path: &PathBuf) -> Result<FrictionCompensation> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    compare::friction_of_report(&text, &path.display().to_string()).map_err(anyhow::Error::msg)
 }
 
 /// Every file `compare` writes into its directory, by the names the library gives them.
-fn output_names(plants: &[PlantKind], plots: bool) -> Vec<String> {
+fn output_names(plants: &[PlantKind], contenders: &[Contender], plots: bool) -> Vec<String> {
     let mut names = vec!["compare.md".to_string(), "compare.json".to_string()];
     for p in plants {
-        for c in CONTROLLERS {
-            names.push(format!("{}-{}.mcap", p.as_str(), c.as_str()));
+        for c in contenders {
+            names.push(format!("{}-{}.mcap", p.as_str(), c.label));
         }
         if plots {
             for a in AXIS_NAMES {
@@ -58,28 +76,41 @@ fn output_names(plants: &[PlantKind], plots: bool) -> Vec<String> {
 }
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &CompareArgs) -> Result<()> {
-    Files::new()
-        .input("--scenario", args.scenario.as_deref())
-        .input("--robot", robot_path)
-        .outputs_in(
-            "--out",
-            &args.out,
-            output_names(args.plant.plants(), !args.no_plots),
-        )
-        .output("--json", args.json.as_deref())
-        .check()?;
     let scenario = match &args.scenario {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
     };
+    let contenders = match &args.identified {
+        Some(robot_file) => {
+            // Read before anything is written: a bad file leaves no output behind.
+            let friction = args.friction.as_ref().map(friction_of_report).transpose()?;
+            upsps_twin::robot::RobotParams::load(robot_file)?;
+            nominal_vs_identified(&scenario, robot_file, friction)
+        }
+        None if args.friction.is_some() => {
+            anyhow::bail!("--friction compensates an identified model: give --identified ROBOT too")
+        }
+        None => ctc_vs_ga(&scenario),
+    };
+    Files::new()
+        .input("--scenario", args.scenario.as_deref())
+        .input("--robot", robot_path)
+        .input("--identified", args.identified.as_deref())
+        .input("--friction", args.friction.as_deref())
+        .outputs_in(
+            "--out",
+            &args.out,
+            output_names(args.plant.plants(), &contenders, !args.no_plots),
+        )
+        .output("--json", args.json.as_deref())
+        .check()?;
     // Every run is checked before the first starts; the report keeps every run's series.
     let plants = args.plant.plants();
-    let kept = (plants.len() * CONTROLLERS.len() * std::mem::size_of::<SeriesSample>()) as f64;
+    let kept = (plants.len() * contenders.len() * std::mem::size_of::<SeriesSample>()) as f64;
     for &plant in plants {
-        for controller in CONTROLLERS {
-            let mut s = scenario.clone();
+        for contender in &contenders {
+            let mut s = contender.scenario.clone();
             s.plant.kind = plant;
-            s.controller.kind = controller;
             let info = RunInfo::new(&s, robot);
             let outputs = Outputs {
                 kept_bytes_per_period: kept,
@@ -91,7 +122,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &CompareArgs) -
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the directory", args.out.display()))?;
-    let report = run_compare(&scenario, robot, args.plant.plants(), &args.out)?;
+    let report = run_contenders(&contenders, robot, args.plant.plants(), &args.out)?;
     // Written, not printed: a closed pipe (`| head`) is an error, not a panic.
     let mut out = std::io::stdout().lock();
     write!(out, "{}", text_table(&report))?;
