@@ -182,7 +182,10 @@ fn a_changed_base_or_robot_is_refused_and_merge_and_report_use_the_stored_study(
 fn the_report_names_missing_runs_and_the_bound_probability() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    std::fs::write(d.join("s.toml"), STUDY).unwrap();
+    // Runs over 1 s, so that the metric the bound reads exists.
+    let study = STUDY.replace("duration = 0.5", "duration = 1.5");
+    assert_ne!(study, STUDY);
+    std::fs::write(d.join("s.toml"), study).unwrap();
     ok_run(
         d,
         &[
@@ -218,7 +221,10 @@ fn the_report_names_missing_runs_and_the_bound_probability() {
         .skip(1)
         .filter(|l| {
             let c: Vec<&str> = l.split(',').collect();
-            c[done_col] == "true" && cols.iter().all(|i| c[*i].parse::<f64>().unwrap() < 1e-3)
+            c[done_col] == "true"
+                && cols
+                    .iter()
+                    .all(|i| c[*i].parse::<f64>().is_ok_and(|v| v < 1e-3))
         })
         .count();
     assert!(md.contains(&format!("| {met} / 5 |")), "{md}");

@@ -27,11 +27,38 @@ pub enum ConfigError {
 
 /// Reads a configuration file; the error names it.
 pub fn read_config(path: &std::path::Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-        file: path.display().to_string(),
+    use std::io::Read;
+    let file = path.display().to_string();
+    let io = |e| ConfigError::Io {
+        file: file.clone(),
         source: e,
-    })
+    };
+    if std::fs::metadata(path).map_err(io)?.is_dir() {
+        return Err(ConfigError::Refused {
+            file,
+            msg: "is a directory, not a config file".into(),
+        });
+    }
+    // Bounded even for devices and pipes (`/dev/zero` would otherwise be read forever).
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(MAX_CONFIG_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(io)?;
+    if text.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(ConfigError::Refused {
+            file,
+            msg: format!(
+                "is larger than {MAX_CONFIG_BYTES} bytes, the most a config file may hold"
+            ),
+        });
+    }
+    Ok(text)
 }
+
+/// The largest config file read (16 MiB): far above any real one, small enough to hold.
+pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
 
 impl ConfigError {
     /// A TOML syntax or type error in `text` (the file's contents), on one line, located by

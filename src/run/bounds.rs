@@ -3,7 +3,7 @@
 //! mismatched robot is still a robot (docs/model.md, Checks). Each bound is one constant.
 
 use crate::config::{Checker, ConfigError};
-use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
+use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch, PerLimb};
 use crate::robot::params::MAX_MASS;
 use crate::robot::RobotParams;
 use crate::run::sensor::SensorConfig;
@@ -51,22 +51,21 @@ pub fn check_initial(
     Ok(())
 }
 
+/// A per-limb value in [0, hi]: named once when given once (all limbs the same), else per limb.
+fn per_limb(c: &Checker, key: &str, v: &PerLimb, hi: f64) -> Result<(), ConfigError> {
+    if v.0.iter().all(|x| x.to_bits() == v.0[0].to_bits()) {
+        return c.range_closed(key, v.0[0], 0.0, hi);
+    }
+    for (i, x) in v.0.iter().enumerate() {
+        c.range_closed(&format!("{key}[{i}]"), *x, 0.0, hi)?;
+    }
+    Ok(())
+}
+
 /// `[friction]`.
 pub fn check_friction(c: &Checker, f: &Friction) -> Result<(), ConfigError> {
-    for i in 0..4 {
-        c.range_closed(
-            &format!("friction.coulomb[{i}]"),
-            f.coulomb[i],
-            0.0,
-            MAX_FORCE,
-        )?;
-        c.range_closed(
-            &format!("friction.viscous[{i}]"),
-            f.viscous[i],
-            0.0,
-            MAX_VISCOUS,
-        )?;
-    }
+    per_limb(c, "friction.coulomb", &f.coulomb, MAX_FORCE)?;
+    per_limb(c, "friction.viscous", &f.viscous, MAX_VISCOUS)?;
     c.range_closed(
         "friction.passive_viscous",
         f.passive_viscous,

@@ -338,11 +338,6 @@ impl Scenario {
             )?;
         }
         c.int_range("plant.substeps", self.plant.substeps, 1, 1000)?;
-        let f = &self.friction;
-        c.each("friction.coulomb", &f.coulomb.0, Checker::non_negative)?;
-        c.each("friction.viscous", &f.viscous.0, Checker::non_negative)?;
-        c.non_negative("friction.passive_viscous", f.passive_viscous)?;
-        c.positive("friction.coulomb_velocity", f.coulomb_velocity)?;
         let d = &self.disturbance;
         for (name, v) in [
             ("disturbance.force_amplitude", d.force_amplitude),
