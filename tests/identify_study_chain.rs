@@ -1,9 +1,6 @@
 //! The README's chain end to end, through the CLI: measure (simulate an excitation), identify,
 //! study the robot drawn from the identification (`robot_from`), report the probability of
 //! meeting a tracking bound with its Wilson interval. On the analytic plant, to stay quick.
-//! Ignored for now: `study` refuses the report's per-limb keys (`friction.coulomb[0]`, unknown to
-//! its robot_from, which knows `friction.coulomb`); run it with
-//! `cargo test --release --test identify_study_chain -- --ignored`.
 
 use std::process::Command;
 
@@ -23,7 +20,6 @@ fn twin(args: &[&str]) -> String {
 }
 
 #[test]
-#[ignore = "study robot_from refuses the per-limb friction keys of the identify report"]
 fn measure_identify_study_report_runs_and_reports_a_probability() {
     let dir = tempfile::tempdir().unwrap();
     let p = |name: &str| dir.path().join(name).display().to_string();

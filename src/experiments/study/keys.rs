@@ -13,6 +13,9 @@ pub const FIXED_COLUMNS: [&str; 8] = [
     "error",
 ];
 
+/// Scenario keys that take one number (every limb) or four (one per limb).
+const PER_LIMB_KEYS: [&str; 2] = ["friction.coulomb", "friction.viscous"];
+
 /// Sets the number at a dotted path with optional `[i]` indices; errors name what is wrong.
 pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String> {
     let mut parts: Vec<(String, Vec<usize>)> = Vec::new();
@@ -46,6 +49,16 @@ pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String
                 .ok_or_else(unknown)?;
         }
         for i in idx {
+            // A per-limb value given once (one number for all four limbs) is indexed as four.
+            let path = parts[..=k]
+                .iter()
+                .map(|(n, _)| n.as_str())
+                .collect::<Vec<_>>();
+            if PER_LIMB_KEYS.contains(&path.join(".").as_str()) {
+                if let Some(one) = cur.as_float().or(cur.as_integer().map(|n| n as f64)) {
+                    *cur = toml::Value::Array(vec![toml::Value::Float(one); 4]);
+                }
+            }
             let arr = cur.as_array_mut().ok_or_else(unknown)?;
             let len = arr.len();
             cur = arr
@@ -64,4 +77,24 @@ pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String
         _ => return Err(unknown()),
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_per_limb_value_given_once_is_indexed_as_four() {
+        let mut t: toml::Table = toml::from_str("[friction]\ncoulomb = 1.5\n").unwrap();
+        set_path(&mut t, "friction.coulomb[2]", 4.0).unwrap();
+        let v: Vec<f64> = t["friction"]["coulomb"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_float().unwrap())
+            .collect();
+        assert_eq!(v, [1.5, 1.5, 4.0, 1.5]);
+        let mut t: toml::Table = toml::from_str("[mismatch]\npayload_mass = 1.0\n").unwrap();
+        assert!(set_path(&mut t, "mismatch.payload_mass[0]", 2.0).is_err());
+    }
 }
