@@ -187,4 +187,19 @@ fn with_noise_the_estimates_lie_within_their_reported_deviations() {
         "{:?}",
         r.noise_std_n
     );
+    // Validation measures what the fit reports: the written-out model on its own run gives
+    // the report's residual, and on another noisy run of the same plant about the same.
+    let own = validate(&id, &run, Variant::Exact).unwrap();
+    assert!(
+        (own - r.rms_rel_residual).abs() < 1e-9 * r.rms_rel_residual,
+        "{own} vs {}",
+        r.rms_rel_residual
+    );
+    let other = measure(&p, f, 8.0, 1.0, (1e-6, 0.5));
+    let v = validate(&id, &other, Variant::Exact).unwrap();
+    assert!(
+        v < 1.5 * r.rms_rel_residual && v > 0.5 * r.rms_rel_residual,
+        "validation residual {v}, fit's own {}",
+        r.rms_rel_residual
+    );
 }

@@ -48,6 +48,9 @@ pub struct Identified {
     /// The samples used and the forces `theta` predicts along them.
     pub samples: Samples,
     pub predicted: Vec<Vector4<f64>>,
+    /// RMS force residual / RMS force of `theta` (after any projection) on this run: the same
+    /// measure [`validate`] takes on another run. The unconstrained fit's is `fit`'s.
+    pub rms_rel_residual: f64,
     pub coulomb_velocity: f64,
 }
 
@@ -76,6 +79,7 @@ pub fn identify(
         .map_err(|e| MeasuredError::new(&run.source, e.to_string()))?;
     let predicted = predict(&stacked, &theta);
     Ok(Identified {
+        rms_rel_residual: rms_rel_residual(&samples.tau, &predicted),
         distribution: distribution(&fit, &theta),
         friction: friction_of(&theta),
         fit,
@@ -151,7 +155,10 @@ pub struct Report {
     pub noise_std_n: [f64; 4],
     pub base_parameters: Vec<BaseParameterReport>,
     pub regressor_condition: f64,
+    /// Of the identified (consistent) model written out, as the validation residual.
     pub rms_rel_residual: f64,
+    /// Of the unconstrained base-parameter fit, before the consistency projection.
+    pub fit_rms_rel_residual: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub validation_rms_rel_residual: Option<f64>,
     pub consistency_projection: Vec<String>,
@@ -184,7 +191,8 @@ impl Identified {
             noise_std_n: self.fit.noise_std,
             base_parameters,
             regressor_condition: self.fit.condition,
-            rms_rel_residual: self.fit.rms_rel_residual,
+            rms_rel_residual: self.rms_rel_residual,
+            fit_rms_rel_residual: self.fit.rms_rel_residual,
             validation_rms_rel_residual: validation,
             consistency_projection: self.projected.clone(),
             robot_distribution: self.distribution.clone(),
