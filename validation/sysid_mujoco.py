@@ -5,8 +5,9 @@ closed loop along an excitation path, recorded as the CSV that `upsps-twin ident
 control period, the force held over that period).
 
 The controller is deliberately simple and independent of the Rust code: PD on the limb lengths
-plus a constant gravity feedforward (MuJoCo's closed-chain inverse dynamics at the path's
-centre, mjchain.py). The path is a multi-sine of the platform coordinates (seeded: each seed
+plus MuJoCo's closed-chain inverse dynamics along the path as feedforward (mjchain.py; without
+it nothing holds the yaw, which the limb lengths barely see, and the plant crosses the yaw
+singularity). The path is a multi-sine of the platform coordinates (seeded: each seed
 gives other frequencies and phases), faded in from rest over the first second, turned into limb
 lengths by robot.py's inverse kinematics.
 
@@ -116,6 +117,7 @@ def simulate(
     q_noise: float = 0.0,
     tau_noise: float = 0.0,
     exc: Excitation = Excitation(),
+    feedforward: bool = True,
 ) -> np.ndarray:
     """Rows t, q0..q3, tau0..tau3 of a closed-loop run (q measured at t, tau held over [t, t + dt))."""
     chain = ClosedChain(mjcf)
@@ -140,7 +142,11 @@ def simulate(
         q_d = robot.limb_lengths(x_d)
         qd_d = (robot.limb_lengths(x_d + h * xd_d) - robot.limb_lengths(x_d - h * xd_d)) / (2 * h)
         q, qd = d.qpos[qadr].copy(), d.qvel[vadr].copy()
-        tau = tau_g + kp * (q_d - q) + kd * (qd_d - qd)
+        # The plant's inverse dynamics as feed-forward: the limb-length PD alone cannot hold
+        # the yaw, which the limb lengths barely see near its singularity at 0.
+        xdd_d = (path(t + h)[1] - path(t - h)[1]) / (2 * h) if feedforward else np.zeros(4)
+        tau_ff = chain.inverse_dynamics(x_d, xd_d, xdd_d) if feedforward else tau_g
+        tau = tau_ff + kp * (q_d - q) + kd * (qd_d - qd)
         d.ctrl[chain.actuators] = tau
         rows[k, 0] = t
         rows[k, 1:5] = q + q_noise * noise.standard_normal(4)
