@@ -203,3 +203,37 @@ fn with_noise_the_estimates_lie_within_their_reported_deviations() {
         r.rms_rel_residual
     );
 }
+
+#[test]
+fn with_limb_length_noise_a_cutoff_matched_to_the_excitation_holds_the_inertial_bounds() {
+    // 1e-5 m on the limb lengths: at 20 Hz the twice-differentiated noise spoils the fit; a
+    // cutoff at about twice the excitation's top harmonic keeps it (docs/performance.md).
+    let (p, f) = truth();
+    let fc = 10.0;
+    let mut run = measure(&p, f, 20.0, 0.0, (1e-5, 0.2));
+    run.cutoff_hz = Some(fc);
+    let id = identify(&run, &RobotParams::default(), &IdentifyOptions::default()).unwrap();
+    let r = id.report("analytic", Some(fc), None);
+    let m = p.platform.mass;
+    assert!(
+        (r.platform_mass_kg - m).abs() < 0.01 * m,
+        "mass {}",
+        r.platform_mass_kg
+    );
+    for j in 0..3 {
+        assert!(
+            (r.platform_com_m[j] - p.platform.com[j]).abs() < 1e-3,
+            "com {:?} vs {:?}",
+            r.platform_com_m,
+            p.platform.com
+        );
+    }
+    let mut other = measure(&p, f, 8.0, 1.0, (1e-5, 0.2));
+    other.cutoff_hz = Some(fc);
+    let v = validate(&id, &other, Variant::Exact).unwrap();
+    assert!(
+        v < 0.03 && v < 1.5 * r.rms_rel_residual,
+        "validation residual {v}, fit's own {}",
+        r.rms_rel_residual
+    );
+}
