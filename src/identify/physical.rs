@@ -14,6 +14,7 @@ use super::estimate::Fit;
 use super::regressor::{
     inertia_from_vec, theta_from_params, LimbFriction, Theta, COULOMB, N_PARAMS, OFFSET, VISCOUS,
 };
+use crate::robot::params::COM_BODY_MULTIPLE;
 use crate::robot::RobotParams;
 
 /// Smallest eigenvalue kept in the platform's pseudo-inertia, relative to its trace: a
@@ -66,7 +67,7 @@ fn set_pseudo_inertia(th: &mut Theta, j: &Matrix4<f64>) {
 /// pseudo-inertia with its eigenvalues clipped at [`PSEUDO_INERTIA_FLOOR`] of its trace; each
 /// leg body's offset >= 0, transverse inertia about its COM > 0 and axial inertia in
 /// (0, 2 transverse]; friction >= 0. Returns what was changed, one line each.
-pub fn make_consistent(th: &mut Theta) -> Vec<String> {
+pub fn make_consistent(th: &mut Theta, nominal: &RobotParams) -> Vec<String> {
     let mut notes = Vec::new();
     let j = pseudo_inertia(th);
     let eig = j.symmetric_eigen();
@@ -80,11 +81,24 @@ pub fn make_consistent(th: &mut Theta) -> Vec<String> {
             eig.eigenvalues.as_slice()
         ));
     }
-    for (k, name) in [(11, "leg_cylinder"), (15, "leg_piston")] {
+    let bodies = [
+        (11, "leg_cylinder", nominal.leg_cylinder.length),
+        (15, "leg_piston", nominal.leg_piston.length),
+    ];
+    for (k, name, length) in bodies {
         let m = th[k];
         if th[k + 1] < 0.0 {
             notes.push(format!("{name}: first moment {} set to 0", th[k + 1]));
             th[k + 1] = 0.0;
+        }
+        // The robot file's range of the offset: a centre of mass on or near the body.
+        let max_first = m * COM_BODY_MULTIPLE * length;
+        if th[k + 1] > max_first {
+            notes.push(format!(
+                "{name}: first moment {} lowered to {max_first} (offset {COM_BODY_MULTIPLE} x length)",
+                th[k + 1]
+            ));
+            th[k + 1] = max_first;
         }
         let d = th[k + 1] / m;
         let it_com = th[k + 2] - m * d * d;
@@ -224,7 +238,7 @@ mod tests {
     fn consistent_parameters_pass_and_the_projection_repairs_the_others() {
         let p = RobotParams::default();
         let mut th = nominal_theta(&p);
-        assert!(make_consistent(&mut th).is_empty());
+        assert!(make_consistent(&mut th, &p).is_empty());
         assert!(to_params(&th, &p).validate("t").is_ok());
         // A platform inertia that violates the triangle inequality, a negative mass, a
         // negative transverse inertia of a leg body, and negative friction.
@@ -233,7 +247,15 @@ mod tests {
         bad[15] = 0.2; // keep the piston mass, break its transverse inertia:
         bad[17] = -1e-3;
         bad[COULOMB] = -0.5;
-        let notes = make_consistent(&mut bad);
+        // A leg cylinder's centre of mass far beyond the body (the robot file refuses it).
+        bad[12] = bad[11] * 10.0 * p.leg_cylinder.length;
+        let notes = make_consistent(&mut bad, &p);
+        assert!(
+            notes
+                .iter()
+                .any(|n| n.starts_with("leg_cylinder: first moment")),
+            "{notes:?}"
+        );
         assert!(notes.iter().any(|n| n.starts_with("platform")), "{notes:?}");
         assert!(
             notes.iter().any(|n| n.starts_with("leg_piston")),

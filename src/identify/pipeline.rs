@@ -68,7 +68,7 @@ pub fn identify(
     let stacked = stack(&model, &samples, vc, &run.source)?;
     let fit = fit(&stacked, &base, &run.source)?;
     let mut theta = fill(&base, fit.beta.as_slice(), &nominal_theta(nominal));
-    let mut projected = make_consistent(&mut theta);
+    let mut projected = make_consistent(&mut theta, nominal);
     if !projected.is_empty() {
         refit_friction(&stacked, &mut theta, &fit);
         projected.extend(clamp_friction(&mut theta));
