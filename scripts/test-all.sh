@@ -22,7 +22,7 @@ fi
 
 echo "==> Slurm, for validation/test_slurm.py"
 bash scripts/slurm-cluster.sh install
-sbatch --version
+command -v sbatch
 
 echo "==> cargo build --release"
 cargo build --release --all-targets --locked
