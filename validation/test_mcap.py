@@ -323,21 +323,23 @@ def test_decimation_and_same_inputs_same_bytes(tmp_path):
 
 
 def test_failed_run_exits_nonzero_and_its_file_says_why(tmp_path):
-    # The trajectory ends at phi = 0, where cond(J) explodes (docs/model.md, "Geometry").
-    text = '[trajectory]\nend = [0.313, 0.0, 0.0, 0.0]\n'
-    run = u.simulate(tmp_path, text, "singular")
+    # A 5 kN disturbance pushes a leg past its stroke mid-run (a singular reference would be
+    # refused before the run starts, with no file).
+    text = '[disturbance]\nforce_amplitude = 5000.0\n'
+    run = u.simulate(tmp_path, text, "pushed")
     assert run.proc.returncode != 0
     err = run.proc.stderr.strip()
-    assert len(err.splitlines()) == 1 and "singular pose" in err, err
+    assert len(err.splitlines()) == 1 and "stroke" in err, err
     assert "panicked" not in run.proc.stderr
     d = u.decode(run.mcap)  # finalised: it has a summary section
     st = d.metadata["status"]
-    assert st["status"] == "failed" and "singular pose" in st["error"]
+    assert st["status"] == "failed" and "stroke" in st["error"]
     summary = json.loads(d.metadata["summary"]["json"])
-    assert summary["completed"] is False and "singular pose" in summary["error"]
+    assert summary["completed"] is False and "stroke" in summary["error"]
     assert summary == run.summary
-    # Everything up to the failure is there.
-    assert len(d.messages["/tf"]) == summary["steps"]
+    # Everything up to the failure is there: every completed step, and the state the failed
+    # step started from.
+    assert len(d.messages["/tf"]) == summary["steps"] + 1
     proc = u.run_twin("inspect", str(run.mcap))
     assert proc.returncode == 0 and "status = failed" in proc.stdout
 
