@@ -140,12 +140,7 @@ impl Plant for AnalyticPlant {
     }
 
     fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
-        if let Some(i) = (0..4).find(|&i| !tau[i].is_finite()) {
-            return Err(PlantError::Diverged {
-                what: format!("tau{i}"),
-                t: self.t,
-            });
-        }
+        crate::plant::interface::check_forces(tau, self.t)?;
         let h = self.dt / self.substeps as f64;
         let mut fr = Vector4::zeros();
         let mut fr_first = Vector4::zeros();
@@ -222,7 +217,7 @@ mod tests {
         assert_eq!(
             e,
             Err(PlantError::Diverged {
-                what: "tau1".into(),
+                what: "actuator force tau1 = NaN".into(),
                 t: 1e-3
             })
         );

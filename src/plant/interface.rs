@@ -36,6 +36,17 @@ pub enum PlantError {
     Build(String),
 }
 
+/// Refuses a non-finite actuator force before a plant integrates it (both plants use it).
+pub fn check_forces(tau: &nalgebra::Vector4<f64>, t: f64) -> Result<(), PlantError> {
+    match (0..4).find(|&i| !tau[i].is_finite()) {
+        Some(i) => Err(PlantError::Diverged {
+            what: format!("actuator force tau{i} = {}", tau[i]),
+            t,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// A simulated robot stepped at the control period with zero-order-hold forces.
 pub trait Plant {
     /// Short name used in files and tables (`analytic`, `rapier`).

@@ -380,12 +380,7 @@ impl Plant for RapierPlant {
     }
 
     fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
-        if let Some(i) = (0..4).find(|&i| !tau[i].is_finite()) {
-            return Err(PlantError::Diverged {
-                what: format!("actuator force tau{i} = {}", tau[i]),
-                t: self.t,
-            });
-        }
+        crate::plant::interface::check_forces(tau, self.t)?;
         let h = self.dt / self.substeps as f64;
         let mut fr = Vector4::zeros();
         self.telemetry.disturbance = self.disturbance.wrench(self.t);
