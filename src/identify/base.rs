@@ -15,6 +15,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::regressor::{random_state, regressor, RegressorBlock, Theta, N_PARAMS, PARAM_NAMES};
+use super::set::EstimateSet;
 use crate::plant::imperfections::Friction;
 use crate::robot::{ModelData, ModelError, RobotModel};
 
@@ -40,6 +41,14 @@ impl BaseParameters {
     /// The base of `model`'s regressor, from seeded random states across the workspace: it
     /// depends on the structure (geometry, variant), not on any one trajectory.
     pub fn structural(model: &RobotModel, coulomb_velocity: f64) -> Result<Self, ModelError> {
+        Ok(Self::from_stacked(&Self::structural_stack(
+            model,
+            coulomb_velocity,
+        )))
+    }
+
+    /// The regressor over the seeded random states of [`Self::structural`].
+    fn structural_stack(model: &RobotModel, coulomb_velocity: f64) -> DMatrix<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(0x1DE7_B45E);
         let mut w = DMatrix::zeros(4 * STRUCTURAL_SAMPLES, N_PARAMS);
         let mut data = ModelData::new();
@@ -53,7 +62,30 @@ impl BaseParameters {
             w.view_mut((row, 0), (4, N_PARAMS)).copy_from(&y);
             row += 4;
         }
-        Ok(Self::from_stacked(&w))
+        w
+    }
+
+    /// The base of the columns `set` estimates (the others are known and taken out of the
+    /// forces): [`Self::structural`] with the other columns removed.
+    pub fn structural_of(
+        model: &RobotModel,
+        coulomb_velocity: f64,
+        set: EstimateSet,
+    ) -> Result<Self, ModelError> {
+        let mut w = Self::structural_stack(model, coulomb_velocity);
+        for j in 0..N_PARAMS {
+            if !set.estimates(j) {
+                w.column_mut(j).fill(0.0);
+            }
+        }
+        let mut b = Self::from_stacked(&w);
+        // Known columns are neither estimated nor folded into the estimated ones.
+        let keep: Vec<usize> = (0..b.dependent.len())
+            .filter(|&d| set.estimates(b.dependent[d]))
+            .collect();
+        b.k = b.k.select_columns(keep.iter());
+        b.dependent = keep.iter().map(|&d| b.dependent[d]).collect();
+        Ok(b)
     }
 
     /// The base of a stacked regressor `w` (rows: samples x limbs; columns: [`PARAM_NAMES`]).

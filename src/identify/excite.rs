@@ -8,6 +8,7 @@
 use nalgebra::Vector4;
 
 use super::base::BaseParameters;
+use super::set::EstimateSet;
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -66,6 +67,8 @@ pub struct ExciteSettings {
     /// Cost evaluations the optimiser may spend.
     pub evaluations: usize,
     pub limits: DesignLimits,
+    /// What the identification will estimate: the design separates these.
+    pub set: EstimateSet,
 }
 
 impl Default for ExciteSettings {
@@ -85,6 +88,7 @@ impl Default for ExciteSettings {
             seed: 1,
             evaluations: 2000,
             limits: DESIGN_LIMITS,
+            set: EstimateSet::DEFAULT,
         }
     }
 }
@@ -290,7 +294,7 @@ fn admissible_start(
 /// Designs the excitation trajectory: deterministic for the settings (the seed included).
 pub fn design(model: &RobotModel, s: &ExciteSettings) -> Result<Design, ExciteError> {
     s.validate()?;
-    let base = BaseParameters::structural(model, Friction::default().coulomb_velocity)
+    let base = BaseParameters::structural_of(model, Friction::default().coulomb_velocity, s.set)
         .map_err(|e| ExciteError::Base(e.to_string()))?;
     let times = design_times(s.duration);
     let mut data = ModelData::new();

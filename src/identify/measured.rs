@@ -10,6 +10,7 @@ use nalgebra::Vector4;
 
 use super::measured_mcap::read_mcap;
 use super::signal::{central_differences, filtfilt4, uniform};
+use super::spectrum::{analyse, SpectralFindings};
 use crate::export::urdf::home_pose;
 use crate::robot::forward_kinematics::forward_kinematics;
 use crate::robot::names::JOINT_NAMES;
@@ -21,10 +22,6 @@ pub const CSV_HEADER: &str = "t,q0,q1,q2,q3,tau0,tau1,tau2,tau3";
 /// Fewest samples a run must have: the filter's edges and the differences need some, and the
 /// identification needs many more rows than the 26 base parameters.
 pub const MIN_SAMPLES: usize = 50;
-
-/// Default low-pass cutoff (Hz): well above the motion of a robot this size (a few Hz), well
-/// below the 1 kHz of the twin's recordings.
-pub const DEFAULT_CUTOFF_HZ: f64 = 20.0;
 
 /// A refused input: the file and what is wrong, in one line.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -43,6 +40,17 @@ impl MeasuredError {
     }
 }
 
+/// The low-pass cutoff of a read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cutoff {
+    /// Chosen from the spectra of the run (docs/identification.md, The cutoff).
+    Auto,
+    /// No filtering (exact data).
+    Off,
+    /// This cutoff (Hz).
+    Hz(f64),
+}
+
 /// How to read a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReadOptions {
@@ -50,8 +58,8 @@ pub struct ReadOptions {
     pub topic: Option<String>,
     /// MCAP: the joint names of q0..q3, in order.
     pub joints: [String; 4],
-    /// Low-pass cutoff (Hz) of positions and forces; `None`: no filtering (noise-free data).
-    pub cutoff_hz: Option<f64>,
+    /// Low-pass cutoff of positions and forces.
+    pub cutoff: Cutoff,
 }
 
 impl Default for ReadOptions {
@@ -59,7 +67,7 @@ impl Default for ReadOptions {
         Self {
             topic: None,
             joints: JOINT_NAMES.map(String::from),
-            cutoff_hz: Some(DEFAULT_CUTOFF_HZ),
+            cutoff: Cutoff::Auto,
         }
     }
 }
@@ -77,8 +85,10 @@ pub struct MeasuredRun {
     /// the twin records its commands): the force matching the central second difference at
     /// sample k is then the mean of samples k-1 and k.
     pub force_held: bool,
-    /// Low-pass cutoff of [`ReadOptions::cutoff_hz`].
+    /// Low-pass cutoff (Hz) of positions and forces, `None`: no filtering.
     pub cutoff_hz: Option<f64>,
+    /// Why this cutoff, in one line.
+    pub cutoff_reason: String,
 }
 
 /// Model samples along a run: (t, x, x_dot, x_dd, tau), equal lengths.
@@ -118,7 +128,7 @@ impl MeasuredRun {
     /// Reads an MCAP (by its magic bytes) or a CSV file.
     pub fn read(path: &Path, opts: &ReadOptions) -> Result<MeasuredRun, MeasuredError> {
         let file = path.display().to_string();
-        if let Some(fc) = opts.cutoff_hz {
+        if let Cutoff::Hz(fc) = opts.cutoff {
             if !(fc.is_finite() && fc > 0.0) {
                 return Err(MeasuredError::new(
                     &file,
@@ -138,6 +148,7 @@ impl MeasuredRun {
                 tau: js.tau,
                 force_held: js.force_held,
                 cutoff_hz: None,
+                cutoff_reason: String::new(),
             }
         } else {
             let text = std::str::from_utf8(&bytes).map_err(|_| {
@@ -145,9 +156,24 @@ impl MeasuredRun {
             })?;
             read_csv(text, &file)?
         };
-        run.cutoff_hz = opts.cutoff_hz;
         run.check()?;
+        (run.cutoff_hz, run.cutoff_reason) = match opts.cutoff {
+            Cutoff::Off => (None, "no filter (--cutoff 0)".to_string()),
+            Cutoff::Hz(fc) => (Some(fc), format!("cutoff {fc} Hz, as given (--cutoff)")),
+            Cutoff::Auto => {
+                let f = run.spectrum()?;
+                (f.cutoff_hz, f.reason)
+            }
+        };
+        run.check_cutoff()?;
         Ok(run)
+    }
+
+    /// What the spectra of the run say: the cutoff it calls for and its sensor noise
+    /// ([`super::spectrum`]), on the uniform grid.
+    pub fn spectrum(&self) -> Result<SpectralFindings, MeasuredError> {
+        let (grid, _, series) = uniform(&self.t, &[&self.q, &self.tau]).map_err(|m| self.err(m))?;
+        Ok(analyse(&series[0], &series[1], 1.0 / grid.dt))
     }
 
     /// Shared checks of both readers: enough samples, time strictly increasing, all finite.
@@ -161,6 +187,11 @@ impl MeasuredRun {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// The cutoff against the sampling rate.
+    pub fn check_cutoff(&self) -> Result<(), MeasuredError> {
         if let Some(fc) = self.cutoff_hz {
             let fs = 1.0 / super::signal::median_period(&self.t);
             if fc >= 0.5 * fs {
@@ -178,7 +209,7 @@ impl MeasuredRun {
 
     /// Model samples: poses by the forward kinematics of every q (warm-started from the previous
     /// pose; the first from the trajectory start), positions and forces low-passed alike
-    /// (zero-phase, [`ReadOptions::cutoff_hz`]), rates and accelerations by central differences.
+    /// (zero-phase, [`MeasuredRun::cutoff_hz`]), rates and accelerations by central differences.
     /// The first and last 1/fc seconds (at least one sample) are dropped: there the filter and
     /// the differences see only one side.
     pub fn samples(&self, model: &RobotModel) -> Result<Samples, MeasuredError> {
@@ -267,6 +298,7 @@ pub fn read_csv(text: &str, file: &str) -> Result<MeasuredRun, MeasuredError> {
         tau: Vec::new(),
         force_held: false,
         cutoff_hz: None,
+        cutoff_reason: String::new(),
     };
     let mut t0 = None;
     for (i, line) in lines {

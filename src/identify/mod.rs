@@ -11,12 +11,20 @@
 //! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
 //! | [`replay`] | the model's forces along a measured run, residuals per limb and their report |
 //! | [`replay_mcap`] | the replay's MCAP: the robot moving, forces measured, predicted, residual |
+//! | [`set`] | what is estimated: the parameter groups (payload, legs, friction, offsets) and their columns |
 //! | [`signal`] | resampling, zero-phase filtering, central differences |
-//! | [`estimate`] | the stacked regressor, OLS, per-actuator noise, WLS, covariance |
-//! | [`physical`] | nominal fill, physical consistency, robot file, parameter distribution |
+//! | [`estimate`] | the streamed, weighted maximum a posteriori fit of the estimated set |
+//! | [`prior`] | the prior: the robot file's values, a standard deviation per group |
+//! | [`consistent`] | physical consistency by construction (log-Cholesky), Levenberg-Marquardt |
+//! | [`covariance`] | the sandwich covariance from the residual as it is (batch means) |
+//! | [`spectrum`] | the cutoff and the sensor noise from the run's spectra |
+//! | [`weights`] | the noise that reaches each sample's forces: the fit's weights |
+//! | [`physical`] | pseudo-inertia, nearest consistent set, robot file, parameter distribution |
 //! | [`pipeline`] | `upsps-twin identify` as a call: run in, identified robot and report out |
 
 pub mod base;
+pub mod consistent;
+pub mod covariance;
 pub mod estimate;
 pub mod excite;
 pub mod excite_search;
@@ -24,12 +32,17 @@ pub mod measured;
 pub mod measured_mcap;
 pub mod physical;
 pub mod pipeline;
+pub mod prior;
 pub mod regressor;
 pub mod replay;
 pub mod replay_mcap;
+pub mod set;
 pub mod signal;
+pub mod spectrum;
+pub mod weights;
 
 pub use base::{base_regressor_condition, BaseParameters};
 pub use measured::{MeasuredError, MeasuredRun, ReadOptions, Samples};
 pub use pipeline::{identify, Identified, IdentifyOptions};
 pub use regressor::{regressor, theta_from_params, LimbFriction, PARAM_NAMES};
+pub use set::{EstimateSet, Group};

@@ -1,40 +1,21 @@
-//! From base parameters back to a robot file (docs/identification.md, Physical parameters):
-//! the nominal values fill what the data cannot separate, a physical-consistency check with the
-//! nearest consistent set where it fails, and the distribution of the physical parameters.
-//!
-//! Fill: every dependent standard parameter keeps its nominal value, and each independent one
-//! takes beta minus what the nominal dependents fold into it (theta_ind = beta - K theta_dep).
-//! With the priority order of [`super::base`] the platform's parameters are independent, so
-//! the platform absorbs whatever moves rigidly with it (a payload), as the report says.
+//! From the fit back to a robot file (docs/identification.md, Physical parameters): the
+//! platform's pseudo-inertia, the nearest consistent set (the constrained fit's start where the
+//! unconstrained one is not physical), the robot file of a parameter vector, and the
+//! distribution of the estimated physical parameters.
 
 use nalgebra::{Matrix3, Matrix4, Vector3};
 
-use super::base::BaseParameters;
 use super::estimate::Fit;
 use super::regressor::{
     inertia_from_vec, theta_from_params, LimbFriction, Theta, COULOMB, N_PARAMS, OFFSET, VISCOUS,
 };
+use super::set::Group;
 use crate::robot::params::COM_BODY_MULTIPLE;
 use crate::robot::RobotParams;
 
 /// Smallest eigenvalue kept in the platform's pseudo-inertia, relative to its trace: a
 /// consistent body with no degenerate direction (the robot file refuses a singular inertia).
 pub const PSEUDO_INERTIA_FLOOR: f64 = 1e-6;
-
-/// theta from beta: nominal dependents, independents from beta (module docs).
-pub fn fill(base: &BaseParameters, beta: &[f64], nominal: &Theta) -> Theta {
-    let mut th = *nominal;
-    for (a, &j) in base.independent.iter().enumerate() {
-        let folded: f64 = base
-            .dependent
-            .iter()
-            .enumerate()
-            .map(|(b, &d)| base.k[(a, b)] * nominal[d])
-            .sum();
-        th[j] = beta[a] - folded;
-    }
-    th
-}
 
 /// The platform's pseudo-inertia [[tr(I)/2 1 - I, h], [h^T, m]] (about A0): positive definite
 /// exactly when the mass is positive and the inertia about the COM a physical one.
@@ -52,7 +33,7 @@ pub fn pseudo_inertia(th: &Theta) -> Matrix4<f64> {
 }
 
 /// Writes a pseudo-inertia back into theta's platform entries.
-fn set_pseudo_inertia(th: &mut Theta, j: &Matrix4<f64>) {
+pub fn set_pseudo_inertia(th: &mut Theta, j: &Matrix4<f64>) {
     let sigma = j.fixed_view::<3, 3>(0, 0).into_owned();
     let i = Matrix3::identity() * sigma.trace() - sigma;
     th[0] = j[(3, 3)];
@@ -179,34 +160,43 @@ pub struct Distribution {
     pub covariance: Vec<Vec<f64>>,
 }
 
-/// The distribution of platform mass and COM and per-limb friction: the WLS covariance of the
-/// base parameters mapped through the Jacobian of beta -> (m, c = h / m, coulomb, viscous).
-pub fn distribution(fit: &Fit, th: &Theta) -> Distribution {
-    let nb = fit.base.independent.len();
-    let pos = |j: usize| fit.base.independent.iter().position(|&i| i == j);
-    let mut keys = vec!["platform.mass".to_string()];
-    keys.extend((0..3).map(|r| format!("platform.com[{r}]")));
-    keys.extend((0..4).map(|i| format!("friction.coulomb[{i}]")));
-    keys.extend((0..4).map(|i| format!("friction.viscous[{i}]")));
-    let m = th[0];
-    let mut mean = vec![m];
-    mean.extend((0..3).map(|r| th[1 + r] / m));
-    mean.extend((0..4).map(|i| th[COULOMB + i]));
-    mean.extend((0..4).map(|i| th[VISCOUS + i]));
-    let mut jac = nalgebra::DMatrix::zeros(keys.len(), nb);
-    let mut set = |row: usize, j: usize, v: f64| {
-        if let Some(a) = pos(j) {
-            jac[(row, a)] += v;
+/// The distribution of the estimated physical parameters a study draws from: platform mass
+/// and centre of mass (when the payload is estimated) and per-limb Coulomb and viscous friction
+/// (when friction is), the fit's covariance mapped through the Jacobian of theta_S -> (m,
+/// c = h / m, F_c, c_v).
+pub fn distribution(fit: &Fit) -> Distribution {
+    let th = &fit.theta;
+    let pos = |j: usize| fit.columns.iter().position(|&i| i == j);
+    let mut keys = Vec::new();
+    let mut mean = Vec::new();
+    let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+    if fit.set.contains(Group::Payload) {
+        let m = th[0];
+        keys.push("platform.mass".to_string());
+        mean.push(m);
+        rows.push(vec![(0, 1.0)]);
+        for r in 0..3 {
+            keys.push(format!("platform.com[{r}]"));
+            mean.push(th[1 + r] / m);
+            rows.push(vec![(1 + r, 1.0 / m), (0, -th[1 + r] / (m * m))]);
         }
-    };
-    set(0, 0, 1.0);
-    for r in 0..3 {
-        set(1 + r, 1 + r, 1.0 / m);
-        set(1 + r, 0, -th[1 + r] / (m * m));
     }
-    for i in 0..4 {
-        set(4 + i, COULOMB + i, 1.0);
-        set(8 + i, VISCOUS + i, 1.0);
+    if fit.set.contains(Group::Friction) {
+        for (name, first) in [("coulomb", COULOMB), ("viscous", VISCOUS)] {
+            for i in 0..4 {
+                keys.push(format!("friction.{name}[{i}]"));
+                mean.push(th[first + i]);
+                rows.push(vec![(first + i, 1.0)]);
+            }
+        }
+    }
+    let mut jac = nalgebra::DMatrix::zeros(keys.len(), fit.columns.len());
+    for (r, entries) in rows.iter().enumerate() {
+        for &(j, v) in entries {
+            if let Some(a) = pos(j) {
+                jac[(r, a)] += v;
+            }
+        }
     }
     let cov = &jac * &fit.cov * jac.transpose();
     let covariance = (0..keys.len())

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use upsps_twin::identify::excite::{design, ExciteSettings, DEFAULT_CENTRE};
+use upsps_twin::identify::EstimateSet;
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
 use upsps_twin::run::scenario::{FourierConfig, Scenario, TrajectoryKind};
 
@@ -23,6 +24,10 @@ pub struct ExciteArgs {
     /// Cost evaluations the optimiser may spend.
     #[arg(long, default_value_t = ExciteSettings::default().evaluations)]
     evaluations: usize,
+    /// What the identification will estimate (as `identify --estimate`): the design
+    /// separates these parameters.
+    #[arg(long, default_value_t = EstimateSet::DEFAULT)]
+    estimate: EstimateSet,
     /// The scenario file to write.
     #[arg(long, default_value = "excite.toml")]
     out: PathBuf,
@@ -59,6 +64,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         harmonics: args.harmonics,
         seed: args.seed,
         evaluations: args.evaluations,
+        set: args.estimate,
         ..Default::default()
     };
     let model = RobotModel::new(robot, Variant::Exact);

@@ -6,8 +6,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::identify::measured::{MeasuredRun, ReadOptions, DEFAULT_CUTOFF_HZ};
+use upsps_twin::identify::measured::{Cutoff, MeasuredRun, ReadOptions};
 use upsps_twin::identify::pipeline::{identify, validate, IdentifyOptions};
+use upsps_twin::identify::prior::Prior;
+use upsps_twin::identify::EstimateSet;
 use upsps_twin::robot::names::JOINT_NAMES;
 use upsps_twin::robot::{RobotParams, Variant};
 
@@ -38,8 +40,17 @@ pub struct IdentifyArgs {
     #[arg(long, value_delimiter = ',', default_values_t = JOINT_NAMES.map(String::from))]
     pub joints: Vec<String>,
     /// Low-pass cutoff of positions and forces (Hz); 0 turns filtering off (noise-free data).
-    #[arg(long, default_value_t = DEFAULT_CUTOFF_HZ)]
-    pub cutoff: f64,
+    /// Default: chosen from the spectra of the run, and printed with its reason.
+    #[arg(long)]
+    pub cutoff: Option<f64>,
+    /// What to estimate, comma-separated: payload, friction, offsets, legs, or all; the rest
+    /// is taken from --robot.
+    #[arg(long, default_value_t = EstimateSet::DEFAULT)]
+    pub estimate: EstimateSet,
+    /// A TOML file with a [prior] section: the standard deviations of the prior
+    /// (docs/identification.md, The prior). Default: the documented defaults.
+    #[arg(long)]
+    pub prior: Option<PathBuf>,
     /// The model variant of the regressor.
     #[arg(long, value_enum, default_value_t = Variant::Exact)]
     pub variant: Variant,
@@ -64,14 +75,20 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
             j.join(",")
         )
     })?;
-    if !(args.cutoff.is_finite() && args.cutoff >= 0.0) {
-        bail!(
-            "--cutoff: {} Hz; must be >= 0 (0: no filtering)",
-            args.cutoff
-        );
-    }
+    let cutoff = match args.cutoff {
+        None => Cutoff::Auto,
+        Some(c) if c == 0.0 => Cutoff::Off,
+        Some(c) if c.is_finite() && c > 0.0 => Cutoff::Hz(c),
+        Some(c) => bail!("--cutoff: {c} Hz; must be >= 0 (0: no filtering)"),
+    };
+    let prior = match &args.prior {
+        Some(p) => Prior::load(p)?,
+        None => Prior::default(),
+    };
     let mut opts = IdentifyOptions {
         variant: args.variant,
+        set: args.estimate,
+        prior,
         ..Default::default()
     };
     if let Some(vc) = args.coulomb_velocity {
@@ -95,7 +112,7 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
     let read = ReadOptions {
         topic: args.topic.clone(),
         joints,
-        cutoff_hz: (args.cutoff > 0.0).then_some(args.cutoff),
+        cutoff,
     };
     let run = MeasuredRun::read(&args.input, &read)?;
     let id = identify(&run, nominal, &opts)?;
@@ -104,7 +121,8 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
         None => None,
     };
     let input = args.input.display().to_string();
-    let report = id.report(&input, read.cutoff_hz, validation);
+    let report = id.report(&input, validation);
+    println!("{}", run.cutoff_reason);
 
     // Everything is computed: only now are files written.
     let write = |p: &Path, text: &str| -> Result<()> {
@@ -133,8 +151,8 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
             100.0 * v
         ))
     );
-    for note in &report.consistency_projection {
-        println!("made consistent: {note}");
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
     }
     println!(
         "wrote {} and {}",

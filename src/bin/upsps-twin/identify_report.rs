@@ -137,13 +137,19 @@ pub fn write(dir: &Path, id: &Identified, report: &Report) -> Result<()> {
             d.covariance[i][i].max(0.0).sqrt()
         );
     }
-    md += "\n## Base parameters\n\n| base parameter | value | std |\n|---|---|---|\n";
+    md += "\n## Base parameters\n\n| base parameter | value | std | from the data |\n|---|---|---|---|\n";
     for b in &report.base_parameters {
-        md += &format!("| `{}` | {:.6e} | {:.2e} |\n", b.name, b.value, b.std);
+        md += &format!(
+            "| `{}` | {:.6e} | {:.2e} | {:.1} % |\n",
+            b.name,
+            b.value,
+            b.std,
+            100.0 * b.data_share
+        );
     }
-    if !report.consistency_projection.is_empty() {
-        md += "\n## Made physically consistent\n\n";
-        for n in &report.consistency_projection {
+    if !report.warnings.is_empty() {
+        md += "\n## Warnings\n\n";
+        for n in &report.warnings {
             md += &format!("- {n}\n");
         }
     }
