@@ -1,19 +1,16 @@
 //! The identification proven against a plant whose truth is known, and what it buys the control:
-//! the rapier plant of `models/scenarios/identify_plant.toml` (platform 15 % heavier, a 0.8 kg
-//! payload at (30, -20, 10) mm, limb Coulomb 2.5 N and viscous 9 N s/m) is run on one Fourier
-//! excitation (`identify_excite.toml`, limb lengths recorded with 1e-5 m and forces with 0.2 N of
-//! noise), identified (`identify::pipeline`, what `upsps-twin identify` runs), and checked against the truth and against a
-//! second, different excitation (`identify_validate.toml`). Then CTC on the identified model, its
-//! friction compensated, against CTC on the nominal model on the paper's trajectory.
+//! the rapier plant (its default impulse-joint preset) of `models/scenarios/identify_plant.toml`
+//! (platform 15 % heavier, a 0.8 kg payload at (30, -20, 10) mm, limb Coulomb 2.5 N and viscous
+//! 9 N s/m) is run on one Fourier excitation (`identify_excite.toml`, limb lengths recorded with
+//! 1e-5 m and forces with 0.2 N of noise), identified with the default options
+//! (`identify::pipeline`, what `upsps-twin identify` runs), and checked against the truth and
+//! against a second, different excitation (`identify_validate.toml`). Then CTC on the identified
+//! model, its friction compensated, against CTC on the nominal model on the paper's trajectory.
 //!
 //! Bounds: platform mass within 1 %, centre of mass within 1 mm, Coulomb within 10 %, viscous
-//! within 5 %, validation force residual under 3 % RMS; the max tracking error after 1 s at least
-//! 5x lower on every axis. `-- --nocapture` prints the figures (docs/performance.md).
-//!
-//! Both tests are ignored for now, with their bounds as stated: the identification does not yet
-//! reach them on this plant (the measured figures and the reasons are in docs/performance.md,
-//! "Identification against known plants"). Run them with
-//! `cargo test --release --test identify_rapier -- --ignored --nocapture`.
+//! within 5 %, validation force residual under 3 % RMS, every key within 4 reported standard
+//! deviations; the max tracking error after 1 s at least 5x lower on every axis. `--nocapture`
+//! prints the figures (docs/performance.md, "Identification against known plants").
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -110,7 +107,7 @@ fn identification_recovers_the_rapier_plant_within_its_bounds() {
     let id = identified();
     let r = id
         .estimate
-        .report("identify_excite.mcap", None, Some(id.validation_residual));
+        .report("identify_excite.mcap", Some(id.validation_residual));
     let (mass, com) = (r.platform_mass_kg, r.platform_com_m);
     let (coulomb, viscous) = (r.limb_coulomb_n, r.limb_viscous_ns_per_m);
     let residual = id.validation_residual;
@@ -132,6 +129,25 @@ fn identification_recovers_the_rapier_plant_within_its_bounds() {
         100.0 * worst(&viscous, t.viscous),
         100.0 * residual
     );
+    // The reported uncertainty is honest: every key's truth within 4 standard deviations.
+    let d = &r.robot_distribution;
+    let truth_of = |key: &str| match key {
+        "platform.mass" => t.mass,
+        k if k.starts_with("platform.com[") => t.com[k.as_bytes()[13] as usize - 48],
+        k if k.starts_with("friction.coulomb") => t.coulomb,
+        _ => t.viscous,
+    };
+    let z: Vec<f64> = (0..d.keys.len())
+        .map(|i| (d.mean[i] - truth_of(&d.keys[i])) / d.covariance[i][i].sqrt())
+        .collect();
+    for (i, key) in d.keys.iter().enumerate() {
+        println!(
+            "{key}: {:.6} (truth {:.6}, {:.1} std)",
+            d.mean[i],
+            truth_of(key),
+            z[i]
+        );
+    }
     assert!(
         rel(mass, t.mass) <= 0.01,
         "platform mass {mass} vs {}",
@@ -141,6 +157,9 @@ fn identification_recovers_the_rapier_plant_within_its_bounds() {
     assert!(worst(&coulomb, t.coulomb) <= 0.10, "Coulomb {coulomb:?}");
     assert!(worst(&viscous, t.viscous) <= 0.05, "viscous {viscous:?}");
     assert!(residual <= 0.03, "validation residual {residual}");
+    for (i, key) in d.keys.iter().enumerate() {
+        assert!(z[i].abs() <= 4.0, "{key}: {} std from the truth", z[i]);
+    }
 }
 
 /// max |e| after 1 s per axis of CTC on the nominal and on the identified model.

@@ -71,9 +71,9 @@ mod tests {
     #[test]
     fn batch_means_see_the_correlation_that_the_white_formula_misses() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-        let a = 0.9;
+        let a: f64 = 0.9;
         let n = 40_000;
-        let mut e = 0.0;
+        let mut e: f64 = 0.0;
         let x: Vec<f64> = (0..n)
             .map(|_| {
                 let z: f64 = StandardNormal.sample(&mut rng);

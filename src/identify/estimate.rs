@@ -11,12 +11,13 @@ use nalgebra::{Cholesky, DMatrix, DVector, Matrix4, Vector4};
 
 use super::consistent::{minimise, LinearCost, Parametrisation};
 use super::covariance::sandwich;
+use super::measured::SHARP_CUTOFF_FACTOR;
 use super::measured::{MeasuredError, Samples};
 use super::physical::make_consistent;
 use super::regressor::{regressor, RegressorBlock, Theta, COULOMB, N_PARAMS};
 use super::set::EstimateSet;
 use super::signal::filtfilt;
-use super::weights::NoiseModel;
+use super::weights::{difference_gain, NoiseModel};
 use crate::robot::kinematics::limb_lengths_and_rates;
 use crate::robot::{ModelData, RobotModel, RobotParams};
 
@@ -130,12 +131,20 @@ struct Rows<'a> {
 impl<'a> Rows<'a> {
     /// When the samples were low-passed, the Coulomb columns come from the sharper rates and are
     /// low-passed like the forces: the forces were filtered after the friction's near-step at each
-    /// reversal, so the column must be too, with the step at the true reversal.
+    /// reversal, so the column must be too, with the step at the true reversal. The sharper rate
+    /// carries noise comparable to the tanh's smoothing velocity, and a column of noisy rates
+    /// biases the friction (errors in variables): each value is tanh's expectation over that
+    /// noise (5-point Gauss-Hermite), sigma from the limb-length noise and the filter's gain.
     fn new(input: &'a FitInput<'a>, samples: &'a Samples) -> Self {
+        let fs = 1.0 / samples.dt;
         let coulomb = samples.cutoff_hz.map(|fc| {
+            let sharp = (SHARP_CUTOFF_FACTOR * fc).min(0.25 * fs);
+            let gain = difference_gain(Some(sharp), fs, false);
             let n = samples.len();
             let mut cols = vec![Vector4::zeros(); n];
             for i in 0..4 {
+                let sigma = input.limb_length_noise[i] * gain.sqrt();
+                let vc = input.coulomb_velocity;
                 let col: Vec<f64> = (0..n)
                     .map(|k| {
                         let qd = limb_lengths_and_rates(
@@ -144,10 +153,10 @@ impl<'a> Rows<'a> {
                             &samples.xd_sharp[k],
                         )
                         .1;
-                        (qd[i] / input.coulomb_velocity).tanh()
+                        expected_tanh(qd[i], sigma, vc)
                     })
                     .collect();
-                for (k, v) in filtfilt(&col, fc, 1.0 / samples.dt).into_iter().enumerate() {
+                for (k, v) in filtfilt(&col, fc, fs).into_iter().enumerate() {
                     cols[k][i] = v;
                 }
             }
@@ -181,6 +190,33 @@ impl<'a> Rows<'a> {
         }
         Ok(&self.y)
     }
+}
+
+/// E[tanh((v + n) / vc)] for n ~ N(0, sigma^2), by 5-point Gauss-Hermite quadrature.
+fn expected_tanh(v: f64, sigma: f64, vc: f64) -> f64 {
+    const X: [f64; 5] = [
+        -2.020182870456086,
+        -0.958572464613819,
+        0.0,
+        0.958572464613819,
+        2.020182870456086,
+    ];
+    const W: [f64; 5] = [
+        0.019953242059046,
+        0.393619323152241,
+        0.945308720482942,
+        0.393619323152241,
+        0.019953242059046,
+    ];
+    if sigma <= 0.0 {
+        return (v / vc).tanh();
+    }
+    let s = std::f64::consts::SQRT_2 * sigma;
+    X.iter()
+        .zip(W)
+        .map(|(x, w)| w * ((v + s * x) / vc).tanh())
+        .sum::<f64>()
+        / std::f64::consts::PI.sqrt()
 }
 
 /// Whitening of one sample: L^-1 with L L^T its force covariance.

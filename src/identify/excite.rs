@@ -30,7 +30,9 @@ pub struct DesignLimits {
     /// |q_dd| of every limb (m/s^2).
     pub max_limb_acceleration: f64,
     /// cond(J) along the path: at phi_z = 0 J is singular (the yaw singularity); cond(J) grows
-    /// as 1 / |phi_z|, so this bound keeps |phi_z| above about 5 deg at the default centre.
+    /// as 1 / |phi_z|. Limb-length noise reaches the forces through the limb-space mass matrix
+    /// J^-T M J^-1, i.e. as cond(J)^2 in the yaw: this bound is what the identification can
+    /// afford (docs/excitation.md, Limits), |phi_z| above about 18 deg.
     pub max_jacobian_condition: f64,
     /// |w . u1| of every leg (the U joints' singularity is at 1).
     pub max_u_joint_cos: f64,
@@ -41,13 +43,13 @@ pub const DESIGN_LIMITS: DesignLimits = DesignLimits {
     stroke_margin: 0.01,
     max_limb_speed: 0.1,
     max_limb_acceleration: 1.0,
-    max_jacobian_condition: 500.0,
+    max_jacobian_condition: 120.0,
     max_u_joint_cos: 0.9,
 };
 
 /// Centre pose of a design that gives none, [z (m), phi (deg)]: mid-stroke limbs, yaw well
-/// away from 0.
-pub const DEFAULT_CENTRE: [f64; 4] = [0.32, 0.0, 0.0, -15.0];
+/// away from 0 (cond(J) about 90).
+pub const DEFAULT_CENTRE: [f64; 4] = [0.32, 0.0, 0.0, -25.0];
 /// Samples of the path per second for the design (the written scenario records at 1 kHz).
 pub const DESIGN_SAMPLE_RATE: f64 = 50.0;
 
@@ -76,8 +78,8 @@ impl Default for ExciteSettings {
         let c = DEFAULT_CENTRE;
         Self {
             duration: 20.0,
-            harmonics: 5,
-            base_frequency: 0.1,
+            harmonics: 8,
+            base_frequency: 0.5,
             ramp: 1.0,
             centre: Vector4::new(
                 c[0],
@@ -150,9 +152,9 @@ pub enum ExciteError {
 /// evaluation's time whatever the duration (20 s at [`DESIGN_SAMPLE_RATE`]).
 pub const MAX_DESIGN_SAMPLES: usize = 1000;
 
-/// Longest design (s): [`MAX_DESIGN_SAMPLES`] over it still sample the highest harmonic
-/// (1 Hz at 10 harmonics of the 0.1 Hz base) 16 times a period, so a peak between samples is
-/// missed by under 2 %.
+/// Longest design (s). The default's top harmonic (4 Hz) is sampled 12 times a period over
+/// 20 s, so a peak between samples is missed by under 4 %; longer designs sample it more
+/// coarsely, and the written path is checked again at the control rate.
 pub const MAX_DESIGN_DURATION: f64 = 60.0;
 
 /// The sample times of the design: [`DESIGN_SAMPLE_RATE`] over [0, duration] (fewer past

@@ -156,8 +156,38 @@ impl MeasuredRun {
             })?;
             read_csv(text, &file)?
         };
+        run.resolve(opts.cutoff)?;
+        Ok(run)
+    }
+
+    /// A run from series already in memory (a robot's own logger, a test): checked like a file,
+    /// the cutoff resolved.
+    pub fn from_series(
+        source: &str,
+        t: Vec<f64>,
+        q: Vec<Vector4<f64>>,
+        tau: Vec<Vector4<f64>>,
+        force_held: bool,
+        cutoff: Cutoff,
+    ) -> Result<MeasuredRun, MeasuredError> {
+        let mut run = MeasuredRun {
+            source: source.to_string(),
+            t,
+            q,
+            tau,
+            force_held,
+            cutoff_hz: None,
+            cutoff_reason: String::new(),
+        };
+        run.resolve(cutoff)?;
+        Ok(run)
+    }
+
+    /// The shared checks, then the cutoff: as given, or chosen from the spectra.
+    fn resolve(&mut self, cutoff: Cutoff) -> Result<(), MeasuredError> {
+        let run = self;
         run.check()?;
-        (run.cutoff_hz, run.cutoff_reason) = match opts.cutoff {
+        (run.cutoff_hz, run.cutoff_reason) = match cutoff {
             Cutoff::Off => (None, "no filter (--cutoff 0)".to_string()),
             Cutoff::Hz(fc) => (Some(fc), format!("cutoff {fc} Hz, as given (--cutoff)")),
             Cutoff::Auto => {
@@ -165,8 +195,7 @@ impl MeasuredRun {
                 (f.cutoff_hz, f.reason)
             }
         };
-        run.check_cutoff()?;
-        Ok(run)
+        run.check_cutoff()
     }
 
     /// What the spectra of the run say: the cutoff it calls for and its sensor noise

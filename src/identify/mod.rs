@@ -19,12 +19,14 @@
 //! | [`covariance`] | the sandwich covariance from the residual as it is (batch means) |
 //! | [`spectrum`] | the cutoff and the sensor noise from the run's spectra |
 //! | [`weights`] | the noise that reaches each sample's forces: the fit's weights |
-//! | [`physical`] | pseudo-inertia, nearest consistent set, robot file, parameter distribution |
+//! | [`physical`] | pseudo-inertia, nearest consistent set, the robot file of theta |
+//! | [`distribution`] | the distribution of the estimated physical parameters a study draws from |
 //! | [`pipeline`] | `upsps-twin identify` as a call: run in, identified robot and report out |
 
 pub mod base;
 pub mod consistent;
 pub mod covariance;
+pub mod distribution;
 pub mod estimate;
 pub mod excite;
 pub mod excite_search;

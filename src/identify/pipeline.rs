@@ -6,9 +6,10 @@ use nalgebra::{DMatrix, Vector4};
 use serde::Serialize;
 
 use super::base::BaseParameters;
+use super::distribution::{distribution, Distribution};
 use super::estimate::{fit, predict, rms_rel_residual, Fit, FitInput};
 use super::measured::{MeasuredError, MeasuredRun, Samples};
-use super::physical::{distribution, friction_of, to_params, Distribution};
+use super::physical::{friction_of, to_params};
 use super::prior::Prior;
 use super::regressor::{LimbFriction, Theta, OFFSET};
 use super::set::{EstimateSet, Group};

@@ -7,9 +7,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::regressor::{
-    theta_from_params, LimbFriction, Theta, COULOMB, N_PARAMS, OFFSET, VISCOUS,
-};
+use super::regressor::{theta_from_params, LimbFriction, Theta, N_PARAMS, VISCOUS};
 use super::set::Group;
 use crate::config::{read_config, Checker, ConfigError};
 use crate::robot::RobotParams;
@@ -114,7 +112,6 @@ impl Prior {
                 s[j] = top;
             }
         }
-        debug_assert!(COULOMB < VISCOUS && VISCOUS < OFFSET);
         s
     }
 }

@@ -1,15 +1,19 @@
 //! The low-pass cutoff chosen from the data (docs/identification.md, The cutoff): the spectra
 //! of the limb lengths show where the motion ends and the sensor noise begins. The noise floor
 //! is the median power above a quarter of the sampling rate (where no motion of a robot this
-//! size is), the motion's top the highest frequency whose power stands [`SIGNAL_OVER_FLOOR`]
-//! above that floor, and the cutoff [`CUTOFF_OVER_MOTION`] times that top. The same floors give
-//! the noise of the limb lengths and of the forces, which the fit's weights propagate
-//! ([`super::weights`]).
+//! size is); the motion's top is the frequency below which [`MOTION_POWER_SHARE`] of the limb
+//! velocities' power lies (their spectrum, less [`FLOOR_MARGIN`] times the floor); the cutoff is
+//! [`CUTOFF_OVER_MOTION`] times that top. Losing the faint motion above costs nothing, since
+//! forces and positions are filtered alike, while the twice-differentiated noise grows as the
+//! cutoff's fifth power. The same floors give the noise of the limb lengths and of the forces,
+//! which the fit's weights propagate ([`super::weights`]).
 
 use nalgebra::Vector4;
 
-/// Power ratio over the noise floor (20 dB) at which a frequency still carries motion.
-pub const SIGNAL_OVER_FLOOR: f64 = 100.0;
+/// Share of the limb velocities' power below the motion's top.
+pub const MOTION_POWER_SHARE: f64 = 0.999;
+/// Power counted as motion: what stands above this multiple of the noise floor.
+pub const FLOOR_MARGIN: f64 = 3.0;
 /// The cutoff relative to the motion's top frequency: the forward-backward filter passes
 /// 94 % at half its cutoff, and both sides of tau = Y theta are filtered alike.
 pub const CUTOFF_OVER_MOTION: f64 = 2.0;
@@ -119,7 +123,22 @@ pub fn analyse(q: &[Vector4<f64>], tau: &[Vector4<f64>], fs: f64) -> SpectralFin
         // White noise of variance s^2 has a one-sided density 2 s^2 / fs.
         limb_length_noise[i] = (floor * fs / 2.0).sqrt();
         let p = psd(&qi, fs, &signal);
-        if let Some(k) = p.iter().rposition(|v| *v > SIGNAL_OVER_FLOOR * floor) {
+        // Cumulative velocity power over the probes (trapezoids in f).
+        let vel: Vec<f64> = p
+            .iter()
+            .zip(&signal)
+            .map(|(v, f)| (v - FLOOR_MARGIN * floor).max(0.0) * (std::f64::consts::TAU * f).powi(2))
+            .collect();
+        let mut cum = vec![0.0; vel.len()];
+        for k in 1..vel.len() {
+            cum[k] = cum[k - 1] + 0.5 * (vel[k] + vel[k - 1]) * (signal[k] - signal[k - 1]);
+        }
+        let total = cum[cum.len() - 1];
+        if total > 0.0 {
+            let k = cum
+                .iter()
+                .position(|c| *c >= MOTION_POWER_SHARE * total)
+                .unwrap_or(0);
             top = top.max(signal[k]);
         }
         let ti: Vec<f64> = tau.iter().map(|v| v[i]).collect();
@@ -139,9 +158,10 @@ pub fn analyse(q: &[Vector4<f64>], tau: &[Vector4<f64>], fs: f64) -> SpectralFin
         (
             Some(fc),
             format!(
-                "cutoff {fc:.3} Hz chosen from the data: the limb lengths' spectrum stands \
-                 {SIGNAL_OVER_FLOOR}x above their noise floor (noise std up to {worst:.2e} m) \
-                 up to {top:.3} Hz; the cutoff is {CUTOFF_OVER_MOTION}x that"
+                "cutoff {fc:.3} Hz chosen from the data: {:.1} % of the limb velocities' power \
+                 lies below {top:.3} Hz, above the limb lengths' noise floor (noise std up to \
+                 {worst:.2e} m); the cutoff is {CUTOFF_OVER_MOTION}x that",
+                100.0 * MOTION_POWER_SHARE
             ),
         )
     };
@@ -188,7 +208,7 @@ mod tests {
         }
         assert!(s.motion_top_hz >= 3.0 && s.motion_top_hz < 4.5, "{s:?}");
         let fc = s.cutoff_hz.unwrap();
-        assert!(fc >= 6.0 && fc < 9.0, "{s:?}");
+        assert!((6.0..9.0).contains(&fc), "{s:?}");
         // Exact data: no filter.
         let exact: Vec<Vector4<f64>> = (0..n)
             .map(|k| Vector4::repeat(0.3 + 0.002 * (k as f64 / fs).sin()))

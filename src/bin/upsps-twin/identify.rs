@@ -77,7 +77,7 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
     })?;
     let cutoff = match args.cutoff {
         None => Cutoff::Auto,
-        Some(c) if c == 0.0 => Cutoff::Off,
+        Some(0.0) => Cutoff::Off,
         Some(c) if c.is_finite() && c > 0.0 => Cutoff::Hz(c),
         Some(c) => bail!("--cutoff: {c} Hz; must be >= 0 (0: no filtering)"),
     };
