@@ -404,3 +404,97 @@ fn module_indexes_only_list_and_re_export() {
     }
     assert!(items.is_empty(), "mod.rs files that hold code: {items:#?}");
 }
+
+/// Files whose `Result<_, String>` are still to be given a typed error; the list may only
+/// shrink (a listed file that has none left fails the check, so that it is taken off).
+const STRING_ERRORS_PENDING: [&str; 2] =
+    ["src/identify/measured_mcap.rs", "src/identify/signal.rs"];
+
+/// The error types written as `Result<T, E>` in a line, nested ones included: each `E`.
+fn result_error_types(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut from = 0;
+    while let Some(i) = line[from..].find("Result<") {
+        let start = from + i + "Result<".len();
+        from = start;
+        if line[..start - "Result<".len()]
+            .chars()
+            .last()
+            .is_some_and(|c| c.is_alphanumeric() || c == '_')
+        {
+            continue; // `FooResult<`
+        }
+        let (mut depth, mut last_comma) = (0i32, None);
+        for (k, c) in line[start..].char_indices() {
+            match c {
+                '<' | '(' | '[' => depth += 1,
+                ',' if depth == 0 => last_comma = Some(start + k + 1),
+                '>' | ')' | ']' if depth > 0 => depth -= 1,
+                '>' => {
+                    if let Some(comma) = last_comma {
+                        out.push(line[comma..start + k].trim().to_string());
+                    }
+                    break;
+                }
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_string_error_detector_sees_what_it_should() {
+    assert_eq!(
+        result_error_types("fn f() -> Result<Result<T, String>, BenchError> {"),
+        ["BenchError", "String"]
+    );
+    assert_eq!(
+        result_error_types("pub x: Result<Vec<(u8, f64)>, String>,"),
+        ["String"]
+    );
+    assert!(result_error_types("fn f() -> anyhow::Result<()>").is_empty());
+    assert!(result_error_types("fn f() -> IoResult<u8, String>").is_empty());
+}
+
+/// Library errors are `thiserror` types whose variants carry the facts (file, key, value,
+/// range): no library signature or field returns `Result<_, String>` (the CLI uses anyhow).
+#[test]
+fn library_errors_are_typed_not_strings() {
+    let src = Path::new(ROOT).join("src");
+    let mut found = Vec::new();
+    let mut pending_seen = BTreeSet::new();
+    for f in rust_sources() {
+        let rel = f.strip_prefix(ROOT).unwrap().display().to_string();
+        if f.starts_with(src.join("bin")) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&f).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            let l = line.trim_start();
+            if l.starts_with("#[cfg(test)]") {
+                break;
+            }
+            if l.starts_with("//") || !result_error_types(l).iter().any(|e| e == "String") {
+                continue;
+            }
+            if STRING_ERRORS_PENDING.contains(&rel.as_str()) {
+                pending_seen.insert(rel.clone());
+            } else {
+                found.push(format!("{rel}:{}: {}", n + 1, l));
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "library code returns Result<_, String>; give the module a thiserror enum: {found:#?}"
+    );
+    let done: Vec<_> = STRING_ERRORS_PENDING
+        .iter()
+        .filter(|p| !pending_seen.contains(**p))
+        .collect();
+    assert!(
+        done.is_empty(),
+        "{done:?} no longer return Result<_, String>: take them off STRING_ERRORS_PENDING"
+    );
+}

@@ -1,10 +1,12 @@
 //! The committed models/upsps.urdf and models/upsps.xml are what `upsps-twin models` writes from
-//! models/robot.toml; after editing robot.toml (or a generator), run
-//! `cargo run --release -- models` and commit the result.
+//! models/robot.toml, and models/channels.json is the recorder's channel table; after editing
+//! robot.toml, a generator or the table, run `cargo run --release -- models` and commit the
+//! result.
 
 use std::path::Path;
 
 use upsps_twin::export::{mjcf::mjcf, urdf::urdf, MJCF_FILE, URDF_FILE};
+use upsps_twin::record::mcap::{channels_json, CHANNELS_FILE};
 use upsps_twin::robot::RobotParams;
 
 fn check(file: &str, generated: &str) {
@@ -42,4 +44,9 @@ fn committed_urdf_is_fresh() {
 #[test]
 fn committed_mjcf_is_fresh() {
     check(MJCF_FILE, &mjcf(&params()));
+}
+
+#[test]
+fn committed_channel_list_is_fresh() {
+    check(CHANNELS_FILE, &channels_json());
 }

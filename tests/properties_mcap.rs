@@ -169,7 +169,9 @@ fn damage_is_seen_and_placed() {
     let mut bytes = valid().to_vec();
     bytes[3000] ^= 0x10; // inside the first chunk: 8-byte magic, 33-byte header, then chunk 0
     match read_run(&bytes).integrity {
-        Integrity::Damaged(why) => assert!(why.starts_with("chunk 0 at offset 41"), "{why}"),
+        Integrity::Damaged(why) => {
+            assert!(why.to_string().starts_with("chunk 0 at offset 41"), "{why}")
+        }
         other => panic!("{other:?}"),
     }
 }

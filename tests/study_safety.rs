@@ -243,15 +243,15 @@ fn batch_shard_variables_need_their_count() {
         }
     };
     let e = Shard::from_vars(env(&[("SLURM_ARRAY_TASK_ID", "3")])).unwrap_err();
-    assert!(e.contains("SLURM_ARRAY_TASK_COUNT"), "{e}");
+    assert!(e.to_string().contains("SLURM_ARRAY_TASK_COUNT"), "{e}");
     let e = Shard::from_vars(env(&[("JOB_COMPLETION_INDEX", "0")])).unwrap_err();
-    assert!(e.contains("UPSPS_SHARD_COUNT"), "{e}");
+    assert!(e.to_string().contains("UPSPS_SHARD_COUNT"), "{e}");
     let e = Shard::from_vars(env(&[
         ("SLURM_ARRAY_TASK_ID", "4"),
         ("SLURM_ARRAY_TASK_COUNT", "4"),
     ]))
     .unwrap_err();
-    assert!(e.contains("SLURM_ARRAY_TASK_ID=4"), "{e}");
+    assert!(e.to_string().contains("SLURM_ARRAY_TASK_ID=4"), "{e}");
     let s = Shard::from_vars(env(&[
         ("JOB_COMPLETION_INDEX", "2"),
         ("UPSPS_SHARD_COUNT", "5"),

@@ -24,30 +24,20 @@ from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# Every channel a run writes: topic -> (schema name, schema encoding, message encoding).
-CHANNELS = {
-    "/robot_description": ("std_msgs/msg/String", "ros2msg", "cdr"),
-    "/scene": ("foxglove.SceneUpdate", "protobuf", "protobuf"),
-    "/tf": ("foxglove.FrameTransforms", "protobuf", "protobuf"),
-    "/joint_states": ("sensor_msgs/msg/JointState", "ros2msg", "cdr"),
-    "/state/desired": ("upsps.Reference", "protobuf", "protobuf"),
-    "/state/actual": ("upsps.PlatformState", "protobuf", "protobuf"),
-    "/control/error": ("upsps.TrackingError", "protobuf", "protobuf"),
-    "/control/tau": ("upsps.ActuatorForces", "protobuf", "protobuf"),
-    "/control/gains": ("upsps.Gains", "protobuf", "protobuf"),
-    "/diagnostics": ("upsps.Diagnostics", "protobuf", "protobuf"),
-    "/plant/disturbance": ("upsps.Wrench", "protobuf", "protobuf"),
-    "/plant/friction": ("upsps.LimbForces", "protobuf", "protobuf"),
-    "/plots/tracking_error": ("sensor_msgs/msg/JointState", "ros2msg", "cdr"),
-    "/plots/gains": ("sensor_msgs/msg/JointState", "ros2msg", "cdr"),
-}
-# Copies for Rerun's automatic plots, every 5 ms of simulated time (periods with control only).
-PLOTS = ["/plots/tracking_error", "/plots/gains"]
-PLOT_PERIOD_NS = 5_000_000
+# Every channel a run writes, as the recorder's table lists them (models/channels.json, written
+# by `upsps-twin models` and kept fresh by tests/models_fresh.rs): nothing is restated here.
+CHANNEL_LIST = json.loads((ROOT / "models" / "channels.json").read_text())["channels"]
+# topic -> (schema name, schema encoding, message encoding).
+CHANNELS = {c["topic"]: (c["schema"], c["schema_encoding"], c["message_encoding"])
+            for c in CHANNEL_LIST}
 # Channels with one message per recorded period; the control ones lack the final sample.
-PER_PERIOD = ["/tf", "/joint_states", "/state/desired", "/state/actual", "/control/error",
-              "/plant/disturbance", "/plant/friction"]
-CONTROL = ["/control/tau", "/control/gains", "/diagnostics"]
+PER_PERIOD = [c["topic"] for c in CHANNEL_LIST if c["cadence"] == "period"]
+CONTROL = [c["topic"] for c in CHANNEL_LIST
+           if c["cadence"] == "control" and c["interval_ns"] is None]
+# Copies for Rerun's automatic plots, decimated in simulated time (periods with control only).
+PLOTS = [c["topic"] for c in CHANNEL_LIST
+         if c["cadence"] == "control" and c["interval_ns"] is not None]
+(PLOT_PERIOD_NS,) = {c["interval_ns"] for c in CHANNEL_LIST if c["topic"] in PLOTS}
 
 
 def binary() -> Path:

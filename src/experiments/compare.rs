@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::ctc::FrictionCompensation;
 use crate::experiments::plot::{axis_figure, Curve, PlotError, CTC_COLOR, GA_COLOR};
-use crate::plant::PlantError;
+use crate::plant::{PlantBuildError, PlantError};
 use crate::record::series::{SeriesRecorder, SeriesSample};
 use crate::record::{McapRecorder, RunInfo};
 use crate::robot::names::AXIS_NAMES;
@@ -87,12 +87,29 @@ pub struct CompareReport {
 
 #[derive(Debug, thiserror::Error)]
 pub enum CompareError {
-    #[error("plant `{plant}` is not available: {msg}")]
-    PlantUnavailable { plant: &'static str, msg: String },
+    #[error("plant `{plant}` is not available: {error}")]
+    PlantUnavailable {
+        plant: &'static str,
+        error: PlantBuildError,
+    },
     #[error(transparent)]
     Build(#[from] BuildError),
     #[error(transparent)]
     Record(#[from] RecordError),
+}
+
+/// An identification report whose limb friction cannot be read; names the file and the key.
+#[derive(Debug, thiserror::Error)]
+pub enum FrictionReportError {
+    #[error("{origin}: not JSON: {source}")]
+    NotJson {
+        origin: String,
+        source: serde_json::Error,
+    },
+    #[error("{origin}: no `{key}` (an array of four numbers)")]
+    Missing { origin: String, key: &'static str },
+    #[error("{origin}: `{key}` must be four finite numbers >= 0")]
+    NotFour { origin: String, key: &'static str },
 }
 
 /// The per-run MCAP recorder (`<out>/<plant>-<controller>.mcap`).
@@ -163,19 +180,29 @@ pub fn nominal_vs_identified(
 /// The limb friction of an identification report (`upsps-twin identify --json`): its
 /// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each, as a feedforward. `origin`
 /// names the file in the one-line error.
-pub fn friction_of_report(text: &str, origin: &str) -> Result<FrictionCompensation, String> {
+pub fn friction_of_report(
+    text: &str,
+    origin: &str,
+) -> Result<FrictionCompensation, FrictionReportError> {
     let v: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| format!("{origin}: not JSON: {e}"))?;
-    let four = |key: &str| -> Result<[f64; 4], String> {
-        let a = v
-            .get(key)
-            .and_then(|a| a.as_array())
-            .ok_or_else(|| format!("{origin}: no `{key}` (an array of four numbers)"))?;
+        serde_json::from_str(text).map_err(|source| FrictionReportError::NotJson {
+            origin: origin.to_string(),
+            source,
+        })?;
+    let four = |key: &'static str| -> Result<[f64; 4], FrictionReportError> {
+        let a =
+            v.get(key)
+                .and_then(|a| a.as_array())
+                .ok_or_else(|| FrictionReportError::Missing {
+                    origin: origin.to_string(),
+                    key,
+                })?;
         let n: Vec<f64> = a.iter().filter_map(|x| x.as_f64()).collect();
         if n.len() != 4 || a.len() != 4 || !n.iter().all(|x| x.is_finite() && *x >= 0.0) {
-            return Err(format!(
-                "{origin}: `{key}` must be four finite numbers >= 0"
-            ));
+            return Err(FrictionReportError::NotFour {
+                origin: origin.to_string(),
+                key,
+            });
         }
         Ok([n[0], n[1], n[2], n[3]])
     };
@@ -216,15 +243,15 @@ pub fn run_contenders(
             let mut tee = Tee(&mut trace, writer.as_mut());
             let result = match run_scenario(&s, robot, &mut tee) {
                 Ok(r) => r,
-                Err(BuildError::Plant(PlantError::Build(msg))) => {
+                Err(BuildError::Plant(PlantError::Build(error))) => {
                     if plants.len() == 1 {
                         return Err(CompareError::PlantUnavailable {
                             plant: plant.as_str(),
-                            msg,
+                            error,
                         });
                     }
                     report.notes.push(format!(
-                        "{} plant not run: it is not available ({msg}); no rows for it",
+                        "{} plant not run: it is not available ({error}); no rows for it",
                         plant.as_str()
                     ));
                     break;

@@ -112,15 +112,29 @@ fn display_unit(axis: usize) -> (&'static str, f64) {
     }
 }
 
+/// What a drawing call fails with, for backend `DB`.
+type Drawn<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// What every panel of one figure shares: the axis, its name, the time span and the curves.
+struct Figure<'a> {
+    axis: usize,
+    name: &'static str,
+    t_end: f64,
+    curves: &'a [Curve<'a>],
+}
+
+fn font(size: u32) -> FontDesc<'static> {
+    (FAMILY, size).into_font()
+}
+
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
     axis: usize,
     curves: &[Curve],
-) -> Result<(), String> {
-    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| err.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let root = root.titled(title, (FAMILY, 26)).map_err(e)?;
+) -> Drawn<DB> {
+    root.fill(&WHITE)?;
+    let root = root.titled(title, (FAMILY, 26))?;
     let panels = root.split_evenly((2, 2));
     let t_end = curves
         .iter()
@@ -128,70 +142,111 @@ fn draw<DB: DrawingBackend>(
         .map(|s| s.t)
         .fold(0.0, f64::max)
         .max(1e-3);
-    let name = AXIS_NAMES[axis];
-    let (unit, scale) = display_unit(axis);
-    let font = |size| (FAMILY, size).into_font();
+    let fig = Figure {
+        axis,
+        name: AXIS_NAMES[axis],
+        t_end,
+        curves,
+    };
+    draw_tracking(&panels[0], &fig)?;
+    draw_error(&panels[1], &fig)?;
+    // (c) Kd and (d) Kp, from 0 as in the paper.
+    draw_gain(&panels[2], &fig, "c", "Kd", 0)?;
+    draw_gain(&panels[3], &fig, "d", "Kp", 1)?;
+    root.present()?;
+    Ok(())
+}
 
-    // (a) desired vs actual.
-    let desired = curves
-        .first()
-        .map(|c| envelope(c.samples, |s| Some(s.x_d[axis] * scale)))
-        .unwrap_or_default();
-    let actual: Vec<_> = curves
-        .iter()
-        .map(|c| envelope(c.samples, |s| Some(s.x[axis] * scale)))
-        .collect();
-    let mut all = actual.clone();
-    all.push(desired.clone());
-    let mut ch = ChartBuilder::on(&panels[0])
-        .caption(format!("(a) trajectory tracking, {name}"), font(20))
+/// A panel's chart builder: its caption and the margins every panel shares.
+fn panel<'a, 'b, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: String,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut b = ChartBuilder::on(area);
+    b.caption(caption, font(20))
         .margin(12)
         .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t_end, range_of(&all))
-        .map_err(e)?;
-    ch.configure_mesh()
-        .x_desc("t (s)")
-        .y_desc(format!("{name} ({unit})"))
-        .label_style(font(15))
-        .light_line_style(TRANSPARENT)
-        .draw()
-        .map_err(e)?;
-    ch.draw_series(LineSeries::new(desired, BLACK.stroke_width(3)))
-        .map_err(e)?
-        .label("desired")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
-    for (c, pts) in curves.iter().zip(actual) {
+        .y_label_area_size(70);
+    b
+}
+
+/// One line per controller, in its colour, with its legend entry.
+fn draw_curves<DB, CT>(
+    ch: &mut ChartContext<'_, DB, CT>,
+    curves: &[Curve],
+    pts: Vec<Vec<(f64, f64)>>,
+) -> Drawn<DB>
+where
+    DB: DrawingBackend,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    for (c, p) in curves.iter().zip(pts) {
         let color = c.color;
-        ch.draw_series(LineSeries::new(pts, color.stroke_width(1)))
-            .map_err(e)?
+        ch.draw_series(LineSeries::new(p, color.stroke_width(1)))?
             .label(c.label)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
+    Ok(())
+}
+
+/// The legend box at `position`.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    ch: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Drawn<DB> {
     ch.configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
+        .position(position)
         .label_font(font(15))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()
-        .map_err(e)?;
+}
 
-    // (b) |e| on a log scale, with the paper's 1e-4 bound.
+/// (a) desired vs actual.
+fn draw_tracking<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -> Drawn<DB> {
+    let (axis, name) = (fig.axis, fig.name);
+    let (unit, scale) = display_unit(axis);
+    let desired = fig
+        .curves
+        .first()
+        .map(|c| envelope(c.samples, |s| Some(s.x_d[axis] * scale)))
+        .unwrap_or_default();
+    let actual: Vec<_> = fig
+        .curves
+        .iter()
+        .map(|c| envelope(c.samples, |s| Some(s.x[axis] * scale)))
+        .collect();
+    let mut all = actual.clone();
+    all.push(desired.clone());
+    let mut ch = panel(area, format!("(a) trajectory tracking, {name}"))
+        .build_cartesian_2d(0.0..fig.t_end, range_of(&all))?;
+    ch.configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(format!("{name} ({unit})"))
+        .label_style(font(15))
+        .light_line_style(TRANSPARENT)
+        .draw()?;
+    ch.draw_series(LineSeries::new(desired, BLACK.stroke_width(3)))?
+        .label("desired")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(3)));
+    draw_curves(&mut ch, fig.curves, actual)?;
+    draw_legend(&mut ch, SeriesLabelPosition::LowerRight)
+}
+
+/// (b) |e| on a log scale, with the paper's 1e-4 bound.
+fn draw_error<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &Figure) -> Drawn<DB> {
     const FLOOR: f64 = 1e-9;
-    let errs: Vec<_> = curves
+    let (axis, name, t_end) = (fig.axis, fig.name, fig.t_end);
+    let errs: Vec<_> = fig
+        .curves
         .iter()
         .map(|c| envelope(c.samples, |s| Some(s.e[axis].abs().max(FLOOR))))
         .collect();
     let yr = log_range_of(&errs, FLOOR);
-    let mut ch = ChartBuilder::on(&panels[1])
-        .caption(format!("(b) tracking error |e|, {name}"), font(20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t_end, yr.log_scale())
-        .map_err(e)?;
+    let mut ch = panel(area, format!("(b) tracking error |e|, {name}"))
+        .build_cartesian_2d(0.0..t_end, yr.log_scale())?;
     let e_unit = if axis == 0 { "m" } else { "rad" };
     ch.configure_mesh()
         .x_desc("t (s)")
@@ -199,85 +254,52 @@ fn draw<DB: DrawingBackend>(
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .label_style(font(15))
         .light_line_style(TRANSPARENT)
-        .draw()
-        .map_err(e)?;
-    for (c, pts) in curves.iter().zip(errs) {
-        let color = c.color;
-        ch.draw_series(LineSeries::new(pts, color.stroke_width(1)))
-            .map_err(e)?
-            .label(c.label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-    }
+        .draw()?;
+    draw_curves(&mut ch, fig.curves, errs)?;
     let grey = RGBColor(90, 90, 90);
     ch.draw_series(DashedLineSeries::new(
         [(0.0, SETTLE_BOUND), (t_end, SETTLE_BOUND)],
         8,
         6,
         grey.stroke_width(2),
-    ))
-    .map_err(e)?
+    ))?
     .label("1e-4")
     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2)));
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .label_font(font(15))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(e)?;
+    draw_legend(&mut ch, SeriesLabelPosition::LowerRight)
+}
 
-    // (c) Kd and (d) Kp, from 0 as in the paper.
-    for (panel, letter, gain, pick) in [
-        (&panels[2], "c", "Kd", 0usize),
-        (&panels[3], "d", "Kp", 1usize),
-    ] {
-        let pts: Vec<_> = curves
-            .iter()
-            .map(|c| {
-                envelope(c.samples, |s| {
-                    let g = if pick == 0 { s.kd[axis] } else { s.kp[axis] };
-                    (g > 0.0).then_some(g)
-                })
+/// (c) Kd (`pick` 0) or (d) Kp (`pick` 1), from 0.
+fn draw_gain<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+    letter: &str,
+    gain: &str,
+    pick: usize,
+) -> Drawn<DB> {
+    let axis = fig.axis;
+    let pts: Vec<_> = fig
+        .curves
+        .iter()
+        .map(|c| {
+            envelope(c.samples, |s| {
+                let g = if pick == 0 { s.kd[axis] } else { s.kp[axis] };
+                (g > 0.0).then_some(g)
             })
-            .collect();
-        let mut ch = ChartBuilder::on(panel)
-            .caption(format!("({letter}) {gain}, {name}"), font(20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, 0.0..1.3 * range_of(&pts).end.max(1.0))
-            .map_err(e)?;
-        let unit = if pick == 0 { "1/s" } else { "1/s^2" };
-        ch.configure_mesh()
-            .x_desc("t (s)")
-            .y_desc(format!("{gain} ({unit})"))
-            .y_label_formatter(&|v| format!("{v:.0}"))
-            .y_labels(8)
-            .label_style(font(15))
-            .light_line_style(TRANSPARENT)
-            .draw()
-            .map_err(e)?;
-        for (c, p) in curves.iter().zip(pts) {
-            let color = c.color;
-            ch.draw_series(LineSeries::new(p, color.stroke_width(1)))
-                .map_err(e)?
-                .label(c.label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-        }
-        ch.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(font(15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(e)?;
-    }
-    root.present().map_err(e)?;
-    Ok(())
+        })
+        .collect();
+    let mut ch = panel(area, format!("({letter}) {gain}, {}", fig.name))
+        .build_cartesian_2d(0.0..fig.t_end, 0.0..1.3 * range_of(&pts).end.max(1.0))?;
+    let unit = if pick == 0 { "1/s" } else { "1/s^2" };
+    ch.configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(format!("{gain} ({unit})"))
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .y_labels(8)
+        .label_style(font(15))
+        .light_line_style(TRANSPARENT)
+        .draw()?;
+    draw_curves(&mut ch, fig.curves, pts)?;
+    draw_legend(&mut ch, SeriesLabelPosition::UpperRight)
 }
 
 /// Size of a figure (pixels).
@@ -293,9 +315,9 @@ pub fn axis_figure(
     register_font()?;
     let png = base.with_extension("png");
     let svg = base.with_extension("svg");
-    let fail = |p: &Path| {
-        let file = p.display().to_string();
-        move |msg| PlotError { file, msg }
+    let fail = |p: &Path, e: &dyn std::fmt::Display| PlotError {
+        file: p.display().to_string(),
+        msg: e.to_string(),
     };
     draw(
         BitMapBackend::new(&png, FIGURE_SIZE).into_drawing_area(),
@@ -303,13 +325,13 @@ pub fn axis_figure(
         axis,
         curves,
     )
-    .map_err(fail(&png))?;
+    .map_err(|e| fail(&png, &e))?;
     draw(
         SVGBackend::new(&svg, FIGURE_SIZE).into_drawing_area(),
         title,
         axis,
         curves,
     )
-    .map_err(fail(&svg))?;
+    .map_err(|e| fail(&svg, &e))?;
     Ok([png, svg])
 }

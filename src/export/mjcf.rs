@@ -126,10 +126,19 @@ fn axisymmetric(transverse: f64, axial: f64) -> Matrix3<f64> {
 
 fn write_model(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::Result {
     let qpos = assembled_qpos(p, x0);
-    let c = &p.central;
-    let (lc, lp) = (&p.leg_cylinder, &p.leg_piston);
-    let z0 = qpos[0];
+    write_header(s, p, x0)?;
+    write_base(s, p)?;
+    write_central_limb(s, p, qpos[0])?;
+    write_legs(s, p, &qpos)?;
+    writeln!(s, "    </body>")?;
+    writeln!(s, "  </worldbody>")?;
+    write_closures_and_actuators(s)?;
+    write_keyframe(s, &qpos)
+}
 
+/// The XML declaration, the comment naming the joints and actuators, and the compiler, option
+/// and default elements.
+fn write_header(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::Result {
     writeln!(s, "<?xml version=\"1.0\"?>")?;
     writeln!(
         s,
@@ -175,6 +184,12 @@ fn write_model(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::
         "    <geom contype=\"0\" conaffinity=\"0\" rgba=\"0.6 0.6 0.65 1\"/>"
     )?;
     writeln!(s, "  </default>")?;
+    Ok(())
+}
+
+/// Opens the world body and the static base (closed after the legs).
+fn write_base(s: &mut String, p: &RobotParams) -> std::fmt::Result {
+    let lc = &p.leg_cylinder;
     writeln!(s, "  <worldbody>")?;
     writeln!(s, "    <body name=\"base\">")?;
     // Static (welded to the world): a zero inertial changes nothing in MuJoCo and lets
@@ -195,8 +210,13 @@ fn write_model(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::
         "      <geom name=\"base_plate\" type=\"cylinder\" pos=\"0 0 -0.005\" size=\"{} 0.005\" rgba=\"0.3 0.3 0.3 1\"/>",
         num(base_r)
     )?;
+    Ok(())
+}
 
-    // Central PS limb: the cylinder is fixed along w0 = e_z, from the base origin up.
+/// The central PS limb: the cylinder is fixed along w0 = e_z, from the base origin up, its
+/// piston at `z0` carries the platform.
+fn write_central_limb(s: &mut String, p: &RobotParams, z0: f64) -> std::fmt::Result {
+    let c = &p.central;
     writeln!(s, "      <body name=\"central_cylinder\">")?;
     let cyl_i = axisymmetric(
         c.cylinder_mass * (3.0 * c.cylinder_radius.powi(2) + c.cylinder_length.powi(2)) / 12.0,
@@ -271,8 +291,13 @@ fn write_model(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::
     writeln!(s, "          </body>")?;
     writeln!(s, "        </body>")?;
     writeln!(s, "      </body>")?;
+    Ok(())
+}
 
-    // UPS legs: cylinder at B_i with orientation R0 = [u1, v, e_z], two hinges, then the piston.
+/// The UPS legs: cylinder at B_i with orientation R0 = [u1, v, e_z], two hinges, then the
+/// piston at its assembled length in `qpos`.
+fn write_legs(s: &mut String, p: &RobotParams, qpos: &[f64]) -> std::fmt::Result {
+    let (lc, lp) = (&p.leg_cylinder, &p.leg_piston);
     let cyl_leg_i = axisymmetric(lc.inertia_transverse, lc.inertia_axial);
     let pis_leg_i = axisymmetric(lp.inertia_transverse, lp.inertia_axial);
     for (i, leg) in p.legs.iter().enumerate() {
@@ -340,9 +365,11 @@ fn write_model(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::
         writeln!(s, "        </body>")?;
         writeln!(s, "      </body>")?;
     }
-    writeln!(s, "    </body>")?;
-    writeln!(s, "  </worldbody>")?;
+    Ok(())
+}
 
+/// The S joints as `<connect>` equalities and a motor on each slide.
+fn write_closures_and_actuators(s: &mut String) -> std::fmt::Result {
     writeln!(s, "  <equality>")?;
     for n in 1..=3 {
         writeln!(
@@ -361,7 +388,11 @@ fn write_model(s: &mut String, p: &RobotParams, x0: &Vector4<f64>) -> std::fmt::
         )?;
     }
     writeln!(s, "  </actuator>")?;
+    Ok(())
+}
 
+/// The closed pose as the keyframe `assembled`, and the end of the file.
+fn write_keyframe(s: &mut String, qpos: &[f64]) -> std::fmt::Result {
     writeln!(s, "  <keyframe>")?;
     let q: Vec<String> = qpos.iter().map(|v| num(*v)).collect();
     writeln!(s, "    <key name=\"assembled\" qpos=\"{}\"/>", q.join(" "))?;

@@ -4,6 +4,7 @@
 use nalgebra::{Isometry3, Vector4};
 use thiserror::Error;
 
+use crate::plant::build_error::PlantBuildError;
 use crate::robot::ModelError;
 use crate::robot::State;
 
@@ -33,7 +34,7 @@ pub enum PlantError {
     #[error("plant diverged: {what} is not finite at t = {t:.4} s")]
     Diverged { what: String, t: f64 },
     #[error("cannot build the plant: {0}")]
-    Build(String),
+    Build(#[from] PlantBuildError),
 }
 
 /// Refuses a non-finite actuator force before a plant integrates it (both plants use it).

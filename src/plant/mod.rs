@@ -6,8 +6,10 @@
 //! - [`imperfections`]: friction, disturbance and parameter mismatch shared by both.
 
 pub mod analytic;
+pub mod build_error;
 pub mod imperfections;
 pub mod interface;
 pub mod rapier;
 
+pub use build_error::{PlantBuildError, UnfitUrdf};
 pub use interface::{Plant, PlantError, Telemetry};

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 
-use super::integrity::{check, Integrity};
+use super::integrity::{check, Fault, Integrity};
 
 /// One channel of the file.
 #[derive(Debug, Clone, PartialEq)]
@@ -79,7 +79,7 @@ impl RunReport {
 
 impl Default for Integrity {
     fn default() -> Self {
-        Integrity::NotMcap("not read".into())
+        Integrity::NotMcap(Fault::NotRead)
     }
 }
 
@@ -93,7 +93,7 @@ pub fn read_run(bytes: &[u8]) -> RunReport {
         truncated: match &checked.integrity {
             Integrity::Intact => None,
             Integrity::Unfinished(why) | Integrity::Damaged(why) | Integrity::NotMcap(why) => {
-                Some(why.clone())
+                Some(why.to_string())
             }
         },
         integrity: checked.integrity,
@@ -119,7 +119,9 @@ pub fn read_run(bytes: &[u8]) -> RunReport {
             Err(e) => {
                 // The first fault found is the one reported; this one may follow from it.
                 if report.finalised {
-                    report.integrity = Integrity::Damaged(format!("{e}"));
+                    report.integrity = Integrity::Damaged(Fault::Reader {
+                        reason: e.to_string(),
+                    });
                     report.finalised = false;
                     report.truncated = Some(format!("{e}"));
                 }

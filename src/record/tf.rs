@@ -15,7 +15,7 @@
 use foxglove::messages::{FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3};
 use nalgebra::Isometry3;
 
-use crate::export::urdf_model::UrdfModel;
+use crate::export::urdf_model::{UrdfError, UrdfModel};
 use crate::robot::link_poses::intermediate_link_poses;
 use crate::robot::names::{INTERMEDIATE_LINK_NAMES, LINK_NAMES, ROOT_LINK};
 use crate::robot::{RobotModel, RobotParams, Variant};
@@ -40,6 +40,20 @@ fn pose_index(link: &str) -> Option<usize> {
         .position(|n| *n == link)
 }
 
+/// A URDF whose tree the recorder cannot publish.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TfError {
+    #[error(transparent)]
+    Urdf(#[from] UrdfError),
+    #[error("the URDF's tree must have the root `{expected}`, it has `{found}`")]
+    Root {
+        expected: &'static str,
+        found: String,
+    },
+    #[error("URDF link `{link}` has no pose in the twin")]
+    NoPose { link: String },
+}
+
 /// A reusable `/tf` message over the URDF tree, updated in place each period so that recording
 /// allocates nothing.
 pub struct TfTree {
@@ -54,20 +68,23 @@ pub struct TfTree {
 impl TfTree {
     /// The tree of `urdf` (the file published with the run) for the robot `params`. Errors when
     /// the URDF is not a tree rooted at `base` or names a link without a pose.
-    pub fn new(urdf: &str, params: &RobotParams) -> Result<Self, String> {
-        let tree = UrdfModel::parse(urdf, "the URDF").map_err(|e| e.to_string())?;
+    pub fn new(urdf: &str, params: &RobotParams) -> Result<Self, TfError> {
+        let tree = UrdfModel::parse(urdf, "the URDF")?;
         let root = &tree.links[tree.root].name;
         if root != ROOT_LINK {
-            return Err(format!(
-                "the URDF's tree must have the root `{ROOT_LINK}`, it has `{root}`"
-            ));
+            return Err(TfError::Root {
+                expected: ROOT_LINK,
+                found: root.clone(),
+            });
         }
         let mut edges = Vec::with_capacity(tree.joints.len());
         let mut transforms = Vec::with_capacity(tree.joints.len());
         for j in &tree.joints {
             let (parent, child) = (&tree.links[j.parent].name, &tree.links[j.child].name);
             let index = |l: &str| {
-                pose_index(l).ok_or_else(|| format!("URDF link `{l}` has no pose in the twin"))
+                pose_index(l).ok_or_else(|| TfError::NoPose {
+                    link: l.to_string(),
+                })
             };
             edges.push((index(parent)?, index(child)?));
             transforms.push(FrameTransform {

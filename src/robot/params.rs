@@ -172,7 +172,8 @@ impl RobotParams {
             pl.radius.max(pl.thickness),
         )
         .map_err(|e| e.noted("|com| from A0"))?;
-        check_inertia(&self.platform_inertia()).map_err(|m| c.invalid("platform.inertia", m))?;
+        check_inertia(&self.platform_inertia())
+            .map_err(|e| c.invalid("platform.inertia", e.to_string()))?;
 
         let cl = &self.central;
         mass("central.cylinder_mass", cl.cylinder_mass)?;
@@ -270,34 +271,44 @@ impl RobotParams {
     }
 }
 
+/// Why a matrix is not a physical inertia; the message follows the key that holds it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InertiaError {
+    #[error("has a non-finite entry")]
+    NonFinite,
+    #[error("is not symmetric")]
+    NotSymmetric,
+    #[error("has principal moments {moments:?}; each must be <= {max} kg m^2")]
+    TooLarge { moments: [f64; 3], max: f64 },
+    #[error("has eigenvalues {moments:?}; all must be > 0 (positive definite)")]
+    NotPositiveDefinite { moments: [f64; 3] },
+    #[error("principal moments {moments:?} violate the triangle inequality")]
+    Triangle { moments: [f64; 3] },
+}
+
 /// Symmetric positive definite, and the triangle inequalities of a physical inertia.
-fn check_inertia(i: &Matrix3<f64>) -> Result<(), String> {
+fn check_inertia(i: &Matrix3<f64>) -> Result<(), InertiaError> {
     if i.iter().any(|v| !v.is_finite()) {
-        return Err("has a non-finite entry".into());
+        return Err(InertiaError::NonFinite);
     }
     if (i - i.transpose()).abs().max() > 1e-12 * i.abs().max().max(1e-300) {
-        return Err("is not symmetric".into());
+        return Err(InertiaError::NotSymmetric);
     }
     let eig = i.symmetric_eigenvalues();
+    let moments = [eig[0], eig[1], eig[2]];
     if eig.iter().any(|&e| e > MAX_INERTIA) {
-        return Err(format!(
-            "has principal moments {:?}; each must be <= {MAX_INERTIA} kg m^2",
-            eig.as_slice()
-        ));
+        return Err(InertiaError::TooLarge {
+            moments,
+            max: MAX_INERTIA,
+        });
     }
     if eig.iter().any(|&e| e <= 0.0) {
-        return Err(format!(
-            "has eigenvalues {:?}; all must be > 0 (positive definite)",
-            eig.as_slice()
-        ));
+        return Err(InertiaError::NotPositiveDefinite { moments });
     }
     let (a, b, c) = (eig[0], eig[1], eig[2]);
     let tol = 1e-12 * (a + b + c);
     if a > b + c + tol || b > a + c + tol || c > a + b + tol {
-        return Err(format!(
-            "principal moments {:?} violate the triangle inequality",
-            eig.as_slice()
-        ));
+        return Err(InertiaError::Triangle { moments });
     }
     Ok(())
 }

@@ -13,7 +13,7 @@ use crate::control::Controller;
 use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
 use crate::plant::imperfections::Disturbance;
 use crate::plant::rapier::{RapierConfig, RapierPlant};
-use crate::plant::{Plant, PlantError};
+use crate::plant::{Plant, PlantBuildError, PlantError};
 use crate::robot::{RobotModel, RobotParams};
 use crate::run::bounds::mismatched_params;
 use crate::run::budget::{Budget, Outputs};
@@ -133,9 +133,7 @@ pub fn build_plant(
         PlantKind::Rapier => {
             if scenario.rapier.urdf.is_some() && !scenario.mismatch.is_identity() {
                 return Err(BuildError::Plant(PlantError::Build(
-                    "[rapier] urdf names a file, which cannot take the scenario's [mismatch]; \
-                     leave rapier.urdf out to build from the (mismatched) parameters"
-                        .into(),
+                    PlantBuildError::UrdfWithMismatch,
                 )));
             }
             Ok(Box::new(RapierPlant::new(RapierConfig {

@@ -93,17 +93,26 @@ impl From<Outcome> for OutcomeFields {
     }
 }
 
+/// A summary whose `completed` and `error` disagree.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OutcomeFieldsError {
+    #[error("`completed` is true but `error` is set")]
+    CompletedWithError,
+    #[error("`completed` is false but `error` is missing")]
+    FailedWithoutError,
+}
+
 impl TryFrom<OutcomeFields> for Outcome {
-    type Error = String;
-    fn try_from(f: OutcomeFields) -> Result<Self, String> {
+    type Error = OutcomeFieldsError;
+    fn try_from(f: OutcomeFields) -> Result<Self, OutcomeFieldsError> {
         match (f.completed, f.error) {
             (true, None) => Ok(Outcome::Completed),
             (false, Some(message)) => Ok(Outcome::Failed {
                 kind: f.failure.unwrap_or(FailureKind::Other),
                 message,
             }),
-            (true, Some(_)) => Err("`completed` is true but `error` is set".into()),
-            (false, None) => Err("`completed` is false but `error` is missing".into()),
+            (true, Some(_)) => Err(OutcomeFieldsError::CompletedWithError),
+            (false, None) => Err(OutcomeFieldsError::FailedWithoutError),
         }
     }
 }

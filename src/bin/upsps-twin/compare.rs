@@ -56,7 +56,10 @@ pub struct CompareArgs {
 fn friction_of_report(path: &PathBuf) -> Result<FrictionCompensation> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read", path.display()))?;
-    compare::friction_of_report(&text, &path.display().to_string()).map_err(anyhow::Error::msg)
+    Ok(compare::friction_of_report(
+        &text,
+        &path.display().to_string(),
+    )?)
 }
 
 /// Every file `compare` writes into its directory, by the names the library gives them.
@@ -114,7 +117,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &CompareArgs) -
             let info = RunInfo::new(&s, robot);
             let outputs = Outputs {
                 kept_bytes_per_period: kept,
-                mcap_bytes: estimate_mcap_bytes(&info, &s).map_err(anyhow::Error::msg)?,
+                mcap_bytes: estimate_mcap_bytes(&info, &s)?,
             };
             let origin = crate::scenario_origin(&args.scenario);
             check_run(&s, robot, &origin, &outputs, args.max_mcap_bytes)?;

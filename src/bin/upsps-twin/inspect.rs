@@ -44,9 +44,9 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let r = read_run(&bytes);
     let (code, verdict) = match &r.integrity {
-        Integrity::Intact => (0, ""),
-        Integrity::Unfinished(why) => (EXIT_UNFINISHED, why.as_str()),
-        Integrity::Damaged(why) => (EXIT_DAMAGED, why.as_str()),
+        Integrity::Intact => (0, String::new()),
+        Integrity::Unfinished(why) => (EXIT_UNFINISHED, why.to_string()),
+        Integrity::Damaged(why) => (EXIT_DAMAGED, why.to_string()),
         Integrity::NotMcap(why) => bail!("{}: not a readable MCAP file: {why}", path.display()),
     };
     if bytes.is_empty() {

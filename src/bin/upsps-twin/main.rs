@@ -56,7 +56,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Identify the robot's inertial and friction parameters from a measured run.
     Identify(identify::IdentifyArgs),
-    /// Regenerate the URDF and MJCF from the robot parameters.
+    /// Regenerate the URDF and MJCF from the robot parameters, and the recording's channel list
+    /// (channels.json).
     Models {
         /// Output directory.
         #[arg(long, default_value = "models")]
@@ -156,7 +157,7 @@ fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateAr
     }
     let outputs = Outputs {
         kept_bytes_per_period: 0.0,
-        mcap_bytes: estimate_mcap_bytes(&info, &scenario).map_err(anyhow::Error::msg)?,
+        mcap_bytes: estimate_mcap_bytes(&info, &scenario)?,
     };
     check_run(
         &scenario,
@@ -217,13 +218,17 @@ fn main() {
             Command::Replay(a) => replay::run(&robot, cli.robot.as_deref(), a),
             Command::Models { out_dir } => {
                 use upsps_twin::export::{MJCF_FILE, URDF_FILE};
+                use upsps_twin::record::mcap::{channels_json, CHANNELS_FILE};
                 Files::new()
                     .input("--robot", cli.robot.as_deref())
-                    .outputs_in("--out-dir", out_dir, [URDF_FILE, MJCF_FILE])
+                    .outputs_in("--out-dir", out_dir, [URDF_FILE, MJCF_FILE, CHANNELS_FILE])
                     .check()?;
-                for p in upsps_twin::export::write_all(&robot, out_dir)
-                    .with_context(|| format!("writing into {}", out_dir.display()))?
-                {
+                let mut written = upsps_twin::export::write_all(&robot, out_dir)
+                    .with_context(|| format!("writing into {}", out_dir.display()))?;
+                let channels = out_dir.join(CHANNELS_FILE);
+                upsps_twin::config::outputs::write_atomic(&channels, channels_json().as_bytes())?;
+                written.push(channels);
+                for p in written {
                     println!("wrote {}", p.display());
                 }
                 Ok(())

@@ -120,10 +120,8 @@ pub fn run(robot: Option<&Path>, args: &StudyArgs) -> Result<()> {
             };
             let study = Study::load(config, robot)?;
             let shard = match &a.shard {
-                Some(s) => Shard::parse(s).map_err(anyhow::Error::msg)?,
-                None => Shard::from_env()
-                    .map_err(anyhow::Error::msg)?
-                    .unwrap_or(Shard::ALL),
+                Some(s) => Shard::parse(s)?,
+                None => Shard::from_env()?.unwrap_or(Shard::ALL),
             };
             if a.mcap_decimation == 0 {
                 bail!("--mcap-decimation 0: allowed range [1, inf)");

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::config::{run_err, BenchError};
+use super::config::{run_err, BenchError, Unavailable};
 use crate::plant::rapier::RapierSettings;
 use crate::record::series::SeriesRecorder;
 use crate::record::trace::TraceRecorder;
@@ -96,9 +96,9 @@ fn divergence(a: &SeriesRecorder, exact: &SeriesRecorder, closure: Option<f64>) 
 /// The twin's plants against the exact solution.
 pub struct TwinAccuracy {
     pub analytic: Accuracy,
-    pub rapier: Result<Accuracy, String>,
+    pub rapier: Result<Accuracy, Unavailable>,
     /// The rapier plant at [`RapierSettings::multibody`].
-    pub rapier_multibody: Result<Accuracy, String>,
+    pub rapier_multibody: Result<Accuracy, Unavailable>,
 }
 
 /// Measures [`TwinAccuracy`]; writes the exact trace for MuJoCo's replay to `exact_trace`.
@@ -112,16 +112,17 @@ pub fn twin_accuracy(robot: &RobotParams, exact_trace: &Path) -> Result<TwinAccu
     let (analytic, _) = open_loop(&s, robot, None)?;
     let mut s = base;
     s.plant.kind = PlantKind::Rapier;
-    let mut rapier_at = |settings: RapierSettings| -> Result<Result<Accuracy, String>, BenchError> {
-        s.rapier = settings;
-        Ok(match build_plant(&s, robot) {
-            Err(e) => Err(e.to_string()),
-            Ok(_) => {
-                let (series, closure) = open_loop(&s, robot, None)?;
-                Ok(divergence(&series, &exact, Some(closure)))
-            }
-        })
-    };
+    let mut rapier_at =
+        |settings: RapierSettings| -> Result<Result<Accuracy, Unavailable>, BenchError> {
+            s.rapier = settings;
+            Ok(match build_plant(&s, robot) {
+                Err(e) => Err(e.into()),
+                Ok(_) => {
+                    let (series, closure) = open_loop(&s, robot, None)?;
+                    Ok(divergence(&series, &exact, Some(closure)))
+                }
+            })
+        };
     Ok(TwinAccuracy {
         analytic: divergence(&analytic, &exact, None),
         rapier: rapier_at(RapierSettings::default())?,

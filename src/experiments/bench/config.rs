@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 
+use crate::run::build::BuildError;
 use crate::run::recorder::RecordError;
 
 #[derive(Debug, thiserror::Error)]
@@ -12,6 +13,17 @@ pub enum BenchError {
     Mujoco { cmd: String, msg: String },
     #[error(transparent)]
     Record(#[from] RecordError),
+}
+
+/// Why a row of the bench has no figure (noted in the report, not an error of the bench): its
+/// plant or controller cannot be built here, or its run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum Unavailable {
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// The run's own failure message (its summary's `error`).
+    #[error("run failed: {message}")]
+    RunFailed { message: String },
 }
 
 /// A [`BenchError::Run`] for `what`.

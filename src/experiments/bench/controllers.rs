@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::config::{run_err, BenchConfig, BenchError};
+use super::config::{run_err, BenchConfig, BenchError, Unavailable};
 use super::harness::{median, thread_cpu_seconds, Batch, Harness, Timing};
 use crate::control::Controller;
 use crate::record::series::{SeriesRecorder, SeriesSample};
@@ -21,12 +21,12 @@ fn closed_loop_periods(
     kind: ControllerKind,
     robot: &RobotParams,
     duration: f64,
-) -> Result<Result<Vec<SeriesSample>, String>, BenchError> {
+) -> Result<Result<Vec<SeriesSample>, Unavailable>, BenchError> {
     let mut s = Scenario::default();
     s.controller.kind = kind;
     s.duration = duration;
     if let Err(e) = build_controller(&s, robot) {
-        return Ok(Err(e.to_string()));
+        return Ok(Err(e.into()));
     }
     let mut series = SeriesRecorder::with_capacity(s.steps() + 1);
     let r = run_scenario(&s, robot, &mut series).map_err(|e| run_err("closed-loop run", e))?;
@@ -56,7 +56,7 @@ pub fn time_controller(
     kind: ControllerKind,
     robot: &RobotParams,
     cfg: &BenchConfig,
-) -> Result<Result<Timing, String>, BenchError> {
+) -> Result<Result<Timing, Unavailable>, BenchError> {
     let seq = match closed_loop_periods(kind, robot, cfg.run_duration_s)? {
         Ok(v) => v,
         Err(e) => return Ok(Err(e)),
@@ -99,7 +99,7 @@ pub struct TuningEvent {
 pub fn time_tuning_event(
     robot: &RobotParams,
     cfg: &BenchConfig,
-) -> Result<Result<TuningEvent, String>, BenchError> {
+) -> Result<Result<TuningEvent, Unavailable>, BenchError> {
     let seq = match closed_loop_periods(ControllerKind::GaCtc, robot, cfg.run_duration_s)? {
         Ok(v) => v,
         Err(e) => return Ok(Err(e)),

@@ -4,7 +4,7 @@
 
 use std::hint::black_box;
 
-use super::config::{run_err, BenchConfig, BenchError};
+use super::config::{run_err, BenchConfig, BenchError, Unavailable};
 use super::harness::{Batch, Harness, Sample, Timing};
 use super::model::holding;
 use super::mujoco::{MjCall, MujocoServer};
@@ -57,11 +57,11 @@ fn with_plant_sampler<T>(
     row: PlantRow,
     robot: &RobotParams,
     use_it: impl FnOnce(usize, &mut SampleFn) -> Result<T, BenchError>,
-) -> Result<Result<T, String>, BenchError> {
+) -> Result<Result<T, Unavailable>, BenchError> {
     let s = row.scenario();
     let (_, tau) = holding(&s, robot)?;
     if let Err(e) = build_plant(&s, robot) {
-        return Ok(Err(e.to_string()));
+        return Ok(Err(e.into()));
     }
     let what = format!("{} plant period", s.plant.kind.as_str());
     let mut sampler = Harness::from_config(cfg).prepare(
@@ -78,7 +78,7 @@ pub fn time_plant(
     cfg: &BenchConfig,
     row: PlantRow,
     robot: &RobotParams,
-) -> Result<Result<Timing, String>, BenchError> {
+) -> Result<Result<Timing, Unavailable>, BenchError> {
     with_plant_sampler(cfg, row, robot, |calls, sample| {
         let samples = (0..cfg.samples.max(1))
             .map(|_| sample())
@@ -94,7 +94,7 @@ pub fn compare_plant(
     row: PlantRow,
     call: MjCall,
     robot: &RobotParams,
-) -> Result<Result<Comparison, String>, BenchError> {
+) -> Result<Result<Comparison, Unavailable>, BenchError> {
     with_plant_sampler(cfg, row, robot, |calls, sample| {
         server.compare(cfg, call, calls, sample)
     })

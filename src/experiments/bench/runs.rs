@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::config::{run_err, BenchConfig, BenchError};
+use super::config::{run_err, BenchConfig, BenchError, Unavailable};
 use super::harness::{thread_cpu_seconds, Sample, Timing};
 use super::mujoco::{MjCall, MujocoServer};
 use super::pairs::{interleave, PairRatio, Pairs};
@@ -41,12 +41,14 @@ pub struct RunTiming {
 }
 
 /// One run: its wall and CPU time (us), or why it failed.
-fn run_once(s: &Scenario, robot: &RobotParams) -> Result<Sample, String> {
+fn run_once(s: &Scenario, robot: &RobotParams) -> Result<Sample, Unavailable> {
     let (t0, c0) = (Instant::now(), thread_cpu_seconds());
-    let r = run_scenario(s, robot, &mut NullRecorder).map_err(|e| e.to_string())?;
+    let r = run_scenario(s, robot, &mut NullRecorder)?;
     let (w, c) = (t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0);
     match r.error() {
-        Some(e) => Err(format!("run failed: {e}")),
+        Some(e) => Err(Unavailable::RunFailed {
+            message: e.to_string(),
+        }),
         None => Ok(Sample::per_call(w, c, 1)),
     }
 }
@@ -102,7 +104,7 @@ pub fn time_run(
     let steps = s.steps();
     let mut out = RunTiming::new(&s, steps);
     if let Err(e) = run_once(&s, robot) {
-        out.unavailable = Some(e);
+        out.unavailable = Some(e.to_string());
         return Ok(out);
     }
     server.sample(MjCall::StepImplicitfast, steps)?; // MuJoCo's warm-up

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use super::accuracy::{twin_accuracy, Accuracy};
-use super::config::{run_err, BenchConfig, BenchError};
+use super::config::{run_err, BenchConfig, BenchError, Unavailable};
 use super::controllers::{time_controller, time_tuning_event, TuningEvent};
 use super::harness::Timing;
 use super::model::compare_model_eval;
@@ -21,12 +21,17 @@ use crate::plant::rapier::RapierSettings;
 use crate::robot::RobotParams;
 use crate::run::scenario::{ControllerKind, PlantKind};
 
-type Unavailable = BTreeMap<String, String>;
+type UnavailableRows = BTreeMap<String, String>;
 type AccuracyMap = BTreeMap<String, Option<Accuracy>>;
 
 /// Ok(v) as Some(v); an Err as None, with its reason noted under `key`.
-fn ok_or_note<T>(r: Result<T, String>, key: &str, unavailable: &mut Unavailable) -> Option<T> {
-    r.map_err(|e| unavailable.insert(key.to_string(), e)).ok()
+fn ok_or_note<T>(
+    r: Result<T, Unavailable>,
+    key: &str,
+    unavailable: &mut UnavailableRows,
+) -> Option<T> {
+    r.map_err(|e| unavailable.insert(key.to_string(), e.to_string()))
+        .ok()
 }
 
 /// The accuracy of every plant setting, the twin's and MuJoCo's (the latter replaying the exact
@@ -35,7 +40,7 @@ fn measure_accuracy(
     robot: &RobotParams,
     workdir: &Path,
     server: &mut MujocoServer,
-    unavailable: &mut Unavailable,
+    unavailable: &mut UnavailableRows,
 ) -> Result<(AccuracyMap, Accuracy, Accuracy), BenchError> {
     let exact_trace = workdir.join("exact.csv");
     let twin = twin_accuracy(robot, &exact_trace)?;
@@ -68,7 +73,7 @@ fn measure_compared(
     robot: &RobotParams,
     cfg: &BenchConfig,
     server: &mut MujocoServer,
-    unavailable: &mut Unavailable,
+    unavailable: &mut UnavailableRows,
 ) -> Result<BTreeMap<String, Option<Comparison>>, BenchError> {
     let multibody = RapierSettings::multibody();
     let row = |kind, rapier| PlantRow {
@@ -105,7 +110,9 @@ fn measure_compared(
     ] {
         let c = compare_plant(cfg, server, r, call, robot)?;
         if r.kind == PlantKind::Analytic {
-            c.clone().map_err(|e| run_err("analytic plant", e))?;
+            if let Err(e) = &c {
+                return Err(run_err("analytic plant", e));
+            }
         }
         out.insert(key.to_string(), ok_or_note(c, key, unavailable));
     }
@@ -124,7 +131,7 @@ struct OwnRows {
 fn measure_own(
     robot: &RobotParams,
     cfg: &BenchConfig,
-    unavailable: &mut Unavailable,
+    unavailable: &mut UnavailableRows,
 ) -> Result<OwnRows, BenchError> {
     let imperfect = |kind| PlantRow {
         kind,
@@ -163,7 +170,7 @@ fn measure_runs(
     robot: &RobotParams,
     cfg: &BenchConfig,
     server: &mut MujocoServer,
-    unavailable: &mut Unavailable,
+    unavailable: &mut UnavailableRows,
 ) -> Result<Vec<RunTiming>, BenchError> {
     let mut runs = Vec::new();
     for plant in [PlantKind::Analytic, PlantKind::Rapier] {
@@ -218,7 +225,7 @@ struct Measured {
     comparisons: BTreeMap<String, Option<Comparison>>,
     own: OwnRows,
     runs: Vec<RunTiming>,
-    unavailable: Unavailable,
+    unavailable: UnavailableRows,
     mujoco: MujocoResult,
 }
 
@@ -297,7 +304,7 @@ pub fn run(
 ) -> Result<BenchReport, BenchError> {
     let start = Instant::now();
     let mut machine = Machine::start();
-    let mut unavailable = Unavailable::new();
+    let mut unavailable = UnavailableRows::new();
     progress("MuJoCo: starting its server (model, C loop)");
     let mut server = MujocoServer::start(mujoco)?;
     // Both sides on one CPU, or neither pinned (dropping the guard restores this thread).

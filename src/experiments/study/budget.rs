@@ -61,30 +61,23 @@ impl Budget {
         free_disk: Option<u64>,
         free_memory: Option<u64>,
     ) -> Result<(), StudyError> {
-        let gb = |b: u64| b as f64 / 1e9;
         if let Some(free) = free_disk {
             if self.output_bytes > free {
-                let advice = if self.mcap {
-                    "use --no-mcap, a larger --mcap-decimation, or --shard"
-                } else {
-                    "use --shard or --max-runs, or free space"
-                };
-                return Err(StudyError::Refused(format!(
-                    "--out: the study's {} runs need about {:.2} GB ({} bytes per row file{}); the output's file system has {:.2} GB free; {advice}",
-                    self.runs,
-                    gb(self.output_bytes),
-                    ROW_JSON_BYTES,
-                    if self.mcap { " plus the MCAPs" } else { "" },
-                    gb(free)
-                )));
+                return Err(StudyError::Disk {
+                    runs: self.runs,
+                    need_bytes: self.output_bytes,
+                    row_bytes: ROW_JSON_BYTES,
+                    mcap: self.mcap,
+                    free_bytes: free,
+                });
             }
         }
         if let Some(free) = free_memory {
             if self.memory_bytes > free {
-                return Err(StudyError::Refused(format!(
-                    "--jobs: the workers need about {:.2} GB of memory; {:.2} GB are available; use fewer --jobs",
-                    gb(self.memory_bytes), gb(free)
-                )));
+                return Err(StudyError::Memory {
+                    need_bytes: self.memory_bytes,
+                    free_bytes: free,
+                });
             }
         }
         Ok(())
@@ -118,11 +111,11 @@ pub fn available_memory_bytes() -> Option<u64> {
 pub fn check_report_memory(rows: u64) -> Result<(), StudyError> {
     let need = BASE_BYTES + rows.saturating_mul(REPORT_ROW_BYTES);
     match available_memory_bytes() {
-        Some(free) if need > free => Err(StudyError::Refused(format!(
-            "report: {rows} rows need about {:.2} GB of memory, {:.2} GB are available; report each shard's directory instead",
-            need as f64 / 1e9,
-            free as f64 / 1e9
-        ))),
+        Some(free) if need > free => Err(StudyError::ReportMemory {
+            rows,
+            need_bytes: need,
+            free_bytes: free,
+        }),
         _ => Ok(()),
     }
 }

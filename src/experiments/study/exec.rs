@@ -15,7 +15,7 @@ use std::sync::Mutex;
 
 use super::budget::{available_memory_bytes, free_disk_bytes, Budget};
 use super::expand::{run_id, RunSetup, RunSpec};
-use super::files::{io_err, write_atomic, StudyError};
+use super::files::{io_err, write_atomic, ShardError, StudyError};
 use super::lock::StudyLock;
 use super::progress::Progress;
 use super::resolved::{refuse_foreign, DirMeta, Fingerprint};
@@ -37,20 +37,21 @@ impl Shard {
     pub const ALL: Shard = Shard { index: 0, count: 1 };
 
     /// Parses `I/N`.
-    pub fn parse(s: &str) -> Result<Self, String> {
+    pub fn parse(s: &str) -> Result<Self, ShardError> {
+        let text = || s.to_string();
         let (i, n) = s
             .split_once('/')
-            .ok_or(format!("--shard `{s}`: expected I/N, e.g. 0/4"))?;
+            .ok_or_else(|| ShardError::Form { text: text() })?;
         let (i, n): (u64, u64) = (
             i.trim()
                 .parse()
-                .map_err(|_| format!("--shard `{s}`: I is not a whole number"))?,
+                .map_err(|_| ShardError::Index { text: text() })?,
             n.trim()
                 .parse()
-                .map_err(|_| format!("--shard `{s}`: N is not a whole number"))?,
+                .map_err(|_| ShardError::Count { text: text() })?,
         );
         if n == 0 || i >= n {
-            return Err(format!("--shard {i}/{n}: need 0 <= I < N"));
+            return Err(ShardError::Range { index: i, count: n });
         }
         Ok(Self { index: i, count: n })
     }
@@ -59,11 +60,11 @@ impl Shard {
     /// Kubernetes indexed Job (`JOB_COMPLETION_INDEX`, with the count in `UPSPS_SHARD_COUNT`).
     /// An index without its count is refused: running everything in every task would repeat
     /// the whole study N times.
-    pub fn from_env() -> Result<Option<Self>, String> {
+    pub fn from_env() -> Result<Option<Self>, ShardError> {
         Self::from_vars(|k| std::env::var(k).ok())
     }
 
-    pub fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<Option<Self>, String> {
+    pub fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<Option<Self>, ShardError> {
         let get = |k: &str| get(k).filter(|v| !v.trim().is_empty());
         for (id, count) in [
             ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
@@ -71,28 +72,34 @@ impl Shard {
         ] {
             match (get(id), get(count)) {
                 (Some(i), Some(n)) => {
-                    let num = |k: &str, v: &str| {
-                        v.trim().parse::<u64>().map_err(|_| {
-                            format!("{k}=`{v}`: not a whole number; allowed range [0, inf)")
+                    let num = |var: &'static str, v: &str| {
+                        v.trim().parse::<u64>().map_err(|_| ShardError::Variable {
+                            var,
+                            value: v.to_string(),
                         })
                     };
                     let (i, n) = (num(id, &i)?, num(count, &n)?);
                     if n == 0 || i >= n {
-                        return Err(format!(
-                            "{id}={i} with {count}={n}: need 0 <= {id} < {count}"
-                        ));
+                        return Err(ShardError::VariableRange {
+                            index_var: id,
+                            index: i,
+                            count_var: count,
+                            count: n,
+                        });
                     }
                     return Ok(Some(Self { index: i, count: n }));
                 }
                 (Some(_), None) => {
-                    return Err(format!(
-                        "{id} is set but {count} is not; set both (or pass --shard I/N)"
-                    ))
+                    return Err(ShardError::Unpaired {
+                        set: id,
+                        unset: count,
+                    })
                 }
                 (None, Some(_)) => {
-                    return Err(format!(
-                        "{count} is set but {id} is not; set both (or pass --shard I/N)"
-                    ))
+                    return Err(ShardError::Unpaired {
+                        set: count,
+                        unset: id,
+                    })
                 }
                 (None, None) => {}
             }
@@ -171,10 +178,10 @@ fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<(StudyLock, PathBuf
                 .difference(&new.fingerprint)
                 .unwrap_or_else(|| format!("it holds shard {}, not {}", old.shard, new.shard));
             if !opts.force {
-                return Err(StudyError::Refused(format!(
-                    "{}: holds results of a different study: {why}; use another --out, or --force to discard them",
-                    out.display()
-                )));
+                return Err(StudyError::DifferentStudy {
+                    dir: out.to_path_buf(),
+                    why,
+                });
             }
             for p in [runs.clone(), out.join("report")] {
                 let _ = std::fs::remove_dir_all(p);
@@ -251,7 +258,7 @@ fn execute(
     recorder: &RecorderFactory,
 ) -> Result<RunRow, StudyError> {
     let row = match &run.setup {
-        Err(msg) => RunRow::new(run, None, Some(msg.clone())),
+        Err(e) => RunRow::new(run, None, Some(e.to_string())),
         Ok(setup) => {
             let mcap = runs.join(format!("{}.mcap", run.run_id));
             let tmp = runs.join(format!("{}.mcap.tmp-{}", run.run_id, std::process::id()));
@@ -292,9 +299,10 @@ pub fn run_study(
 ) -> Result<StudyOutcome, StudyError> {
     let jobs = match opts.jobs {
         Some(n) if !(1..=MAX_JOBS).contains(&n) => {
-            return Err(StudyError::Refused(format!(
-                "--jobs {n}: allowed range [1, {MAX_JOBS}]"
-            )))
+            return Err(StudyError::Jobs {
+                jobs: n,
+                max: MAX_JOBS,
+            })
         }
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),

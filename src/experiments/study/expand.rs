@@ -3,12 +3,15 @@
 //! comes from a ChaCha stream seeded from (study seed, stream, sample), so a run's inputs
 //! depend only on the study and its index, whatever the threads or the sharding.
 
+use std::sync::Arc;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::keys::set_path;
 use super::spec::{scenario_from_table, DistributionKind, RobotDrawFor, Study};
+use crate::config::ConfigError;
 use crate::robot::RobotParams;
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 
@@ -27,7 +30,7 @@ pub struct RunSpec {
     pub factor_values: Vec<f64>,
     pub seed: u64,
     /// What to run, or why these values cannot run (a draw outside the allowed range).
-    pub setup: Result<RunSetup, String>,
+    pub setup: Result<RunSetup, Arc<ConfigError>>,
 }
 
 /// A runnable run.
@@ -113,15 +116,13 @@ impl Study {
         table: &toml::Table,
         robot: &toml::Table,
         run_id: &str,
-    ) -> Result<RunSetup, String> {
-        let scenario = scenario_from_table(table, &self.origin, &format!("run {run_id}"))
-            .map_err(|e| e.to_string())?;
+    ) -> Result<RunSetup, Arc<ConfigError>> {
+        let scenario = scenario_from_table(table, &self.origin, &format!("run {run_id}"))?;
         let plant_robot = match &self.robot_dist {
             None => self.robot.clone(),
             Some(_) => {
                 let text = toml::to_string(robot).expect("a table serialises");
-                RobotParams::from_toml_str(&text, &format!("drawn robot of run {run_id}"))
-                    .map_err(|e| e.to_string())?
+                RobotParams::from_toml_str(&text, &format!("drawn robot of run {run_id}"))?
             }
         };
         let controller_robot = match self.file.robot_draw_for {

@@ -16,8 +16,27 @@ pub const FIXED_COLUMNS: [&str; 8] = [
 /// Scenario keys that take one number (every limb) or four (one per limb).
 const PER_LIMB_KEYS: [&str; 2] = ["friction.coulomb", "friction.viscous"];
 
+/// A study key that does not name a number of the table.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KeyError {
+    #[error("`{key}`: malformed index `[{index}`")]
+    MalformedIndex { key: String, index: String },
+    #[error("`{key}`: empty key segment")]
+    EmptySegment { key: String },
+    #[error("unknown key `{key}`: not a numeric key (e.g. mismatch.platform_mass_scale, friction.coulomb, disturbance.force_amplitude, controller.kp[0])")]
+    Unknown { key: String },
+    #[error("`{key}`: index {index} out of range [0, {len})")]
+    IndexRange {
+        key: String,
+        index: usize,
+        len: usize,
+    },
+    #[error("`{key}` takes whole numbers; {value} is not")]
+    NotWhole { key: String, value: f64 },
+}
+
 /// Sets the number at a dotted path with optional `[i]` indices; errors name what is wrong.
-pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String> {
+pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), KeyError> {
     let mut parts: Vec<(String, Vec<usize>)> = Vec::new();
     for seg in key.split('.') {
         let (name, rest) = seg
@@ -29,16 +48,21 @@ pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String
             let n = p
                 .strip_suffix(']')
                 .and_then(|n| n.parse::<usize>().ok())
-                .ok_or(format!("`{key}`: malformed index `[{p}`"))?;
+                .ok_or_else(|| KeyError::MalformedIndex {
+                    key: key.to_string(),
+                    index: p.to_string(),
+                })?;
             idx.push(n);
         }
         if name.is_empty() {
-            return Err(format!("`{key}`: empty key segment"));
+            return Err(KeyError::EmptySegment {
+                key: key.to_string(),
+            });
         }
         parts.push((name.to_string(), idx));
     }
-    let unknown = || {
-        format!("unknown key `{key}`: not a numeric key (e.g. mismatch.platform_mass_scale, friction.coulomb, disturbance.force_amplitude, controller.kp[0])")
+    let unknown = || KeyError::Unknown {
+        key: key.to_string(),
     };
     let mut cur: &mut toml::Value = table.get_mut(&parts[0].0).ok_or_else(unknown)?;
     for (k, (name, idx)) in parts.iter().enumerate() {
@@ -61,16 +85,21 @@ pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String
             }
             let arr = cur.as_array_mut().ok_or_else(unknown)?;
             let len = arr.len();
-            cur = arr
-                .get_mut(*i)
-                .ok_or(format!("`{key}`: index {i} out of range [0, {})", len))?;
+            cur = arr.get_mut(*i).ok_or_else(|| KeyError::IndexRange {
+                key: key.to_string(),
+                index: *i,
+                len,
+            })?;
         }
     }
     match cur {
         toml::Value::Float(f) => *f = v,
         toml::Value::Integer(i) => {
             if v.fract() != 0.0 || !v.is_finite() {
-                return Err(format!("`{key}` takes whole numbers; {v} is not"));
+                return Err(KeyError::NotWhole {
+                    key: key.to_string(),
+                    value: v,
+                });
             }
             *i = v as i64;
         }

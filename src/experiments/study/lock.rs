@@ -36,11 +36,10 @@ impl StudyLock {
             let mut pid = String::new();
             let _ = file.read_to_string(&mut pid);
             let pid = pid.trim();
-            return Err(StudyError::Refused(format!(
-                "{}: in use by another study process (pid {}); wait for it to end or use another --out",
-                dir.display(),
-                if pid.is_empty() { "unknown" } else { pid }
-            )));
+            return Err(StudyError::Locked {
+                dir: dir.to_path_buf(),
+                pid: (!pid.is_empty()).then(|| pid.to_string()),
+            });
         }
         let write = |f: &mut File| -> std::io::Result<()> {
             f.set_len(0)?;

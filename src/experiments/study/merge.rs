@@ -15,50 +15,46 @@ use super::Shard;
 pub const LIST_FIRST: usize = 5;
 
 fn meta_of(d: &Path) -> Result<DirMeta, StudyError> {
-    DirMeta::read(d)?.ok_or_else(|| {
-        StudyError::Refused(format!(
-            "{}: not a study directory (no study.json)",
-            d.display()
-        ))
+    DirMeta::read(d)?.ok_or_else(|| StudyError::NotStudyDir {
+        dir: d.to_path_buf(),
+        file: "study.json".into(),
     })
 }
 
 /// Merges `dirs` into `out`; returns the number of runs.
 pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
     let Some(first) = dirs.first() else {
-        return Err(StudyError::Refused("no directories to merge".into()));
+        return Err(StudyError::NothingToMerge);
     };
     let meta0 = meta_of(first)?;
     let mut shards: Vec<Option<&Path>> = Vec::new();
     for d in dirs {
         let m = meta_of(d)?;
         if let Some(why) = meta0.fingerprint.difference(&m.fingerprint) {
-            return Err(StudyError::Refused(format!(
-                "{} and {} hold different studies ({why}); refusing to merge",
-                first.display(),
-                d.display()
-            )));
+            return Err(StudyError::DifferentStudies {
+                first: first.to_path_buf(),
+                other: d.to_path_buf(),
+                why,
+            });
         }
-        let s = Shard::parse(&m.shard).map_err(StudyError::Refused)?;
+        let s = Shard::parse(&m.shard)?;
         if shards.is_empty() {
             shards = vec![None; s.count as usize];
         }
         if s.count as usize != shards.len() {
-            return Err(StudyError::Refused(format!(
-                "{} is shard {} but {} is of {} shards; merge shards of one split",
-                d.display(),
-                m.shard,
-                first.display(),
-                shards.len()
-            )));
+            return Err(StudyError::ShardSplit {
+                dir: d.to_path_buf(),
+                shard: m.shard,
+                first: first.to_path_buf(),
+                count: shards.len(),
+            });
         }
         if let Some(other) = shards[s.index as usize].replace(d) {
-            return Err(StudyError::Refused(format!(
-                "{} and {} are both shard {}; shards overlap",
-                other.display(),
-                d.display(),
-                m.shard
-            )));
+            return Err(StudyError::ShardOverlap {
+                first: other.to_path_buf(),
+                second: d.to_path_buf(),
+                shard: m.shard,
+            });
         }
     }
     let study = Study::load_dir(first)?;
@@ -81,11 +77,11 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
         }
     }
     if missing > 0 {
-        return Err(StudyError::Refused(format!(
-            "{missing} of {} runs are missing (first: {}); run the missing shards first",
-            study.run_count(),
-            listed.join(", ")
-        )));
+        return Err(StudyError::Missing {
+            missing,
+            total: study.run_count(),
+            first: listed,
+        });
     }
     // The output: new, empty, or an earlier merge of the same study.
     std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
@@ -101,10 +97,10 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
                 .fingerprint
                 .difference(&merged.fingerprint)
                 .unwrap_or_else(|| format!("it is shard {}", m.shard));
-            return Err(StudyError::Refused(format!(
-                "--out {}: holds another study ({why}); merge into a new or empty directory",
-                out.display()
-            )));
+            return Err(StudyError::OutHoldsAnother {
+                out: out.to_path_buf(),
+                why,
+            });
         }
         None => refuse_foreign(out, "merge into a new or empty --out")?,
     }

@@ -27,5 +27,5 @@ pub mod spec;
 pub mod table;
 
 pub use exec::{run_study, Shard, StudyOptions, StudyOutcome};
-pub use files::StudyError;
+pub use files::{ShardError, StudyError};
 pub use spec::Study;

@@ -86,13 +86,11 @@ fn metric(row: &RunRow, name: &str) -> Option<f64> {
 /// The rows of a study directory (its shard), in expansion order, and the missing run ids
 /// (count, the first few).
 fn dir_rows(dir: &Path, study: &Study) -> Result<(Vec<RunRow>, u64, Vec<String>), StudyError> {
-    let meta = DirMeta::read(dir)?.ok_or_else(|| {
-        StudyError::Refused(format!(
-            "{}: not a study directory (no study.json)",
-            dir.display()
-        ))
+    let meta = DirMeta::read(dir)?.ok_or_else(|| StudyError::NotStudyDir {
+        dir: dir.to_path_buf(),
+        file: "study.json".into(),
     })?;
-    let shard = Shard::parse(&meta.shard).map_err(StudyError::Refused)?;
+    let shard = Shard::parse(&meta.shard)?;
     check_report_memory(shard.len(study.run_count()))?;
     let runs = dir.join("runs");
     let (mut rows, mut missing, mut listed) = (Vec::new(), 0u64, Vec::new());
@@ -139,14 +137,12 @@ fn meets(row: &RunRow, bound: f64) -> bool {
 pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), StudyError> {
     if let Some(b) = bound {
         if !(b.is_finite() && b > 0.0) {
-            return Err(StudyError::Refused(format!(
-                "--bound {b}: allowed range (0, inf)"
-            )));
+            return Err(StudyError::Bound { bound: b });
         }
     }
     let study = Study::load_dir(dir)?;
     let (rows, missing, listed) = dir_rows(dir, &study)?;
-    crate::experiments::plot::register_font().map_err(|e| StudyError::Refused(e.to_string()))?;
+    crate::experiments::plot::register_font()?;
     let out = dir.join("report");
     std::fs::create_dir_all(&out).map_err(|e| io_err(&out, e))?;
     let mut groups: BTreeMap<(String, String), Vec<&RunRow>> = BTreeMap::new();

@@ -90,11 +90,9 @@ impl Resolved {
             }
         };
         let need = |name: &str| -> Result<String, StudyError> {
-            get(name)?.ok_or_else(|| {
-                StudyError::Refused(format!(
-                    "{}: not a study directory (no resolved/{name})",
-                    dir.display()
-                ))
+            get(name)?.ok_or_else(|| StudyError::NotStudyDir {
+                dir: dir.to_path_buf(),
+                file: format!("resolved/{name}"),
             })
         };
         Ok(Self {
@@ -201,10 +199,10 @@ pub fn refuse_foreign(dir: &Path, advice: &str) -> Result<(), StudyError> {
         .flatten()
         .any(|e| e.file_name() != "study.lock");
     if foreign {
-        return Err(StudyError::Refused(format!(
-            "{}: is not empty and holds no study; {advice}",
-            dir.display()
-        )));
+        return Err(StudyError::Foreign {
+            dir: dir.to_path_buf(),
+            advice: advice.to_string(),
+        });
     }
     Ok(())
 }

@@ -8,7 +8,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::Deserialize;
 
-use super::keys::set_path;
+use super::keys::{set_path, KeyError};
 use crate::config::ConfigError;
 
 /// Keys with this prefix go into the scenario's `[friction]`; every other key into the robot.
@@ -132,7 +132,7 @@ impl RobotDistribution {
         values: &[f64],
         robot: &mut toml::Table,
         scenario: &mut toml::Table,
-    ) -> Result<(), String> {
+    ) -> Result<(), KeyError> {
         for (k, v) in self.keys.iter().zip(values) {
             if k.starts_with(FRICTION_PREFIX) {
                 set_path(scenario, k, *v)?;

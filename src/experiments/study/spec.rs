@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::keys::{set_path, FIXED_COLUMNS};
+use super::keys::{set_path, KeyError, FIXED_COLUMNS};
 use super::resolved::Resolved;
 use super::robot_draw::RobotDistribution;
 use crate::config::{Checker, ConfigError};
@@ -183,14 +183,14 @@ impl Study {
             }
             // The key must name a number in the scenario.
             let mut probe = table.clone();
-            set_path(&mut probe, &f.key, 1.0).map_err(|m| bad(&field, m))?;
+            set_path(&mut probe, &f.key, 1.0).map_err(|e| bad(&field, e.to_string()))?;
             if let (Some(DistributionKind::Normal), Some(m), Some(s)) =
                 (f.distribution, f.mean, f.std)
             {
                 c.finite(&format!("{field}.mean"), m)?;
                 c.positive(&format!("{field}.std"), s)?;
             }
-            any_dist |= check_factor(f, &table, origin).map_err(|m| bad(&field, m))?;
+            any_dist |= check_factor(f, &table, origin).map_err(|e| bad(&field, e.to_string()))?;
         }
         match (any_dist, file.samples) {
             (true, None) => {
@@ -295,18 +295,44 @@ fn count_samples(file: &StudyFile, origin: &str) -> Result<u64, ConfigError> {
     Ok(n)
 }
 
+/// A factor whose grid or distribution cannot be run; the message follows the factor's name.
+#[derive(Debug, thiserror::Error)]
+pub enum FactorError {
+    #[error("has both `grid` and `distribution`; give one")]
+    GridAndDistribution,
+    #[error("has neither `grid` nor `distribution`")]
+    NoValues,
+    #[error("has an empty grid; give at least one value")]
+    EmptyGrid,
+    #[error("has {value} in its grid; allowed: finite numbers")]
+    NonFiniteGrid { value: f64 },
+    #[error("needs `low` and `high`")]
+    NoRange,
+    #[error("has an empty range [{low}, {high}]; need low < high")]
+    EmptyRange { low: f64, high: f64 },
+    #[error("low = {low}; a log-uniform range needs 0 < low < high")]
+    LogLow { low: f64 },
+    #[error("needs `mean` and `std`")]
+    NoMeanStd,
+    #[error(transparent)]
+    Key(#[from] KeyError),
+    /// The value makes the scenario invalid (the scenario's own error).
+    #[error("value {value} is not allowed: {source}")]
+    Value { value: f64, source: ConfigError },
+}
+
 /// Checks one factor's grid or distribution; true for a distribution.
-fn check_factor(f: &Factor, table: &toml::Table, origin: &str) -> Result<bool, String> {
+fn check_factor(f: &Factor, table: &toml::Table, origin: &str) -> Result<bool, FactorError> {
     let check = |v: f64| check_value(table, &f.key, v, origin);
     match (&f.grid, f.distribution) {
-        (Some(_), Some(_)) => Err("has both `grid` and `distribution`; give one".into()),
-        (None, None) => Err("has neither `grid` nor `distribution`".into()),
+        (Some(_), Some(_)) => Err(FactorError::GridAndDistribution),
+        (None, None) => Err(FactorError::NoValues),
         (Some(g), None) => {
             if g.is_empty() {
-                return Err("has an empty grid; give at least one value".into());
+                return Err(FactorError::EmptyGrid);
             }
             if let Some(v) = g.iter().find(|v| !v.is_finite()) {
-                return Err(format!("has {v} in its grid; allowed: finite numbers"));
+                return Err(FactorError::NonFiniteGrid { value: *v });
             }
             g.iter().try_for_each(|v| check(*v))?;
             Ok(false)
@@ -315,15 +341,13 @@ fn check_factor(f: &Factor, table: &toml::Table, origin: &str) -> Result<bool, S
             match d {
                 DistributionKind::Uniform | DistributionKind::LogUniform => {
                     let (Some(lo), Some(hi)) = (f.low, f.high) else {
-                        return Err("needs `low` and `high`".into());
+                        return Err(FactorError::NoRange);
                     };
                     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                        return Err(format!("has an empty range [{lo}, {hi}]; need low < high"));
+                        return Err(FactorError::EmptyRange { low: lo, high: hi });
                     }
                     if d == DistributionKind::LogUniform && lo <= 0.0 {
-                        return Err(format!(
-                            "low = {lo}; a log-uniform range needs 0 < low < high"
-                        ));
+                        return Err(FactorError::LogLow { low: lo });
                     }
                     check(lo)?;
                     check(hi)?;
@@ -331,7 +355,7 @@ fn check_factor(f: &Factor, table: &toml::Table, origin: &str) -> Result<bool, S
                 DistributionKind::Normal => {
                     // mean and std themselves are checked by the caller, under their own names.
                     let (Some(m), Some(_)) = (f.mean, f.std) else {
-                        return Err("needs `mean` and `std`".into());
+                        return Err(FactorError::NoMeanStd);
                     };
                     // The tails may still leave the allowed range: such a draw is a failed row.
                     check(m)?;
@@ -352,12 +376,12 @@ pub(super) fn scenario_from_table(
 }
 
 /// A value must keep the scenario valid (e.g. a negative mass scale is refused here).
-fn check_value(table: &toml::Table, key: &str, v: f64, origin: &str) -> Result<(), String> {
+fn check_value(table: &toml::Table, key: &str, v: f64, origin: &str) -> Result<(), FactorError> {
     let mut t = table.clone();
     set_path(&mut t, key, v)?;
     scenario_from_table(&t, origin, key)
         .map(|_| ())
-        .map_err(|e| format!("value {v} is not allowed: {e}"))
+        .map_err(|source| FactorError::Value { value: v, source })
 }
 
 /// Merges `over` into `base` recursively; every key of `over` must exist in `base`.

@@ -187,20 +187,38 @@ impl TableWriter {
     }
 }
 
+/// Why a run's row file cannot be used (the caller names the file).
+#[derive(Debug, thiserror::Error)]
+pub enum RowError {
+    #[error("{0}")]
+    Read(std::io::Error),
+    #[error("{0}")]
+    Json(serde_json::Error),
+    #[error("holds run {found} (index {found_index}), not {run_id} (index {index})")]
+    OtherRun {
+        found: String,
+        found_index: u64,
+        run_id: String,
+        index: u64,
+    },
+}
+
 /// A run's row file: Ok(None) when absent, Err(why) when damaged.
-pub fn read_row(runs_dir: &Path, run_id: &str, index: u64) -> Result<Option<RunRow>, String> {
+pub fn read_row(runs_dir: &Path, run_id: &str, index: u64) -> Result<Option<RunRow>, RowError> {
     let p = runs_dir.join(format!("{run_id}.json"));
     let bytes = match std::fs::read(&p) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(e.to_string()),
+        Err(e) => return Err(RowError::Read(e)),
     };
-    let row: RunRow = serde_json::from_slice(&bytes).map_err(|e| e.to_string())?;
+    let row: RunRow = serde_json::from_slice(&bytes).map_err(RowError::Json)?;
     if row.run_id != run_id || row.index != index {
-        return Err(format!(
-            "holds run {} (index {}), not {run_id} (index {index})",
-            row.run_id, row.index
-        ));
+        return Err(RowError::OtherRun {
+            found: row.run_id,
+            found_index: row.index,
+            run_id: run_id.to_string(),
+            index,
+        });
     }
     Ok(Some(row))
 }

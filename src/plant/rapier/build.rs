@@ -34,6 +34,7 @@ use rapier3d_f64::prelude::{
 use serde::{Deserialize, Serialize};
 
 use crate::export::urdf_model::{JointKind, UrdfModel};
+use crate::plant::build_error::UnfitUrdf;
 
 /// Inertia of a U-joint cross about its free axis, relative to its solver inertia about the
 /// locked axes (which equals the mean principal inertia of the leg body it carries).
@@ -178,7 +179,7 @@ pub fn build(
     start: &Start,
     articulation: Articulation,
     slider_motors: bool,
-) -> Result<Built, String> {
+) -> Result<Built, UnfitUrdf> {
     let roles = classify(m, articulation);
     let poses = m.forward_kinematics(start.q);
     let vels = com_velocities(m, start);
@@ -233,11 +234,9 @@ pub fn build(
     let mut loops = Vec::new();
     for lj in &m.loops {
         let body = |l: usize| {
-            link_body[l].ok_or_else(|| {
-                format!(
-                    "<loop_joint name=\"{}\">: link `{}` is massless; attach loop joints to links with an inertial",
-                    lj.name, m.links[l].name
-                )
+            link_body[l].ok_or_else(|| UnfitUrdf::MasslessLoopLink {
+                loop_joint: lj.name.clone(),
+                link: m.links[l].name.clone(),
             })
         };
         let (b1, b2) = (body(lj.link1)?, body(lj.link2)?);
@@ -254,7 +253,7 @@ pub fn build(
             point2: p2,
         });
     }
-    let dampers = dampers(m, &link_body)?;
+    let dampers = dampers(m, &link_body);
     Ok(Built {
         world,
         slider_damping,
@@ -323,7 +322,7 @@ fn impulse_tree(
     world: &mut PhysicsWorld,
     slider_motors: bool,
     slider_damping: &mut [Option<SliderDamping>],
-) -> Result<(), String> {
+) -> Result<(), UnfitUrdf> {
     for (c, role) in roles.iter().enumerate() {
         if matches!(role, None | Some(BodyRole::Fixed)) {
             continue;
@@ -356,14 +355,11 @@ fn impulse_tree(
                     .local_anchor1(to_vec(&first.origin.translation.vector))
             }
             _ => {
-                let names: Vec<&str> = chain.iter().map(|&j| m.joints[j].name.as_str()).collect();
-                return Err(format!(
-                    "link `{}`: the joint chain {names:?} from `{}` is not one the rapier plant \
-                     can build with impulse joints (a fixed, revolute or prismatic joint; three \
-                     revolutes through massless links about one point; or a U-joint cross pinned \
-                     to a fixed link); try rapier.articulation = \"multibody\"",
-                    m.links[c].name, m.links[l].name
-                ));
+                return Err(UnfitUrdf::ImpulseChain {
+                    link: m.links[c].name.clone(),
+                    chain: chain.iter().map(|&j| m.joints[j].name.clone()).collect(),
+                    from: m.links[l].name.clone(),
+                });
             }
         };
         let (p, cb) = (link_body[l].unwrap(), link_body[c].unwrap());
@@ -408,7 +404,7 @@ fn multibody_tree(
     world: &mut PhysicsWorld,
     slider_motors: bool,
     slider_damping: &mut [Option<SliderDamping>],
-) -> Result<(), String> {
+) -> Result<(), UnfitUrdf> {
     let mut inserted = Vec::new();
     for &j in &m.order {
         let joint = &m.joints[j];
@@ -432,7 +428,9 @@ fn multibody_tree(
         let handle = world
             .multibody_joints
             .insert(p, c, data, true)
-            .ok_or_else(|| format!("joint `{}` cannot join a rapier multibody", joint.name))?;
+            .ok_or_else(|| UnfitUrdf::Multibody {
+                joint: joint.name.clone(),
+            })?;
         inserted.push((j, handle, c));
     }
     for &(j, handle, _) in &inserted {
@@ -484,7 +482,7 @@ fn multibody_tree(
 /// Passive viscous damping (docs/model.md, Friction) between the links with inertia (or fixed): across a
 /// single revolute about its axis; across a chain of two or three revolutes (U, S) and across
 /// the loop joints isotropically, -b omega_rel (equal to per-axis damping of perpendicular axes).
-fn dampers(m: &UrdfModel, link_body: &[Option<RigidBodyHandle>]) -> Result<Vec<Damper>, String> {
+fn dampers(m: &UrdfModel, link_body: &[Option<RigidBodyHandle>]) -> Vec<Damper> {
     let anchor = |l: usize| l == m.root || m.links[l].inertial.is_some();
     let mut out = Vec::new();
     for (c, link) in m.links.iter().enumerate() {
@@ -525,7 +523,7 @@ fn dampers(m: &UrdfModel, link_body: &[Option<RigidBodyHandle>]) -> Result<Vec<D
             });
         }
     }
-    Ok(out)
+    out
 }
 
 /// A massless link with one revolute child joint about the same point, to a massive link.

@@ -6,7 +6,7 @@ use super::settings::RapierSettings;
 use crate::export::urdf::{joint_positions, urdf};
 use crate::export::urdf_model::{JointKind, UrdfModel};
 use crate::plant::imperfections::{Disturbance, Friction};
-use crate::plant::{Plant, PlantError, Telemetry};
+use crate::plant::{Plant, PlantBuildError, PlantError, Telemetry, UnfitUrdf};
 use crate::robot::checks::{check_finite, check_strokes};
 use crate::robot::kinematics::{euler_rate_map, update_kinematics};
 use crate::robot::names::LIMB_NAMES;
@@ -84,8 +84,9 @@ impl RapierPlant {
     pub fn new(cfg: RapierConfig) -> Result<Self, PlantError> {
         let (text, origin) = match &cfg.settings.urdf {
             Some(path) => (
-                std::fs::read_to_string(path).map_err(|e| {
-                    PlantError::Build(format!("{}: cannot read: {e}", path.display()))
+                std::fs::read_to_string(path).map_err(|e| PlantBuildError::Read {
+                    file: path.display().to_string(),
+                    reason: e.to_string(),
                 })?,
                 path.display().to_string(),
             ),
@@ -99,30 +100,10 @@ impl RapierPlant {
 
     /// The plant built from a URDF text (`origin` names it in errors).
     pub fn from_urdf(text: &str, origin: &str, cfg: RapierConfig) -> Result<Self, PlantError> {
-        let m = UrdfModel::parse(text, origin).map_err(|e| PlantError::Build(e.to_string()))?;
-        let fail = |msg: String| PlantError::Build(format!("{origin}: {msg}"));
+        let m = UrdfModel::parse(text, origin).map_err(PlantBuildError::from)?;
+        let fail = |fault: UnfitUrdf| unfit(origin, fault);
         check_finite(&cfg.initial)?;
-
-        // Assemble at the initial state: URDF joint coordinates from the analytic inverse
-        // kinematics, their rates by central differences along x_dot.
-        let model = RobotModel::new(cfg.params, Variant::Exact);
-        let coords_at = |x: &Vector4<f64>| -> Result<Vec<f64>, PlantError> {
-            let mut data = ModelData::new();
-            update_kinematics(&model, &mut data, x, &Vector4::zeros());
-            check_strokes(&model, &data.q)?;
-            m.coordinates(&joint_positions(&model, &data)).map_err(fail)
-        };
-        let (x0, xd0) = (cfg.initial.x, cfg.initial.xd);
-        let q = coords_at(&x0)?;
-        let mut qd = vec![0.0; q.len()];
-        if xd0 != Vector4::zeros() {
-            let h = 1e-6;
-            let (plus, minus) = (coords_at(&(x0 + xd0 * h))?, coords_at(&(x0 - xd0 * h))?);
-            for (v, (p, n)) in qd.iter_mut().zip(plus.iter().zip(&minus)) {
-                *v = (p - n) / (2.0 * h);
-            }
-        }
-
+        let (q, qd) = start_coordinates(&m, &cfg, origin)?;
         let theta = cfg.settings.friction_theta;
         let implicit = cfg.friction.enabled && theta > 0.0;
         let start = build::Start { q: &q, qd: &qd };
@@ -130,44 +111,21 @@ impl RapierPlant {
         let body_of = |name: &str| -> Result<RigidBodyHandle, PlantError> {
             m.link_index(name)
                 .and_then(|l| built.link_body[l])
-                .ok_or_else(|| fail(format!("has no link `{name}` with a body")))
+                .ok_or_else(|| {
+                    fail(UnfitUrdf::NoBody {
+                        link: name.to_string(),
+                    })
+                })
         };
-        let mut sliders = Vec::with_capacity(4);
-        for (i, name) in ACTUATED_LINKS.iter().enumerate() {
-            let l = m
-                .link_index(name)
-                .ok_or_else(|| fail(format!("has no link `{name}`")))?;
-            let j = &m.joints[m.links[l]
-                .parent_joint
-                .ok_or_else(|| fail(format!("`{name}` is the root")))?];
-            if j.kind != JointKind::Prismatic || built.link_body[j.parent].is_none() {
-                return Err(fail(format!(
-                    "the joint `{}` driving limb {} must be prismatic between two links with bodies",
-                    j.name, LIMB_NAMES[i]
-                )));
-            }
-            let axis = j.axis_in_parent();
-            let offset = j.origin.translation.vector.dot(&axis);
-            let [lo, hi] = j
-                .limits
-                .ok_or_else(|| fail(format!("joint `{}` has no stroke limits", j.name)))?;
-            sliders.push(Slider {
-                parent: built.link_body[j.parent].unwrap(),
-                child: built.link_body[l].unwrap(),
-                axis_parent: axis,
-                stroke: [offset + lo, offset + hi],
-                damping: built.slider_damping[m.links[l].parent_joint.unwrap()],
-            });
-        }
+        let sliders = sliders(&m, &built, origin)?;
         let mut link_bodies = [body_of(LINK_NAMES[0])?; 10];
         for (k, name) in LINK_NAMES.iter().enumerate() {
             link_bodies[k] = body_of(name)?;
         }
         if built.loops.len() != 3 {
-            return Err(fail(format!(
-                "declares {} loop joints; the 3UPS-PS robot has 3",
-                built.loops.len()
-            )));
+            return Err(fail(UnfitUrdf::LoopCount {
+                count: built.loops.len(),
+            }));
         }
 
         let body_names = m
@@ -176,6 +134,7 @@ impl RapierPlant {
             .zip(&built.link_body)
             .filter_map(|(l, b)| b.map(|b| (b, l.name.clone())))
             .collect();
+        let platform = body_of(PLATFORM)?;
         let mut world = built.world;
         world.gravity = to_vec(&cfg.params.gravity());
         let s = cfg.settings;
@@ -187,9 +146,9 @@ impl RapierPlant {
         ip.max_ccd_substeps = 0;
 
         let mut plant = Self {
-            platform: body_of(PLATFORM)?,
+            platform,
             world,
-            sliders: sliders.try_into().expect("four sliders"),
+            sliders,
             dampers: built.dampers,
             loops: built.loops,
             link_bodies,
@@ -207,10 +166,9 @@ impl RapierPlant {
         };
         plant.measure()?;
         if plant.telemetry.closure_error > 1e-9 {
-            return Err(fail(format!(
-                "its loops do not close at the initial state (error {:.3e} m): it does not describe the robot parameters",
-                plant.telemetry.closure_error
-            )));
+            return Err(fail(UnfitUrdf::Unclosed {
+                error: plant.telemetry.closure_error,
+            }));
         }
         plant.check()?;
         Ok(plant)
@@ -364,6 +322,82 @@ impl RapierPlant {
     pub fn integration_parameters(&self) -> &rapier3d_f64::prelude::IntegrationParameters {
         &self.world.integration_parameters
     }
+}
+
+/// A URDF of `origin` that does not fit the robot.
+fn unfit(origin: &str, fault: UnfitUrdf) -> PlantError {
+    PlantBuildError::Unfit {
+        origin: origin.to_string(),
+        fault,
+    }
+    .into()
+}
+
+/// The URDF joint coordinates of the initial state, from the analytic inverse kinematics, and
+/// their rates by central differences along x_dot.
+fn start_coordinates(
+    m: &UrdfModel,
+    cfg: &RapierConfig,
+    origin: &str,
+) -> Result<(Vec<f64>, Vec<f64>), PlantError> {
+    let model = RobotModel::new(cfg.params, Variant::Exact);
+    let coords_at = |x: &Vector4<f64>| -> Result<Vec<f64>, PlantError> {
+        let mut data = ModelData::new();
+        update_kinematics(&model, &mut data, x, &Vector4::zeros());
+        check_strokes(&model, &data.q)?;
+        m.coordinates(&joint_positions(&model, &data))
+            .map_err(|e| unfit(origin, e.into()))
+    };
+    let (x0, xd0) = (cfg.initial.x, cfg.initial.xd);
+    let q = coords_at(&x0)?;
+    let mut qd = vec![0.0; q.len()];
+    if xd0 != Vector4::zeros() {
+        let h = 1e-6;
+        let (plus, minus) = (coords_at(&(x0 + xd0 * h))?, coords_at(&(x0 - xd0 * h))?);
+        for (v, (p, n)) in qd.iter_mut().zip(plus.iter().zip(&minus)) {
+            *v = (p - n) / (2.0 * h);
+        }
+    }
+    Ok((q, qd))
+}
+
+/// The four actuated prismatic joints, in the order of [`ACTUATED_LINKS`].
+fn sliders(m: &UrdfModel, built: &build::Built, origin: &str) -> Result<[Slider; 4], PlantError> {
+    let fail = |fault: UnfitUrdf| unfit(origin, fault);
+    let mut sliders = Vec::with_capacity(4);
+    for (i, name) in ACTUATED_LINKS.iter().enumerate() {
+        let l = m.link_index(name).ok_or_else(|| {
+            fail(UnfitUrdf::NoLink {
+                link: name.to_string(),
+            })
+        })?;
+        let j = &m.joints[m.links[l].parent_joint.ok_or_else(|| {
+            fail(UnfitUrdf::RootLimb {
+                link: name.to_string(),
+            })
+        })?];
+        if j.kind != JointKind::Prismatic || built.link_body[j.parent].is_none() {
+            return Err(fail(UnfitUrdf::NotPrismatic {
+                joint: j.name.clone(),
+                limb: LIMB_NAMES[i],
+            }));
+        }
+        let axis = j.axis_in_parent();
+        let offset = j.origin.translation.vector.dot(&axis);
+        let [lo, hi] = j.limits.ok_or_else(|| {
+            fail(UnfitUrdf::NoStroke {
+                joint: j.name.clone(),
+            })
+        })?;
+        sliders.push(Slider {
+            parent: built.link_body[j.parent].unwrap(),
+            child: built.link_body[l].unwrap(),
+            axis_parent: axis,
+            stroke: [offset + lo, offset + hi],
+            damping: built.slider_damping[m.links[l].parent_joint.unwrap()],
+        });
+    }
+    Ok(sliders.try_into().expect("four sliders"))
 }
 
 impl Plant for RapierPlant {

@@ -7,9 +7,21 @@ use super::channels::{Channel, Content, Schema};
 use super::run_info::RunInfo;
 use crate::record::cdr;
 use crate::record::scene::scene_update;
-use crate::record::tf::{timestamp, TfTree};
+use crate::record::tf::{timestamp, TfError, TfTree};
 use crate::robot::names::ROOT_LINK;
 use crate::run::recorder::StepSample;
+
+/// A message that cannot be encoded.
+#[derive(Debug, thiserror::Error)]
+pub enum EncodeError {
+    /// The run's URDF gives no `/tf` tree.
+    #[error(transparent)]
+    Tf(#[from] TfError),
+    #[error(transparent)]
+    Protobuf(#[from] prost::EncodeError),
+    #[error("{topic}: a flat content needs a flat schema")]
+    NotFlat { topic: &'static str },
+}
 
 /// The reused state of the channels' encoders.
 pub struct Encoder {
@@ -21,7 +33,7 @@ pub struct Encoder {
 
 impl Encoder {
     /// Encoders for the run `info` (its URDF gives the `/tf` tree).
-    pub fn new(info: &RunInfo) -> Result<Self, String> {
+    pub fn new(info: &RunInfo) -> Result<Self, EncodeError> {
         Ok(Self {
             urdf: info.urdf.clone(),
             scene: scene_update(&info.robot, info.start_ns),
@@ -38,7 +50,7 @@ impl Encoder {
         sample: Option<&StepSample>,
         stamp: u64,
         buf: &mut Vec<u8>,
-    ) -> Result<bool, String> {
+    ) -> Result<bool, EncodeError> {
         buf.clear();
         match (ch.content, sample) {
             (Content::Urdf, _) => cdr::encode_string(&self.urdf, buf),
@@ -47,7 +59,7 @@ impl Encoder {
                 for e in &mut self.scene.entities {
                     e.timestamp = Some(ts);
                 }
-                foxglove::Encode::encode(&self.scene, buf).map_err(|e| e.to_string())?;
+                foxglove::Encode::encode(&self.scene, buf)?;
             }
             // Always present for this recorder (it keeps `wants_link_poses() == true`).
             (Content::Tf, Some(s)) => {
@@ -55,7 +67,7 @@ impl Encoder {
                     return Ok(false);
                 };
                 self.tf.update(stamp, poses);
-                prost::Message::encode(&self.tf.msg, buf).map_err(|e| e.to_string())?;
+                prost::Message::encode(&self.tf.msg, buf)?;
             }
             (Content::JointState { names, fill }, Some(s)) => {
                 let [p, v, e] = fill(s);
@@ -71,7 +83,7 @@ impl Encoder {
             }
             (Content::Flat(fill), Some(s)) => {
                 let Schema::Flat(msg) = ch.schema else {
-                    return Err(format!("{}: a flat content needs a flat schema", ch.topic));
+                    return Err(EncodeError::NotFlat { topic: ch.topic });
                 };
                 self.values.clear();
                 fill(s, &mut self.values);

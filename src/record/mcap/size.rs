@@ -6,7 +6,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector4};
 
 use super::channels::{Cadence, CHANNELS};
-use super::encoder::Encoder;
+use super::encoder::{EncodeError, Encoder};
 use super::run_info::RunInfo;
 use crate::control::ControlOutput;
 use crate::run::recorder::StepSample;
@@ -18,7 +18,7 @@ const MESSAGE_OVERHEAD: f64 = 47.0;
 
 /// The estimated bytes of the run's MCAP before compression (payloads and per-message
 /// overhead; the schemas, metadata and attachments are counted once as encoded).
-pub fn estimate_mcap_bytes(info: &RunInfo, scenario: &Scenario) -> Result<f64, String> {
+pub fn estimate_mcap_bytes(info: &RunInfo, scenario: &Scenario) -> Result<f64, EncodeError> {
     let mut enc = Encoder::new(info)?;
     let mut buf = Vec::new();
     // Every field non-zero, so that no encoder can drop a default value and undercount.

@@ -85,10 +85,31 @@ pub fn werr(file: &str, e: impl std::fmt::Display) -> RecordError {
 
 /// An MCAP error with its cause: the crate's I/O variant alone says only "I/O error".
 pub fn mcap_msg(e: mcap::McapError) -> String {
+    mcap_cause(&e)
+}
+
+fn mcap_cause(e: &mcap::McapError) -> String {
     match e {
         mcap::McapError::Io(io) => io.to_string(),
         other => other.to_string(),
     }
+}
+
+/// Why the writer thread stopped or cannot take a command; [`werr`] adds the file.
+#[derive(Debug, thiserror::Error)]
+pub enum WriterFault {
+    #[error("{}", mcap_cause(.0))]
+    Mcap(mcap::McapError),
+    #[error("{0}")]
+    Flush(std::io::Error),
+    #[error("cannot start the writer thread: {0}")]
+    Spawn(std::io::Error),
+    #[error("the writer thread panicked")]
+    Panicked,
+    #[error("the writer thread stopped early")]
+    StoppedEarly,
+    #[error("the file is already finished")]
+    Finished,
 }
 
 /// Encoded messages, back to back in `data`; each entry's payload ends at its offset.
@@ -107,27 +128,27 @@ enum Cmd {
 }
 
 /// The writer thread: applies the commands in order, returns emptied batches for reuse.
-fn writer_loop(mut w: McapFile, rx: Receiver<Cmd>, back: Sender<Batch>) -> Result<(), String> {
+fn writer_loop(mut w: McapFile, rx: Receiver<Cmd>, back: Sender<Batch>) -> Result<(), WriterFault> {
     for cmd in rx {
         match cmd {
             Cmd::Messages(mut b) => {
                 let mut start = 0;
                 for (header, end) in &b.msgs {
                     w.write_to_known_channel(header, &b.data[start..*end])
-                        .map_err(mcap_msg)?;
+                        .map_err(WriterFault::Mcap)?;
                     start = *end;
                 }
                 b.data.clear();
                 b.msgs.clear();
                 let _ = back.send(b); // the recorder may be gone already: then drop it
             }
-            Cmd::Metadata(m) => w.write_metadata(&m).map_err(mcap_msg)?,
-            Cmd::Attachment(a) => w.attach(&a).map_err(mcap_msg)?,
+            Cmd::Metadata(m) => w.write_metadata(&m).map_err(WriterFault::Mcap)?,
+            Cmd::Attachment(a) => w.attach(&a).map_err(WriterFault::Mcap)?,
             Cmd::Finish => break,
         }
     }
-    w.finish().map_err(mcap_msg)?;
-    w.into_inner().flush().map_err(|e| e.to_string())
+    w.finish().map_err(WriterFault::Mcap)?;
+    w.into_inner().flush().map_err(WriterFault::Flush)
 }
 
 /// The loop's handle on the writer thread: queues messages (with per-channel sequence numbers),
@@ -135,7 +156,7 @@ fn writer_loop(mut w: McapFile, rx: Receiver<Cmd>, back: Sender<Batch>) -> Resul
 pub struct WriterThread {
     tx: Option<SyncSender<Cmd>>,
     back: Receiver<Batch>,
-    thread: Option<JoinHandle<Result<(), String>>>,
+    thread: Option<JoinHandle<Result<(), WriterFault>>>,
     batch: Batch,
     /// Last sequence number per channel id.
     seq: Vec<u32>,
@@ -156,7 +177,7 @@ impl WriterThread {
         let thread = std::thread::Builder::new()
             .name("mcap-writer".into())
             .spawn(move || writer_loop(w, rx, back_tx))
-            .map_err(|er| werr(&file, format!("cannot start the writer thread: {er}")))?;
+            .map_err(|er| werr(&file, WriterFault::Spawn(er)))?;
         Ok(Self {
             tx: Some(tx),
             back,
@@ -223,7 +244,7 @@ impl WriterThread {
                 self.discard_if_empty();
                 Err(werr(&self.file, e))
             }
-            Some(Err(_)) => Err(werr(&self.file, "the writer thread panicked")),
+            Some(Err(_)) => Err(werr(&self.file, WriterFault::Panicked)),
         }
     }
 
@@ -240,7 +261,7 @@ impl WriterThread {
     fn send(&mut self, cmd: Cmd) -> Result<(), RecordError> {
         let sent = match &self.tx {
             Some(tx) => tx.send(cmd).is_ok(),
-            None => return Err(werr(&self.file, "the file is already finished")),
+            None => return Err(werr(&self.file, WriterFault::Finished)),
         };
         if sent {
             Ok(())
@@ -254,11 +275,11 @@ impl WriterThread {
         self.tx = None;
         let outcome = match self.thread.take() {
             Some(h) => match h.join() {
-                Ok(Ok(())) => return werr(&self.file, "the writer thread stopped early"),
+                Ok(Ok(())) => return werr(&self.file, WriterFault::StoppedEarly),
                 Ok(Err(e)) => e,
-                Err(_) => "the writer thread panicked".to_string(),
+                Err(_) => WriterFault::Panicked,
             },
-            None => "the file is already finished".to_string(),
+            None => WriterFault::Finished,
         };
         self.discard_if_empty();
         werr(&self.file, outcome)
