@@ -156,18 +156,28 @@ mod tests {
             <joint name="j1" type="fixed"><parent link="base"/><child link="a"/></joint>
             <joint name="j2" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#;
         let p = RobotParams::default();
-        let err = TfTree::new(two_parents, &p).err().unwrap();
+        let err = TfTree::new(two_parents, &p).err().unwrap().to_string();
         assert!(err.contains("already has the parent joint `j1`"), "{err}");
         let two_roots = r#"<robot name="r"><link name="base"/><link name="a"/></robot>"#;
-        let err = TfTree::new(two_roots, &p).err().unwrap();
+        let err = TfTree::new(two_roots, &p).err().unwrap().to_string();
         assert!(err.contains("one root"), "{err}");
         let other_root = r#"<robot name="r"><link name="world"/><link name="base"/>
             <joint name="j" type="fixed"><parent link="world"/><child link="base"/></joint></robot>"#;
         let err = TfTree::new(other_root, &p).err().unwrap();
-        assert!(err.contains("root `base`"), "{err}");
+        assert!(
+            matches!(&err, TfError::Root { found, .. } if found == "world"),
+            "{err}"
+        );
+        assert!(err.to_string().contains("root `base`"), "{err}");
         let unknown = r#"<robot name="r"><link name="base"/><link name="wheel"/>
             <joint name="j" type="fixed"><parent link="base"/><child link="wheel"/></joint></robot>"#;
         let err = TfTree::new(unknown, &RobotParams::default()).err().unwrap();
-        assert!(err.contains("`wheel` has no pose"), "{err}");
+        assert_eq!(
+            err,
+            TfError::NoPose {
+                link: "wheel".into()
+            }
+        );
+        assert!(err.to_string().contains("`wheel` has no pose"), "{err}");
     }
 }
