@@ -134,39 +134,23 @@ impl RobotParams {
     /// Checks physical plausibility; every failure names the field and the allowed range.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         let c = Checker::new(origin);
-        // A limb's length spans its two bodies at most, end to end.
-        let stroke = |field: &str, s: [f64; 2], bodies: f64| -> Result<(), ConfigError> {
-            c.finite_array(field, &s)?;
-            if s[0] > 0.0 && s[1] > s[0] && s[1] <= bodies {
-                Ok(())
-            } else {
-                Err(c.invalid(
-                    field,
-                    format!(
-                        "is [{}, {}]; must be [min, max] with 0 < min < max <= {bodies} m \
-                         (cylinder length + piston length)",
-                        s[0], s[1]
-                    ),
-                ))
-            }
-        };
-        let mass = |k: &str, v: f64| c.range_open_closed(k, v, 0.0, MAX_MASS);
-        let size = |k: &str, v: f64| c.range_open_closed(k, v, 0.0, MAX_SIZE);
-        let moment = |k: &str, v: f64| c.range_open_closed(k, v, 0.0, MAX_INERTIA);
-        let com = |k: &str, v: f64, body: f64| {
-            c.range_closed(k, v, 0.0, COM_BODY_MULTIPLE * body)
-                .map_err(|e| e.noted(&format!("within {COM_BODY_MULTIPLE} x the body's size")))
-        };
-
         c.each("gravity", &self.gravity, |c, k, v| {
             c.range_closed(k, v, -MAX_GRAVITY, MAX_GRAVITY)
         })?;
+        self.validate_platform(&c)?;
+        self.validate_central(&c)?;
+        self.validate_leg_bodies(&c)?;
+        self.validate_legs(&c)
+    }
+
+    fn validate_platform(&self, c: &Checker) -> Result<(), ConfigError> {
         let pl = &self.platform;
-        mass("platform.mass", pl.mass)?;
-        size("platform.radius", pl.radius)?;
-        size("platform.thickness", pl.thickness)?;
+        mass(c, "platform.mass", pl.mass)?;
+        size(c, "platform.radius", pl.radius)?;
+        size(c, "platform.thickness", pl.thickness)?;
         c.finite_array("platform.com", &pl.com)?;
         com(
+            c,
             "platform.com",
             Vector3::from(pl.com).norm(),
             pl.radius.max(pl.thickness),
@@ -174,40 +158,54 @@ impl RobotParams {
         .map_err(|e| e.noted("|com| from A0"))?;
         check_inertia(&self.platform_inertia())
             .map_err(|e| c.invalid("platform.inertia", e.to_string()))?;
+        Ok(())
+    }
 
+    fn validate_central(&self, c: &Checker) -> Result<(), ConfigError> {
         let cl = &self.central;
-        mass("central.cylinder_mass", cl.cylinder_mass)?;
-        size("central.cylinder_radius", cl.cylinder_radius)?;
-        size("central.cylinder_length", cl.cylinder_length)?;
-        mass("central.piston_mass", cl.piston_mass)?;
-        size("central.piston_radius", cl.piston_radius)?;
-        size("central.piston_length", cl.piston_length)?;
+        mass(c, "central.cylinder_mass", cl.cylinder_mass)?;
+        size(c, "central.cylinder_radius", cl.cylinder_radius)?;
+        size(c, "central.cylinder_length", cl.cylinder_length)?;
+        mass(c, "central.piston_mass", cl.piston_mass)?;
+        size(c, "central.piston_radius", cl.piston_radius)?;
+        size(c, "central.piston_length", cl.piston_length)?;
         com(
+            c,
             "central.piston_com_offset",
             cl.piston_com_offset,
             cl.piston_length,
         )?;
         stroke(
+            c,
             "central.stroke",
             cl.stroke,
             cl.cylinder_length + cl.piston_length,
         )?;
         moment(
+            c,
             "central.piston_inertia_transverse",
             cl.piston_inertia_transverse,
         )?;
-        moment("central.piston_inertia_axial", cl.piston_inertia_axial)?;
+        moment(c, "central.piston_inertia_axial", cl.piston_inertia_axial)?;
+        Ok(())
+    }
 
+    /// The leg cylinder and piston bodies (shared by the three legs).
+    fn validate_leg_bodies(&self, c: &Checker) -> Result<(), ConfigError> {
         for (name, b) in [
             ("leg_cylinder", &self.leg_cylinder),
             ("leg_piston", &self.leg_piston),
         ] {
-            mass(&format!("{name}.mass"), b.mass)?;
-            size(&format!("{name}.radius"), b.radius)?;
-            size(&format!("{name}.length"), b.length)?;
-            com(&format!("{name}.com_offset"), b.com_offset, b.length)?;
-            moment(&format!("{name}.inertia_transverse"), b.inertia_transverse)?;
-            moment(&format!("{name}.inertia_axial"), b.inertia_axial)?;
+            mass(c, &format!("{name}.mass"), b.mass)?;
+            size(c, &format!("{name}.radius"), b.radius)?;
+            size(c, &format!("{name}.length"), b.length)?;
+            com(c, &format!("{name}.com_offset"), b.com_offset, b.length)?;
+            moment(
+                c,
+                &format!("{name}.inertia_transverse"),
+                b.inertia_transverse,
+            )?;
+            moment(c, &format!("{name}.inertia_axial"), b.inertia_axial)?;
             // Triangle inequality of an axisymmetric body: I_axial <= 2 I_transverse.
             if b.inertia_axial > 2.0 * b.inertia_transverse {
                 return Err(c.invalid(
@@ -220,7 +218,11 @@ impl RobotParams {
                 ));
             }
         }
+        Ok(())
+    }
 
+    /// The three legs' attachment points, U-joint axes and strokes.
+    fn validate_legs(&self, c: &Checker) -> Result<(), ConfigError> {
         if self.legs.len() != 3 {
             return Err(c.invalid(
                 "legs",
@@ -239,6 +241,7 @@ impl RobotParams {
             }
             c.finite_array(&f("u_axis"), &leg.u_axis)?;
             stroke(
+                c,
                 &f("stroke"),
                 leg.stroke,
                 self.leg_cylinder.length + self.leg_piston.length,
@@ -268,6 +271,41 @@ impl RobotParams {
             }
         }
         Ok(())
+    }
+}
+
+fn mass(c: &Checker, k: &str, v: f64) -> Result<(), ConfigError> {
+    c.range_open_closed(k, v, 0.0, MAX_MASS)
+}
+
+fn size(c: &Checker, k: &str, v: f64) -> Result<(), ConfigError> {
+    c.range_open_closed(k, v, 0.0, MAX_SIZE)
+}
+
+fn moment(c: &Checker, k: &str, v: f64) -> Result<(), ConfigError> {
+    c.range_open_closed(k, v, 0.0, MAX_INERTIA)
+}
+
+/// A centre of mass at `v` from its body's reference point, within a multiple of its size.
+fn com(c: &Checker, k: &str, v: f64, body: f64) -> Result<(), ConfigError> {
+    c.range_closed(k, v, 0.0, COM_BODY_MULTIPLE * body)
+        .map_err(|e| e.noted(&format!("within {COM_BODY_MULTIPLE} x the body's size")))
+}
+
+/// A limb's length spans its two bodies at most, end to end.
+fn stroke(c: &Checker, field: &str, s: [f64; 2], bodies: f64) -> Result<(), ConfigError> {
+    c.finite_array(field, &s)?;
+    if s[0] > 0.0 && s[1] > s[0] && s[1] <= bodies {
+        Ok(())
+    } else {
+        Err(c.invalid(
+            field,
+            format!(
+                "is [{}, {}]; must be [min, max] with 0 < min < max <= {bodies} m \
+                 (cylinder length + piston length)",
+                s[0], s[1]
+            ),
+        ))
     }
 }
 

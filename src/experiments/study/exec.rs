@@ -332,61 +332,118 @@ pub fn run_study(
     }
     let todo = total.saturating_sub(valid);
     let progress = Progress::new(opts.progress, opts.max_runs.map_or(todo, |m| m.min(todo)));
-    let next = AtomicU64::new(0);
-    let (claimed, ran, skipped) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
-    let max_index = AtomicU64::new(scan_max.map_or(0, |m| m + 1));
-    let stop = AtomicBool::new(false);
-    let error: Mutex<Option<StudyError>> = Mutex::new(None);
-    let worker = || {
-        while !stop.load(Ordering::Relaxed) {
-            let k = next.fetch_add(1, Ordering::Relaxed);
-            if k >= total {
-                break;
-            }
-            let index = opts.shard.nth(k);
-            let id = run_id(study, index);
-            if runs.join(format!("{id}.json")).exists() {
-                skipped.fetch_add(1, Ordering::Relaxed);
-                continue;
-            }
-            if opts
-                .max_runs
-                .is_some_and(|m| claimed.fetch_add(1, Ordering::Relaxed) >= m)
-            {
-                break;
-            }
-            match execute(&study.run(index), &runs, opts, recorder) {
-                Ok(_) => {
-                    ran.fetch_add(1, Ordering::Relaxed);
-                    max_index.fetch_max(index + 1, Ordering::Relaxed);
-                    progress.inc();
-                }
-                Err(e) => {
-                    stop.store(true, Ordering::Relaxed);
-                    error.lock().expect("not poisoned").get_or_insert(e);
-                }
-            }
-        }
+    let pool = Pool {
+        study,
+        opts,
+        recorder,
+        runs: &runs,
+        total,
+        jobs,
     };
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(worker);
-        }
-    });
+    let done = pool.run(&progress, scan_max.map_or(0, |m| m + 1));
     progress.finish();
-    if let Some(e) = error.into_inner().expect("not poisoned") {
-        return Err(e);
-    }
-
-    // The table, streaming: every row of the shard up to the highest index done.
+    let done = done?;
     let table = opts.out.join("results.csv");
-    let mut w = TableWriter::create(&table, &study.factor_keys())?;
-    let end = max_index.load(Ordering::Relaxed);
+    let (rows, failed_runs) = write_table(study, opts, &runs, &table, done.end)?;
+    Ok(StudyOutcome {
+        total_in_shard: total,
+        skipped: done.skipped,
+        ran: done.ran,
+        failed_runs,
+        rows,
+        budget,
+        table,
+    })
+}
+
+/// The worker threads of one `study run`: each claims the next index of the shard in order.
+struct Pool<'a> {
+    study: &'a Study,
+    opts: &'a StudyOptions,
+    recorder: &'a RecorderFactory<'a>,
+    runs: &'a Path,
+    total: u64,
+    jobs: usize,
+}
+
+/// What the workers did: runs made, runs found done, and one past the highest index done.
+struct Done {
+    ran: u64,
+    skipped: u64,
+    end: u64,
+}
+
+impl Pool<'_> {
+    /// Runs the shard's missing runs (at most `--max-runs`), stopping at the first error.
+    fn run(&self, progress: &Progress, end: u64) -> Result<Done, StudyError> {
+        let (study, opts) = (self.study, self.opts);
+        let next = AtomicU64::new(0);
+        let (claimed, ran, skipped) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
+        let max_index = AtomicU64::new(end);
+        let stop = AtomicBool::new(false);
+        let error: Mutex<Option<StudyError>> = Mutex::new(None);
+        let worker = || {
+            while !stop.load(Ordering::Relaxed) {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                if k >= self.total {
+                    break;
+                }
+                let index = opts.shard.nth(k);
+                let id = run_id(study, index);
+                if self.runs.join(format!("{id}.json")).exists() {
+                    skipped.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                }
+                if opts
+                    .max_runs
+                    .is_some_and(|m| claimed.fetch_add(1, Ordering::Relaxed) >= m)
+                {
+                    break;
+                }
+                match execute(&study.run(index), self.runs, opts, self.recorder) {
+                    Ok(_) => {
+                        ran.fetch_add(1, Ordering::Relaxed);
+                        max_index.fetch_max(index + 1, Ordering::Relaxed);
+                        progress.inc();
+                    }
+                    Err(e) => {
+                        stop.store(true, Ordering::Relaxed);
+                        error.lock().expect("not poisoned").get_or_insert(e);
+                    }
+                }
+            }
+        };
+        std::thread::scope(|s| {
+            for _ in 0..self.jobs {
+                s.spawn(worker);
+            }
+        });
+        if let Some(e) = error.into_inner().expect("not poisoned") {
+            return Err(e);
+        }
+        Ok(Done {
+            ran: ran.into_inner(),
+            skipped: skipped.into_inner(),
+            end: max_index.into_inner(),
+        })
+    }
+}
+
+/// The table, streaming: every row of the shard up to index `end` (exclusive); the rows
+/// written and how many of them are failed runs.
+fn write_table(
+    study: &Study,
+    opts: &StudyOptions,
+    runs: &Path,
+    table: &Path,
+    end: u64,
+) -> Result<(u64, u64), StudyError> {
+    let mut w = TableWriter::create(table, &study.factor_keys())?;
     let mut failed_rows = 0;
     for k in 0..opts.shard.len(end) {
         let index = opts.shard.nth(k);
         let id = run_id(study, index);
-        match read_row(&runs, &id, index) {
+        match read_row(runs, &id, index) {
             Ok(Some(row)) => {
                 failed_rows += u64::from(!row.completed());
                 w.push(&row)?;
@@ -395,14 +452,5 @@ pub fn run_study(
             Err(e) => return Err(io_err(&runs.join(format!("{id}.json")), e)),
         }
     }
-    let rows = w.finish()?;
-    Ok(StudyOutcome {
-        total_in_shard: total,
-        skipped: skipped.into_inner(),
-        ran: ran.into_inner(),
-        failed_runs: failed_rows,
-        rows,
-        budget,
-        table,
-    })
+    Ok((w.finish()?, failed_rows))
 }

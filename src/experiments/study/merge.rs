@@ -27,6 +27,41 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
         return Err(StudyError::NothingToMerge);
     };
     let meta0 = meta_of(first)?;
+    let shards = shard_dirs(dirs, &meta0)?;
+    let study = Study::load_dir(first)?;
+    check_complete(&study, &shards)?;
+    // The output: new, empty, or an earlier merge of the same study.
+    std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
+    let _lock = StudyLock::acquire(out)?;
+    let merged = DirMeta {
+        fingerprint: meta0.fingerprint.clone(),
+        shard: Shard::ALL.label(),
+    };
+    match DirMeta::read(out)? {
+        Some(m) if m == merged => {}
+        Some(m) => {
+            let why = m
+                .fingerprint
+                .difference(&merged.fingerprint)
+                .unwrap_or_else(|| format!("it is shard {}", m.shard));
+            return Err(StudyError::OutHoldsAnother {
+                out: out.to_path_buf(),
+                why,
+            });
+        }
+        None => refuse_foreign(out, "merge into a new or empty --out")?,
+    }
+    let runs = out.join("runs");
+    std::fs::create_dir_all(&runs).map_err(|e| io_err(&runs, e))?;
+    study.resolved.write(out)?;
+    merged.write(out)?;
+    copy_runs(&study, &shards, &runs, &out.join("results.csv"))
+}
+
+/// The directory of each shard, by shard index: all of one study (that of `first`, the first
+/// directory) and one split, each shard once.
+fn shard_dirs<'a>(dirs: &[&'a Path], meta0: &DirMeta) -> Result<Vec<Option<&'a Path>>, StudyError> {
+    let first = dirs[0];
     let mut shards: Vec<Option<&Path>> = Vec::new();
     for d in dirs {
         let m = meta_of(d)?;
@@ -57,12 +92,15 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
             });
         }
     }
-    let study = Study::load_dir(first)?;
+    Ok(shards)
+}
+
+/// Every run must be there before anything is written.
+fn check_complete(study: &Study, shards: &[Option<&Path>]) -> Result<(), StudyError> {
     let n = shards.len() as u64;
-    // Every run must be there before anything is written.
     let (mut missing, mut listed) = (0u64, Vec::new());
     for index in 0..study.run_count() {
-        let id = run_id(&study, index);
+        let id = run_id(study, index);
         let present = match shards[(index % n) as usize] {
             Some(d) => read_row(&d.join("runs"), &id, index)
                 .map_err(|e| io_err(&d.join(format!("runs/{id}.json")), e))?
@@ -83,34 +121,20 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
             first: listed,
         });
     }
-    // The output: new, empty, or an earlier merge of the same study.
-    std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
-    let _lock = StudyLock::acquire(out)?;
-    let merged = DirMeta {
-        fingerprint: meta0.fingerprint.clone(),
-        shard: Shard::ALL.label(),
-    };
-    match DirMeta::read(out)? {
-        Some(m) if m == merged => {}
-        Some(m) => {
-            let why = m
-                .fingerprint
-                .difference(&merged.fingerprint)
-                .unwrap_or_else(|| format!("it is shard {}", m.shard));
-            return Err(StudyError::OutHoldsAnother {
-                out: out.to_path_buf(),
-                why,
-            });
-        }
-        None => refuse_foreign(out, "merge into a new or empty --out")?,
-    }
-    let runs = out.join("runs");
-    std::fs::create_dir_all(&runs).map_err(|e| io_err(&runs, e))?;
-    study.resolved.write(out)?;
-    merged.write(out)?;
-    let mut table = TableWriter::create(&out.join("results.csv"), &study.factor_keys())?;
+    Ok(())
+}
+
+/// Copies every run's row file (and MCAP) into `runs` and streams the table; the rows written.
+fn copy_runs(
+    study: &Study,
+    shards: &[Option<&Path>],
+    runs: &Path,
+    table: &Path,
+) -> Result<u64, StudyError> {
+    let n = shards.len() as u64;
+    let mut table = TableWriter::create(table, &study.factor_keys())?;
     for index in 0..study.run_count() {
-        let id = run_id(&study, index);
+        let id = run_id(study, index);
         let src = shards[(index % n) as usize]
             .expect("checked above")
             .join("runs");
