@@ -90,7 +90,7 @@ pub enum CompareError {
     #[error("plant `{plant}` is not available: {error}")]
     PlantUnavailable {
         plant: &'static str,
-        error: PlantBuildError,
+        error: Box<PlantBuildError>,
     },
     #[error(transparent)]
     Build(#[from] BuildError),

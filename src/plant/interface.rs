@@ -33,8 +33,15 @@ pub enum PlantError {
     Closure { leg: usize, error: f64, bound: f64 },
     #[error("plant diverged: {what} is not finite at t = {t:.4} s")]
     Diverged { what: String, t: f64 },
+    /// Boxed: building fails once, before a run, while every step returns this type.
     #[error("cannot build the plant: {0}")]
-    Build(#[from] PlantBuildError),
+    Build(Box<PlantBuildError>),
+}
+
+impl From<PlantBuildError> for PlantError {
+    fn from(e: PlantBuildError) -> Self {
+        PlantError::Build(Box::new(e))
+    }
 }
 
 /// Refuses a non-finite actuator force before a plant integrates it (both plants use it).

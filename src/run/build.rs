@@ -132,9 +132,7 @@ pub fn build_plant(
         }
         PlantKind::Rapier => {
             if scenario.rapier.urdf.is_some() && !scenario.mismatch.is_identity() {
-                return Err(BuildError::Plant(PlantError::Build(
-                    PlantBuildError::UrdfWithMismatch,
-                )));
+                return Err(BuildError::Plant(PlantBuildError::UrdfWithMismatch.into()));
             }
             Ok(Box::new(RapierPlant::new(RapierConfig {
                 params: &params,
