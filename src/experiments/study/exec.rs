@@ -15,7 +15,7 @@ use std::sync::Mutex;
 
 use super::budget::{available_memory_bytes, free_disk_bytes, Budget};
 use super::expand::{run_id, RunSetup, RunSpec};
-use super::files::{io_err, write_atomic, StudyError};
+use super::files::{io_err, write_atomic, ShardError, StudyError};
 use super::lock::StudyLock;
 use super::progress::Progress;
 use super::resolved::{refuse_foreign, DirMeta, Fingerprint};
@@ -37,20 +37,21 @@ impl Shard {
     pub const ALL: Shard = Shard { index: 0, count: 1 };
 
     /// Parses `I/N`.
-    pub fn parse(s: &str) -> Result<Self, String> {
+    pub fn parse(s: &str) -> Result<Self, ShardError> {
+        let text = || s.to_string();
         let (i, n) = s
             .split_once('/')
-            .ok_or(format!("--shard `{s}`: expected I/N, e.g. 0/4"))?;
+            .ok_or_else(|| ShardError::Form { text: text() })?;
         let (i, n): (u64, u64) = (
             i.trim()
                 .parse()
-                .map_err(|_| format!("--shard `{s}`: I is not a whole number"))?,
+                .map_err(|_| ShardError::Index { text: text() })?,
             n.trim()
                 .parse()
-                .map_err(|_| format!("--shard `{s}`: N is not a whole number"))?,
+                .map_err(|_| ShardError::Count { text: text() })?,
         );
         if n == 0 || i >= n {
-            return Err(format!("--shard {i}/{n}: need 0 <= I < N"));
+            return Err(ShardError::Range { index: i, count: n });
         }
         Ok(Self { index: i, count: n })
     }
@@ -59,11 +60,11 @@ impl Shard {
     /// Kubernetes indexed Job (`JOB_COMPLETION_INDEX`, with the count in `UPSPS_SHARD_COUNT`).
     /// An index without its count is refused: running everything in every task would repeat
     /// the whole study N times.
-    pub fn from_env() -> Result<Option<Self>, String> {
+    pub fn from_env() -> Result<Option<Self>, ShardError> {
         Self::from_vars(|k| std::env::var(k).ok())
     }
 
-    pub fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<Option<Self>, String> {
+    pub fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<Option<Self>, ShardError> {
         let get = |k: &str| get(k).filter(|v| !v.trim().is_empty());
         for (id, count) in [
             ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
@@ -71,28 +72,34 @@ impl Shard {
         ] {
             match (get(id), get(count)) {
                 (Some(i), Some(n)) => {
-                    let num = |k: &str, v: &str| {
-                        v.trim().parse::<u64>().map_err(|_| {
-                            format!("{k}=`{v}`: not a whole number; allowed range [0, inf)")
+                    let num = |var: &'static str, v: &str| {
+                        v.trim().parse::<u64>().map_err(|_| ShardError::Variable {
+                            var,
+                            value: v.to_string(),
                         })
                     };
                     let (i, n) = (num(id, &i)?, num(count, &n)?);
                     if n == 0 || i >= n {
-                        return Err(format!(
-                            "{id}={i} with {count}={n}: need 0 <= {id} < {count}"
-                        ));
+                        return Err(ShardError::VariableRange {
+                            index_var: id,
+                            index: i,
+                            count_var: count,
+                            count: n,
+                        });
                     }
                     return Ok(Some(Self { index: i, count: n }));
                 }
                 (Some(_), None) => {
-                    return Err(format!(
-                        "{id} is set but {count} is not; set both (or pass --shard I/N)"
-                    ))
+                    return Err(ShardError::Unpaired {
+                        set: id,
+                        unset: count,
+                    })
                 }
                 (None, Some(_)) => {
-                    return Err(format!(
-                        "{count} is set but {id} is not; set both (or pass --shard I/N)"
-                    ))
+                    return Err(ShardError::Unpaired {
+                        set: count,
+                        unset: id,
+                    })
                 }
                 (None, None) => {}
             }
@@ -171,10 +178,10 @@ fn prepare_dir(study: &Study, opts: &StudyOptions) -> Result<(StudyLock, PathBuf
                 .difference(&new.fingerprint)
                 .unwrap_or_else(|| format!("it holds shard {}, not {}", old.shard, new.shard));
             if !opts.force {
-                return Err(StudyError::Refused(format!(
-                    "{}: holds results of a different study: {why}; use another --out, or --force to discard them",
-                    out.display()
-                )));
+                return Err(StudyError::DifferentStudy {
+                    dir: out.to_path_buf(),
+                    why,
+                });
             }
             for p in [runs.clone(), out.join("report")] {
                 let _ = std::fs::remove_dir_all(p);
@@ -251,7 +258,7 @@ fn execute(
     recorder: &RecorderFactory,
 ) -> Result<RunRow, StudyError> {
     let row = match &run.setup {
-        Err(msg) => RunRow::new(run, None, Some(msg.clone())),
+        Err(e) => RunRow::new(run, None, Some(e.to_string())),
         Ok(setup) => {
             let mcap = runs.join(format!("{}.mcap", run.run_id));
             let tmp = runs.join(format!("{}.mcap.tmp-{}", run.run_id, std::process::id()));
@@ -292,9 +299,10 @@ pub fn run_study(
 ) -> Result<StudyOutcome, StudyError> {
     let jobs = match opts.jobs {
         Some(n) if !(1..=MAX_JOBS).contains(&n) => {
-            return Err(StudyError::Refused(format!(
-                "--jobs {n}: allowed range [1, {MAX_JOBS}]"
-            )))
+            return Err(StudyError::Jobs {
+                jobs: n,
+                max: MAX_JOBS,
+            })
         }
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -324,61 +332,118 @@ pub fn run_study(
     }
     let todo = total.saturating_sub(valid);
     let progress = Progress::new(opts.progress, opts.max_runs.map_or(todo, |m| m.min(todo)));
-    let next = AtomicU64::new(0);
-    let (claimed, ran, skipped) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
-    let max_index = AtomicU64::new(scan_max.map_or(0, |m| m + 1));
-    let stop = AtomicBool::new(false);
-    let error: Mutex<Option<StudyError>> = Mutex::new(None);
-    let worker = || {
-        while !stop.load(Ordering::Relaxed) {
-            let k = next.fetch_add(1, Ordering::Relaxed);
-            if k >= total {
-                break;
-            }
-            let index = opts.shard.nth(k);
-            let id = run_id(study, index);
-            if runs.join(format!("{id}.json")).exists() {
-                skipped.fetch_add(1, Ordering::Relaxed);
-                continue;
-            }
-            if opts
-                .max_runs
-                .is_some_and(|m| claimed.fetch_add(1, Ordering::Relaxed) >= m)
-            {
-                break;
-            }
-            match execute(&study.run(index), &runs, opts, recorder) {
-                Ok(_) => {
-                    ran.fetch_add(1, Ordering::Relaxed);
-                    max_index.fetch_max(index + 1, Ordering::Relaxed);
-                    progress.inc();
-                }
-                Err(e) => {
-                    stop.store(true, Ordering::Relaxed);
-                    error.lock().expect("not poisoned").get_or_insert(e);
-                }
-            }
-        }
+    let pool = Pool {
+        study,
+        opts,
+        recorder,
+        runs: &runs,
+        total,
+        jobs,
     };
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(worker);
-        }
-    });
+    let done = pool.run(&progress, scan_max.map_or(0, |m| m + 1));
     progress.finish();
-    if let Some(e) = error.into_inner().expect("not poisoned") {
-        return Err(e);
-    }
-
-    // The table, streaming: every row of the shard up to the highest index done.
+    let done = done?;
     let table = opts.out.join("results.csv");
-    let mut w = TableWriter::create(&table, &study.factor_keys())?;
-    let end = max_index.load(Ordering::Relaxed);
+    let (rows, failed_runs) = write_table(study, opts, &runs, &table, done.end)?;
+    Ok(StudyOutcome {
+        total_in_shard: total,
+        skipped: done.skipped,
+        ran: done.ran,
+        failed_runs,
+        rows,
+        budget,
+        table,
+    })
+}
+
+/// The worker threads of one `study run`: each claims the next index of the shard in order.
+struct Pool<'a> {
+    study: &'a Study,
+    opts: &'a StudyOptions,
+    recorder: &'a RecorderFactory<'a>,
+    runs: &'a Path,
+    total: u64,
+    jobs: usize,
+}
+
+/// What the workers did: runs made, runs found done, and one past the highest index done.
+struct Done {
+    ran: u64,
+    skipped: u64,
+    end: u64,
+}
+
+impl Pool<'_> {
+    /// Runs the shard's missing runs (at most `--max-runs`), stopping at the first error.
+    fn run(&self, progress: &Progress, end: u64) -> Result<Done, StudyError> {
+        let (study, opts) = (self.study, self.opts);
+        let next = AtomicU64::new(0);
+        let (claimed, ran, skipped) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
+        let max_index = AtomicU64::new(end);
+        let stop = AtomicBool::new(false);
+        let error: Mutex<Option<StudyError>> = Mutex::new(None);
+        let worker = || {
+            while !stop.load(Ordering::Relaxed) {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                if k >= self.total {
+                    break;
+                }
+                let index = opts.shard.nth(k);
+                let id = run_id(study, index);
+                if self.runs.join(format!("{id}.json")).exists() {
+                    skipped.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                }
+                if opts
+                    .max_runs
+                    .is_some_and(|m| claimed.fetch_add(1, Ordering::Relaxed) >= m)
+                {
+                    break;
+                }
+                match execute(&study.run(index), self.runs, opts, self.recorder) {
+                    Ok(_) => {
+                        ran.fetch_add(1, Ordering::Relaxed);
+                        max_index.fetch_max(index + 1, Ordering::Relaxed);
+                        progress.inc();
+                    }
+                    Err(e) => {
+                        stop.store(true, Ordering::Relaxed);
+                        error.lock().expect("not poisoned").get_or_insert(e);
+                    }
+                }
+            }
+        };
+        std::thread::scope(|s| {
+            for _ in 0..self.jobs {
+                s.spawn(worker);
+            }
+        });
+        if let Some(e) = error.into_inner().expect("not poisoned") {
+            return Err(e);
+        }
+        Ok(Done {
+            ran: ran.into_inner(),
+            skipped: skipped.into_inner(),
+            end: max_index.into_inner(),
+        })
+    }
+}
+
+/// The table, streaming: every row of the shard up to index `end` (exclusive); the rows
+/// written and how many of them are failed runs.
+fn write_table(
+    study: &Study,
+    opts: &StudyOptions,
+    runs: &Path,
+    table: &Path,
+    end: u64,
+) -> Result<(u64, u64), StudyError> {
+    let mut w = TableWriter::create(table, &study.factor_keys())?;
     let mut failed_rows = 0;
     for k in 0..opts.shard.len(end) {
         let index = opts.shard.nth(k);
         let id = run_id(study, index);
-        match read_row(&runs, &id, index) {
+        match read_row(runs, &id, index) {
             Ok(Some(row)) => {
                 failed_rows += u64::from(!row.completed());
                 w.push(&row)?;
@@ -387,14 +452,5 @@ pub fn run_study(
             Err(e) => return Err(io_err(&runs.join(format!("{id}.json")), e)),
         }
     }
-    let rows = w.finish()?;
-    Ok(StudyOutcome {
-        total_in_shard: total,
-        skipped: skipped.into_inner(),
-        ran: ran.into_inner(),
-        failed_runs: failed_rows,
-        rows,
-        budget,
-        table,
-    })
+    Ok((w.finish()?, failed_rows))
 }

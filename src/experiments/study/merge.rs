@@ -15,78 +15,21 @@ use super::Shard;
 pub const LIST_FIRST: usize = 5;
 
 fn meta_of(d: &Path) -> Result<DirMeta, StudyError> {
-    DirMeta::read(d)?.ok_or_else(|| {
-        StudyError::Refused(format!(
-            "{}: not a study directory (no study.json)",
-            d.display()
-        ))
+    DirMeta::read(d)?.ok_or_else(|| StudyError::NotStudyDir {
+        dir: d.to_path_buf(),
+        file: "study.json".into(),
     })
 }
 
 /// Merges `dirs` into `out`; returns the number of runs.
 pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
     let Some(first) = dirs.first() else {
-        return Err(StudyError::Refused("no directories to merge".into()));
+        return Err(StudyError::NothingToMerge);
     };
     let meta0 = meta_of(first)?;
-    let mut shards: Vec<Option<&Path>> = Vec::new();
-    for d in dirs {
-        let m = meta_of(d)?;
-        if let Some(why) = meta0.fingerprint.difference(&m.fingerprint) {
-            return Err(StudyError::Refused(format!(
-                "{} and {} hold different studies ({why}); refusing to merge",
-                first.display(),
-                d.display()
-            )));
-        }
-        let s = Shard::parse(&m.shard).map_err(StudyError::Refused)?;
-        if shards.is_empty() {
-            shards = vec![None; s.count as usize];
-        }
-        if s.count as usize != shards.len() {
-            return Err(StudyError::Refused(format!(
-                "{} is shard {} but {} is of {} shards; merge shards of one split",
-                d.display(),
-                m.shard,
-                first.display(),
-                shards.len()
-            )));
-        }
-        if let Some(other) = shards[s.index as usize].replace(d) {
-            return Err(StudyError::Refused(format!(
-                "{} and {} are both shard {}; shards overlap",
-                other.display(),
-                d.display(),
-                m.shard
-            )));
-        }
-    }
+    let shards = shard_dirs(dirs, &meta0)?;
     let study = Study::load_dir(first)?;
-    let n = shards.len() as u64;
-    // Every run must be there before anything is written.
-    let (mut missing, mut listed) = (0u64, Vec::new());
-    for index in 0..study.run_count() {
-        let id = run_id(&study, index);
-        let present = match shards[(index % n) as usize] {
-            Some(d) => read_row(&d.join("runs"), &id, index)
-                .map_err(|e| io_err(&d.join(format!("runs/{id}.json")), e))?
-                .is_some(),
-            None => false,
-        };
-        if !present {
-            missing += 1;
-            if listed.len() < LIST_FIRST {
-                listed.push(id);
-            }
-        }
-    }
-    if missing > 0 {
-        return Err(StudyError::Refused(format!(
-            "{missing} of {} runs are missing (first: {}); run the missing shards first",
-            study.run_count(),
-            listed.join(", ")
-        )));
-    }
+    check_complete(&study, &shards)?;
     // The output: new, empty, or an earlier merge of the same study.
     std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
     let _lock = StudyLock::acquire(out)?;
@@ -101,10 +44,10 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
                 .fingerprint
                 .difference(&merged.fingerprint)
                 .unwrap_or_else(|| format!("it is shard {}", m.shard));
-            return Err(StudyError::Refused(format!(
-                "--out {}: holds another study ({why}); merge into a new or empty directory",
-                out.display()
-            )));
+            return Err(StudyError::OutHoldsAnother {
+                out: out.to_path_buf(),
+                why,
+            });
         }
         None => refuse_foreign(out, "merge into a new or empty --out")?,
     }
@@ -112,9 +55,86 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<u64, StudyError> {
     std::fs::create_dir_all(&runs).map_err(|e| io_err(&runs, e))?;
     study.resolved.write(out)?;
     merged.write(out)?;
-    let mut table = TableWriter::create(&out.join("results.csv"), &study.factor_keys())?;
+    copy_runs(&study, &shards, &runs, &out.join("results.csv"))
+}
+
+/// The directory of each shard, by shard index: all of one study (that of `first`, the first
+/// directory) and one split, each shard once.
+fn shard_dirs<'a>(dirs: &[&'a Path], meta0: &DirMeta) -> Result<Vec<Option<&'a Path>>, StudyError> {
+    let first = dirs[0];
+    let mut shards: Vec<Option<&Path>> = Vec::new();
+    for d in dirs {
+        let m = meta_of(d)?;
+        if let Some(why) = meta0.fingerprint.difference(&m.fingerprint) {
+            return Err(StudyError::DifferentStudies {
+                first: first.to_path_buf(),
+                other: d.to_path_buf(),
+                why,
+            });
+        }
+        let s = Shard::parse(&m.shard)?;
+        if shards.is_empty() {
+            shards = vec![None; s.count as usize];
+        }
+        if s.count as usize != shards.len() {
+            return Err(StudyError::ShardSplit {
+                dir: d.to_path_buf(),
+                shard: m.shard,
+                first: first.to_path_buf(),
+                count: shards.len(),
+            });
+        }
+        if let Some(other) = shards[s.index as usize].replace(d) {
+            return Err(StudyError::ShardOverlap {
+                first: other.to_path_buf(),
+                second: d.to_path_buf(),
+                shard: m.shard,
+            });
+        }
+    }
+    Ok(shards)
+}
+
+/// Every run must be there before anything is written.
+fn check_complete(study: &Study, shards: &[Option<&Path>]) -> Result<(), StudyError> {
+    let n = shards.len() as u64;
+    let (mut missing, mut listed) = (0u64, Vec::new());
     for index in 0..study.run_count() {
-        let id = run_id(&study, index);
+        let id = run_id(study, index);
+        let present = match shards[(index % n) as usize] {
+            Some(d) => read_row(&d.join("runs"), &id, index)
+                .map_err(|e| io_err(&d.join(format!("runs/{id}.json")), e))?
+                .is_some(),
+            None => false,
+        };
+        if !present {
+            missing += 1;
+            if listed.len() < LIST_FIRST {
+                listed.push(id);
+            }
+        }
+    }
+    if missing > 0 {
+        return Err(StudyError::Missing {
+            missing,
+            total: study.run_count(),
+            first: listed,
+        });
+    }
+    Ok(())
+}
+
+/// Copies every run's row file (and MCAP) into `runs` and streams the table; the rows written.
+fn copy_runs(
+    study: &Study,
+    shards: &[Option<&Path>],
+    runs: &Path,
+    table: &Path,
+) -> Result<u64, StudyError> {
+    let n = shards.len() as u64;
+    let mut table = TableWriter::create(table, &study.factor_keys())?;
+    for index in 0..study.run_count() {
+        let id = run_id(study, index);
         let src = shards[(index % n) as usize]
             .expect("checked above")
             .join("runs");
