@@ -8,8 +8,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${UPSPS_VENV:-target/venv}
-PY="$VENV/bin/python"
-[ -x "$PY" ] || { echo "$PY: no Python environment; run scripts/test-all.sh or set UPSPS_VENV" >&2; exit 1; }
+[ -x "$VENV/bin/python" ] || { echo "$VENV/bin/python: no Python environment; run scripts/test-all.sh or set UPSPS_VENV" >&2; exit 1; }
+# Absolute: the MuJoCo reference below runs from validation/.
+PY="$(cd "$VENV" && pwd)/bin/python"
 command -v valgrind >/dev/null || { echo "valgrind not found" >&2; exit 1; }
 
 MJ=$("$PY" -c "import mujoco, pathlib; print(pathlib.Path(mujoco.__file__).parent)")

@@ -3,6 +3,7 @@
 #
 #   scripts/slurm-cluster.sh install      # Debian's slurm-wlm and munge, when sbatch is missing (root)
 #   scripts/slurm-cluster.sh start DIR    # munged, slurmctld, slurmd as root; config, state, logs in DIR
+#                                         # (the node offers UPSPS_SLURM_CPUS CPUs, default all)
 #   scripts/slurm-cluster.sh stop DIR     # stops the three daemons by the pids recorded in DIR
 #
 # `start` prints `SLURM_CONF=DIR/slurm.conf`: the clients (sbatch, squeue) need it in their
@@ -39,7 +40,7 @@ start() {
   chmod 700 "$dir/munge"
   local host cpus ctld_port d_port
   host=$(hostname -s)
-  cpus=$(nproc)
+  cpus=${UPSPS_SLURM_CPUS:-$(nproc)}
   ctld_port=$(free_port)
   d_port=$(free_port)
   [ "$ctld_port" != "$d_port" ] || d_port=$(free_port)

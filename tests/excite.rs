@@ -191,3 +191,105 @@ fn the_shipped_excitation_scenario_is_a_fourier_design() {
     let e = sample_path(&m, &mut data, |t| f.eval(t), &times, &mut samples);
     assert!(e.violation(&DESIGN_LIMITS) < 0.01, "{e:?}");
 }
+
+#[test]
+fn the_shipped_excitation_scenario_is_what_excite_writes_now() {
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios/excite.toml");
+    let text = std::fs::read_to_string(shipped).unwrap();
+    // The first line names the command that wrote it.
+    let command = text
+        .lines()
+        .next()
+        .and_then(|l| l.split('`').nth(1))
+        .expect("excite.toml's first line quotes its command");
+    let args: Vec<&str> = command.split_whitespace().skip(1).collect();
+    assert_eq!(args[0], "excite", "{command}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("now.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
+        .args(&args)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::read_to_string(&out).unwrap() == text,
+        "models/scenarios/excite.toml is stale: regenerate it with \
+         `upsps-twin excite --out models/scenarios/excite.toml`"
+    );
+}
+
+#[test]
+fn the_export_is_the_written_motion_in_limb_space_at_the_control_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let design = [
+        "excite",
+        "--duration",
+        "6",
+        "--harmonics",
+        "2",
+        "--evaluations",
+        "80",
+        "--seed",
+        "3",
+        "--out",
+        "e.toml",
+    ];
+    let o = run(&[&design[..], &["--export", "limbs.csv"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = Scenario::load(&dir.path().join("e.toml")).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("limbs.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("t,q0,q1,q2,q3,dq0,dq1,dq2,dq3"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), s.steps() + 1);
+    let m = model();
+    let trajectory = s.trajectory();
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), 9);
+        // At the control rate, from 0 to the end.
+        assert!(
+            (row[0] - k as f64 * s.control_period).abs() < 1e-9,
+            "{row:?}"
+        );
+        // The lengths are those of the written scenario's reference, inside the strokes with
+        // the design's margin (1 % slack, as the design's own check).
+        let x = trajectory.eval(row[0]).x;
+        let q = upsps_twin::robot::kinematics::inverse_kinematics(&m, &x);
+        for i in 0..4 {
+            assert!(
+                (row[1 + i] - q[i]).abs() < 1e-9,
+                "row {k}: {row:?} vs {q:?}"
+            );
+            let [lo, hi] = m.stroke[i];
+            let clearance = (row[1 + i] - lo).min(hi - row[1 + i]);
+            assert!(clearance >= 0.99 * DESIGN_LIMITS.stroke_margin, "row {k}");
+        }
+    }
+    // The rates are the lengths' derivatives (central differences, O(dt^2)).
+    let dt = s.control_period;
+    for k in 1..rows.len() - 1 {
+        for i in 0..4 {
+            let fd = (rows[k + 1][1 + i] - rows[k - 1][1 + i]) / (2.0 * dt);
+            assert!((rows[k][5 + i] - fd).abs() < 1e-5, "row {k}, limb {i}");
+        }
+    }
+    // Start and end at rest.
+    for row in [&rows[0], &rows[rows.len() - 1]] {
+        assert!(row[5..].iter().all(|v| v.abs() < 1e-9), "{row:?}");
+    }
+    // The export may not overwrite the scenario it comes with.
+    let o = run(&[&design[..], &["--export", "e.toml"]].concat());
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("two outputs cannot share a file"));
+}

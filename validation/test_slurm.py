@@ -4,9 +4,9 @@ deploy/slurm/study.sbatch as it is in the repository; `study merge` of the shard
 table byte-identical to the same study run unsharded.
 
 The script takes its study file (`study.toml`) from the submission directory and `upsps-twin` from
-PATH, and each task picks its shard from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT; the test
-overrides only `--array` (three tasks) and `--cpus-per-task` (the node may have fewer CPUs than the
-script's 4) on the sbatch command line. No Slurm means failure, never a skip: scripts/test-all.sh
+PATH, and each task picks its shard from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT; the node
+offers one CPU (the smallest a cluster has), and the test overrides only `--array` (three tasks)
+on the sbatch command line. No Slurm means failure, never a skip: scripts/test-all.sh
 installs it (Debian's slurm-wlm and munge) when missing.
 
 A repository test (not part of `upsps-twin validate`): it needs root and this checkout.
@@ -89,16 +89,22 @@ def test_study_array_on_a_real_slurm_cluster_merges_to_the_unsharded_table(tmp_p
     for k in [k for k in env if k.startswith(("SLURM_", "SBATCH_")) and k != "SLURM_CONF"]:
         del env[k]  # a test run inside a Slurm job must not inherit that job's array
 
-    started = subprocess.run(["bash", str(CLUSTER), "start", str(cluster)], capture_output=True, text=True)
+    started = subprocess.run(
+        ["bash", str(CLUSTER), "start", str(cluster)],
+        capture_output=True,
+        text=True,
+        env={**env, "UPSPS_SLURM_CPUS": "1"},
+    )
     try:
         if started.returncode != 0:
             pytest.fail(f"the Slurm cluster did not start: {started.stderr.strip()}")
+        cpus = run(["sinfo", "-h", "-o", "%c"], env).strip()
+        assert cpus == "1", f"the test node should offer one CPU, offers {cpus}"
         out = run(
             [
                 "sbatch",
                 "--parsable",
                 f"--array=0-{TASKS - 1}",
-                "--cpus-per-task=1",
                 f"--chdir={work}",
                 str(SBATCH),
             ],

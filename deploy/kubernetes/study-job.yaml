@@ -1,3 +1,4 @@
+# An untested example (docs/studies.md): nothing in the repository builds this image or runs this Job.
 apiVersion: batch/v1
 kind: Job
 metadata: {name: upsps-study}

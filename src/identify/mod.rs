@@ -6,6 +6,7 @@
 //! | [`regressor`](mod@regressor) | tau = Y(x, x_dot, x_dd) theta: the columns, their names, theta of a robot file |
 //! | [`base`] | the base parameters (pivoted QR) and the condition number of the base regressor |
 //! | [`excite`] | excitation trajectories: Fourier coefficients minimising that condition number |
+//! | [`excite_export`] | a scenario's motion as limb lengths and rates at the control rate (CSV) |
 //! | [`excite_search`] | the excitation design's optimiser, a (1+1) evolution strategy |
 //! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
 //! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
@@ -19,6 +20,7 @@
 pub mod base;
 pub mod estimate;
 pub mod excite;
+pub mod excite_export;
 pub mod excite_search;
 pub mod measured;
 pub mod measured_mcap;

@@ -10,4 +10,5 @@ pub mod outcome;
 pub mod recorder;
 pub mod reference_check;
 pub mod scenario;
+pub mod scenario_base;
 pub mod sensor;

@@ -36,6 +36,10 @@ pub const DEFAULT_MAX_CLOSURE_ERROR: f64 = 1.0e-3;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default = "Scenario::bare")]
 pub struct Scenario {
+    /// A scenario file this one builds on (relative to it; `run::scenario_base`). Resolved when
+    /// the file is read, so a loaded scenario never has one, and it is never written out.
+    #[serde(skip_serializing)]
+    pub base: Option<String>,
     pub name: String,
     /// Seed of every random draw of the run (disturbance noise, GA).
     pub seed: u64,
@@ -209,6 +213,7 @@ impl Scenario {
     /// only in its name (tested).
     fn bare() -> Self {
         Self {
+            base: None,
             name: UNNAMED.into(),
             seed: DEFAULT_SEED,
             duration: PAPER_DURATION,
@@ -227,11 +232,10 @@ impl Scenario {
         }
     }
 
+    /// Reads a scenario file and the bases it names (`base = "other.toml"`).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let mut s = Self::from_toml_str(
-            &crate::config::read_config(path)?,
-            &path.display().to_string(),
-        )?;
+        let composed = super::scenario_base::compose(path)?;
+        let mut s = Self::from_toml_str(&composed.text, &composed.origin())?;
         // The controller's robot file is named relative to the scenario file, and read now so
         // that a bad one is refused before any output exists.
         if let (Some(r), Some(dir)) = (&s.controller.robot, path.parent()) {
@@ -250,6 +254,12 @@ impl Scenario {
             toml::from_str(text).map_err(|e| ConfigError::parse(origin, text, &e))?;
         if s.name.is_empty() {
             s.name = UNNAMED.into();
+        }
+        if let Some(b) = &s.base {
+            return Err(Checker::new(origin).invalid(
+                "base",
+                format!("names {b}, but only a scenario read from a file may have a base"),
+            ));
         }
         s.validate(origin)?;
         Ok(s)

@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
+use upsps_twin::config::outputs::{write_atomic, Files};
 use upsps_twin::identify::excite::{design, ExciteSettings, DEFAULT_CENTRE};
+use upsps_twin::identify::excite_export::limb_csv;
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
 use upsps_twin::run::scenario::{FourierConfig, Scenario, TrajectoryKind};
 
@@ -26,6 +28,10 @@ pub struct ExciteArgs {
     /// The scenario file to write.
     #[arg(long, default_value = "excite.toml")]
     out: PathBuf,
+    /// Also write the motion for the robot's own controller: a CSV of t (s), the limb lengths
+    /// q0..q3 (m) and their rates dq0..dq3 (m/s) at every control period.
+    #[arg(long)]
+    export: Option<PathBuf>,
 }
 
 /// Refuses an output (given by `flag`) that is an input or a directory.
@@ -49,11 +55,16 @@ pub fn check_output(out: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
 }
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) -> Result<()> {
-    check_output(
-        &args.out,
-        "--out",
-        &robot_path.into_iter().collect::<Vec<_>>(),
-    )?;
+    let inputs: Vec<&Path> = robot_path.into_iter().collect();
+    check_output(&args.out, "--out", &inputs)?;
+    if let Some(e) = &args.export {
+        check_output(e, "--export", &inputs)?;
+    }
+    Files::new()
+        .input("--robot", robot_path)
+        .output("--out", Some(&args.out))
+        .output("--export", args.export.as_deref())
+        .check()?;
     let settings = ExciteSettings {
         duration: args.duration,
         harmonics: args.harmonics,
@@ -77,9 +88,17 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
     s.trajectory.fourier = Some(table);
     // Every control period recorded: the identification wants 1 kHz samples.
     s.record.decimation = 1;
+    // The run is of the robot alone: the paper's disturbance wrench (Eq. 34) tests a
+    // controller, and is a force that no model of the robot holds (it would bias the fit).
+    s.disturbance.enabled = false;
     let file = args.out.display().to_string();
-    // The written file must read back as the scenario designed (and pass every check).
-    Scenario::from_toml_str(&s.to_toml(), &file).context("the designed scenario")?;
+    // The written file must read back as the scenario designed (and pass every check); the
+    // export is of what was written, which is what `simulate` follows.
+    let written = Scenario::from_toml_str(&s.to_toml(), &file).context("the designed scenario")?;
+    let limbs = match &args.export {
+        Some(_) => Some(limb_csv(&model, &written)?),
+        None => None,
+    };
     let e = &d.extremes;
     let text = format!(
         "# Excitation trajectory by `upsps-twin excite --duration {} --seed {} --harmonics {} \
@@ -96,7 +115,10 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         e.max_jacobian_condition,
         s.to_toml()
     );
-    std::fs::write(&args.out, text).with_context(|| format!("writing {file}"))?;
+    write_atomic(&args.out, text.as_bytes())?;
+    if let (Some(path), Some(csv)) = (&args.export, &limbs) {
+        write_atomic(path, csv.as_bytes())?;
+    }
     println!(
         "excite: cond(base regressor) = {:.4e} after {} evaluations (seed {}); worst along the \
          path: stroke clearance {:.1} mm, |q_dot| {:.3} m/s, |q_dd| {:.3} m/s^2, cond(J) {:.0}",
@@ -109,5 +131,13 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         e.max_jacobian_condition
     );
     println!("wrote {file}");
+    if let Some(path) = &args.export {
+        println!(
+            "wrote {} ({} rows at {} s)",
+            path.display(),
+            written.steps() + 1,
+            written.control_period
+        );
+    }
     Ok(())
 }

@@ -35,7 +35,7 @@ pub struct IdentifyArgs {
     #[arg(long)]
     pub topic: Option<String>,
     /// MCAP: the joint names of q0..q3, comma-separated.
-    #[arg(long, value_delimiter = ',', default_values_t = JOINT_NAMES.map(String::from))]
+    #[arg(long, value_delimiter = ',', default_value = joints_default())]
     pub joints: Vec<String>,
     /// Low-pass cutoff of positions and forces (Hz); 0 turns filtering off (noise-free data).
     #[arg(long, default_value_t = DEFAULT_CUTOFF_HZ)]
@@ -44,8 +44,14 @@ pub struct IdentifyArgs {
     #[arg(long, value_enum, default_value_t = Variant::Exact)]
     pub variant: Variant,
     /// tanh smoothing velocity of the Coulomb term (m/s), as the plant's friction.
-    #[arg(long)]
-    pub coulomb_velocity: Option<f64>,
+    #[arg(long, default_value_t = IdentifyOptions::default().coulomb_velocity)]
+    pub coulomb_velocity: f64,
+}
+
+/// `--joints`' default as it is typed: the names joined by commas.
+fn joints_default() -> &'static str {
+    static JOINED: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    JOINED.get_or_init(|| JOINT_NAMES.join(","))
 }
 
 fn friction_path(out: &Path) -> PathBuf {
@@ -74,12 +80,11 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
         variant: args.variant,
         ..Default::default()
     };
-    if let Some(vc) = args.coulomb_velocity {
-        if !(vc.is_finite() && vc > 0.0) {
-            bail!("--coulomb-velocity: {vc} m/s; must be > 0");
-        }
-        opts.coulomb_velocity = vc;
+    let vc = args.coulomb_velocity;
+    if !(vc.is_finite() && vc > 0.0) {
+        bail!("--coulomb-velocity: {vc} m/s; must be > 0");
     }
+    opts.coulomb_velocity = vc;
     let friction_out = friction_path(&args.out);
     let mut outputs: Vec<&Path> = vec![&args.out, &friction_out];
     outputs.extend(args.json.as_deref());

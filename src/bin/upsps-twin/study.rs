@@ -31,7 +31,7 @@ struct RunArgs {
     /// Worker threads, [1, 256] (default: all cores).
     #[arg(long)]
     jobs: Option<usize>,
-    /// Stop after this many new runs (a later `study run` resumes the rest).
+    /// Stop after this many new runs (the same command again resumes the rest).
     #[arg(long)]
     max_runs: Option<u64>,
     /// Run only slice I of N (0 <= I < N); default from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT
@@ -56,11 +56,14 @@ enum StudyAction {
         /// Shard output directories.
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
+        /// The merged study directory (a new or empty one): resolved/, results.csv, runs/.
         #[arg(long)]
         out: PathBuf,
     },
     /// Distribution of each metric per plant and controller, with plots.
     Report {
+        /// A study directory (of `study --out` or `study merge --out`); the report is written
+        /// into it (report.md, report.json, plots).
         dir: PathBuf,
         /// Tracking bound B: each plant/controller's probability that every axis's max
         /// |error| after 1 s stays below B, with its 95 % Wilson interval.

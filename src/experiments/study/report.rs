@@ -217,12 +217,15 @@ pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), 
                 Some(s) => {
                     let _ = writeln!(
                         md,
-                        "| {label} | {:.3e} | {:.3e} | {:.3e} |",
-                        s.median, s.p95, s.worst
+                        "| {} | {:.3e} | {:.3e} | {:.3e} |",
+                        cell(label),
+                        s.median,
+                        s.p95,
+                        s.worst
                     );
                 }
                 None => {
-                    let _ = writeln!(md, "| {label} | - | - | - |");
+                    let _ = writeln!(md, "| {} | - | - | - |", cell(label));
                 }
             }
         }
@@ -248,6 +251,11 @@ pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), 
     let md_path = out.join("report.md");
     std::fs::write(&md_path, &md).map_err(|e| io_err(&md_path, e))?;
     Ok((md, files))
+}
+
+/// Text for a Markdown table cell: a `|` (as in |e|) would end the cell.
+fn cell(text: &str) -> String {
+    text.replace('|', "\\|")
 }
 
 type Groups<'a> = BTreeMap<(String, String), Vec<&'a RunRow>>;
@@ -446,7 +454,20 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::wilson95;
+    use super::{cell, wilson95, METRICS};
+
+    #[test]
+    fn a_metric_row_has_four_cells_whatever_its_label() {
+        for (_, label) in METRICS {
+            let row = format!("| {} | 1 | 2 | 3 |", cell(label));
+            // Markdown splits a row at every `|` not preceded by a backslash.
+            let bars = row
+                .char_indices()
+                .filter(|&(i, c)| c == '|' && !row[..i].ends_with('\\'))
+                .count();
+            assert_eq!(bars, 5, "{row}");
+        }
+    }
 
     #[test]
     fn wilson_interval_matches_the_closed_form() {

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::files::{io_err, sha256_hex, write_atomic, StudyError};
 use crate::config::{read_config, ConfigError};
+use crate::run::scenario_base::compose;
 
 /// The inputs of a study, as text.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,8 +44,14 @@ impl Resolved {
             .try_into()
             .map_err(|e: toml::de::Error| ConfigError::parse(&origin, &study, &e))?;
         let opt = |p: Option<String>| p.map(|p| read_config(&dir.join(p))).transpose();
+        // A base scenario that builds on another is stored resolved: resume, merge and report
+        // never read the files it names.
+        let base = paths
+            .base
+            .map(|p| compose(&dir.join(p)).map(|c| c.text))
+            .transpose()?;
         Ok(Self {
-            base: opt(paths.base)?,
+            base,
             robot_from: opt(paths.robot_from)?,
             robot: match robot {
                 Some(p) => read_config(p)?,
