@@ -31,7 +31,10 @@ fn a_run_records_the_resolved_scenario_and_a_study_reads_a_chain_of_bases() {
     .unwrap();
     let own = "base = \"lab/short.toml\"\nmismatch.platform_mass_scale = 1.2\n";
     std::fs::write(d.join("heavy.toml"), own).unwrap();
-    twin(d, &["simulate", "--scenario", "heavy.toml", "--out", "run.mcap"]);
+    twin(
+        d,
+        &["simulate", "--scenario", "heavy.toml", "--out", "run.mcap"],
+    );
     let r = read_run(&std::fs::read(d.join("run.mcap")).unwrap());
     let meta = r.metadata("scenario").unwrap();
     assert_eq!(meta["source_toml"], own);
@@ -56,7 +59,14 @@ fn a_run_records_the_resolved_scenario_and_a_study_reads_a_chain_of_bases() {
     .unwrap();
     twin(
         d,
-        &["study", "--config", "study.toml", "--out", "st", "--no-mcap"],
+        &[
+            "study",
+            "--config",
+            "study.toml",
+            "--out",
+            "st",
+            "--no-mcap",
+        ],
     );
     let stored = std::fs::read_to_string(d.join("st/resolved/base.toml")).unwrap();
     let stored = Scenario::from_toml_str(&stored, "base.toml").unwrap();
