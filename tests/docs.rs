@@ -279,3 +279,27 @@ fn model_md_paper_variant_figures_hold() {
         assert!(text.contains(quoted), "model.md no longer says {quoted:?}");
     }
 }
+
+#[test]
+fn help_texts_say_what_the_pages_say() {
+    let help = |args: &[&str]| {
+        let o = Command::new(BIN).args(args).arg("--help").output().unwrap();
+        assert!(o.status.success());
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    // Defaults shown as they are typed.
+    let h = help(&["identify"]);
+    assert!(h.contains("[default: central,leg1,leg2,leg3]"), "{h}");
+    assert!(h.contains("[default: 0.001]"), "{h}");
+    // No subcommand that does not exist; every argument explained.
+    assert!(!help(&["study"]).contains("study run"));
+    let h = help(&["study", "merge"]);
+    assert!(
+        h.contains("--out <OUT>      The merged study directory"),
+        "{h}"
+    );
+    let h = help(&["study", "report"]);
+    assert!(h.contains("<DIR>  A study directory"), "{h}");
+    let h = help(&["excite"]);
+    assert!(h.contains("--export <EXPORT>"), "{h}");
+}

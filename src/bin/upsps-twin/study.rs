@@ -62,8 +62,8 @@ enum StudyAction {
     },
     /// Distribution of each metric per plant and controller, with plots.
     Report {
-        /// A study directory (of `study --out` or `study merge --out`); the report is written
-        /// into it (report.md, report.json, plots).
+        /// A study directory (of `study --out` or `study merge --out`); the report goes into
+        /// its report/ (report.md and the plots).
         dir: PathBuf,
         /// Tracking bound B: each plant/controller's probability that every axis's max
         /// |error| after 1 s stays below B, with its 95 % Wilson interval.
