@@ -8,6 +8,7 @@ use anyhow::{bail, Context, Result};
 use upsps_twin::config::outputs::{write_atomic, Files};
 use upsps_twin::identify::excite::{design, ExciteSettings, DEFAULT_CENTRE};
 use upsps_twin::identify::excite_export::limb_csv;
+use upsps_twin::identify::EstimateSet;
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
 use upsps_twin::run::scenario::{FourierConfig, Scenario, TrajectoryKind};
 
@@ -25,6 +26,10 @@ pub struct ExciteArgs {
     /// Cost evaluations the optimiser may spend.
     #[arg(long, default_value_t = ExciteSettings::default().evaluations)]
     evaluations: usize,
+    /// What the identification will estimate (as `identify --estimate`): the design
+    /// separates these parameters.
+    #[arg(long, default_value_t = EstimateSet::DEFAULT)]
+    estimate: EstimateSet,
     /// The scenario file to write.
     #[arg(long, default_value = "excite.toml")]
     out: PathBuf,
@@ -70,6 +75,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         harmonics: args.harmonics,
         seed: args.seed,
         evaluations: args.evaluations,
+        set: args.estimate,
         ..Default::default()
     };
     let model = RobotModel::new(robot, Variant::Exact);
