@@ -74,8 +74,10 @@ mod tests {
     #[test]
     fn the_paper_move_exports_its_limbs_and_a_stroke_overrun_is_refused() {
         let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
-        let mut s = Scenario::default();
-        s.duration = 0.01;
+        let mut s = Scenario {
+            duration: 0.01,
+            ..Default::default()
+        };
         s.trajectory.duration = 0.01;
         let csv = limb_csv(&model, &s).unwrap();
         let rows: Vec<&str> = csv.lines().collect();
