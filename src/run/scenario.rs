@@ -232,22 +232,7 @@ impl Scenario {
         }
     }
 
-    /// Reads a scenario file and the bases it names (`base = "other.toml"`).
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let composed = super::scenario_base::compose(path)?;
-        let mut s = Self::from_toml_str(&composed.text, &composed.origin())?;
-        // The controller's robot file is named relative to the scenario file, and read now so
-        // that a bad one is refused before any output exists.
-        if let (Some(r), Some(dir)) = (&s.controller.robot, path.parent()) {
-            let r = dir.join(r);
-            if let Err(e) = crate::robot::RobotParams::load(&r) {
-                let origin = path.display().to_string();
-                return Err(Checker::new(&origin).invalid("controller.robot", e.to_string()));
-            }
-            s.controller.robot = Some(r);
-        }
-        Ok(s)
-    }
+    // `Scenario::load` (a file and its bases) is in `run::scenario_base`.
 
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let mut s: Scenario =

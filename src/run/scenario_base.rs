@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use super::scenario::Scenario;
-use crate::config::{read_config, ConfigError};
+use crate::config::{read_config, Checker, ConfigError};
 
 /// A scenario file with its bases resolved.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,6 +29,25 @@ impl Composed {
             .map(|p| p.display().to_string())
             .collect();
         format!("{top} (on base {})", bases.join(", on base "))
+    }
+}
+
+impl Scenario {
+    /// Reads a scenario file and the bases it names (`base = "other.toml"`).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let composed = compose(path)?;
+        let mut s = Self::from_toml_str(&composed.text, &composed.origin())?;
+        // The controller's robot file is named relative to the scenario file, and read now so
+        // that a bad one is refused before any output exists.
+        if let (Some(r), Some(dir)) = (&s.controller.robot, path.parent()) {
+            let r = dir.join(r);
+            if let Err(e) = crate::robot::RobotParams::load(&r) {
+                let origin = path.display().to_string();
+                return Err(Checker::new(&origin).invalid("controller.robot", e.to_string()));
+            }
+            s.controller.robot = Some(r);
+        }
+        Ok(s)
     }
 }
 
