@@ -2,7 +2,7 @@
 //! disturbance, mismatch, limits, duration and seed. The paper's Section 4 setup
 //! (`models/scenarios/paper.toml`) is embedded as the default.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
@@ -36,6 +36,10 @@ pub const DEFAULT_MAX_CLOSURE_ERROR: f64 = 1.0e-3;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default = "Scenario::bare")]
 pub struct Scenario {
+    /// A scenario file this one builds on (relative to it; `run::scenario_base`). Resolved when
+    /// the file is read, so a loaded scenario never has one, and it is never written out.
+    #[serde(skip_serializing)]
+    pub base: Option<String>,
     pub name: String,
     /// Seed of every random draw of the run (disturbance noise, GA).
     pub seed: u64,
@@ -209,6 +213,7 @@ impl Scenario {
     /// only in its name (tested).
     fn bare() -> Self {
         Self {
+            base: None,
             name: UNNAMED.into(),
             seed: DEFAULT_SEED,
             duration: PAPER_DURATION,
@@ -227,29 +232,19 @@ impl Scenario {
         }
     }
 
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let mut s = Self::from_toml_str(
-            &crate::config::read_config(path)?,
-            &path.display().to_string(),
-        )?;
-        // The controller's robot file is named relative to the scenario file, and read now so
-        // that a bad one is refused before any output exists.
-        if let (Some(r), Some(dir)) = (&s.controller.robot, path.parent()) {
-            let r = dir.join(r);
-            if let Err(e) = crate::robot::RobotParams::load(&r) {
-                let origin = path.display().to_string();
-                return Err(Checker::new(&origin).invalid("controller.robot", e.to_string()));
-            }
-            s.controller.robot = Some(r);
-        }
-        Ok(s)
-    }
+    // `Scenario::load` (a file and its bases) is in `run::scenario_base`.
 
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let mut s: Scenario =
             toml::from_str(text).map_err(|e| ConfigError::parse(origin, text, &e))?;
         if s.name.is_empty() {
             s.name = UNNAMED.into();
+        }
+        if let Some(b) = &s.base {
+            return Err(Checker::new(origin).invalid(
+                "base",
+                format!("names {b}, but only a scenario read from a file may have a base"),
+            ));
         }
         s.validate(origin)?;
         Ok(s)
