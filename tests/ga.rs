@@ -356,7 +356,7 @@ fn ga_ctc_beats_ctc_on_the_analytic_plant() {
     for (i, name) in upsps_twin::robot::names::AXIS_NAMES.iter().enumerate() {
         let (c, g) = (ctc.axes.get(i), ga.axes.get(i));
         eprintln!(
-            "{name}: max|e|>=1s ctc {:.3e} ga {:.3e}; settle ctc {:?} ga {:?}; std ctc {:.3e} ga {:.3e}",
+            "{name}: max|e|>=1s ctc {:.3e} ga {:.3e}; settle ctc {:?} ga {:?}; std ctc {:?} ga {:?}",
             c.max_abs_error_after_1s.expect("the run lasts over 1 s"),
             g.max_abs_error_after_1s.expect("the run lasts over 1 s"),
             c.settle_time_1e4,
@@ -375,7 +375,8 @@ fn ga_ctc_beats_ctc_on_the_analytic_plant() {
             "{name}: GA-CTC converges faster"
         );
         assert!(
-            g.std_after_1s < c.std_after_1s,
+            g.std_after_1s.expect("the run lasts over 1 s")
+                < c.std_after_1s.expect("the run lasts over 1 s"),
             "{name}: GA-CTC fluctuates less"
         );
     }

@@ -80,6 +80,7 @@ fn measure(
         tau,
         force_held: true,
         cutoff_hz: Some(20.0),
+        ..Default::default()
     }
 }
 

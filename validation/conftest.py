@@ -7,6 +7,7 @@ skipped (or xfailed) test fails the session, so "passed" means every check ran a
 
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
 
@@ -87,6 +88,7 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     tr.section("upsps-twin validation figures")
     for line in REPORT.lines():
         tr.write_line(line)
-    tr.write_line(f"report: {REPORT_PATH}")
+    # `upsps-twin validate` stages the report and moves it: it names the final path.
+    tr.write_line(f"report: {os.environ.get('UPSPS_REPORT_NAME', REPORT_PATH)}")
     if SKIPPED:
         tr.write_line(f"FAILED: {len(SKIPPED)} skipped check(s) (none may skip): {', '.join(SKIPPED)}", red=True)

@@ -168,6 +168,20 @@ pub fn number_text(v: f64) -> String {
     }
 }
 
+/// Text from a file or a flag as an error message echoes it: control characters (a newline,
+/// an escape sequence) escaped, so that the message stays one line and cannot drive a terminal.
+pub fn echo(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_debug().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// `(lo, hi]` and the like, with `inf` for an infinite or `f64::MAX` bound.
 fn interval_text(lo: f64, lo_open: bool, hi: f64, hi_open: bool) -> String {
     format!(

@@ -25,16 +25,33 @@ pub enum OutputError {
         other_path: String,
         why: &'static str,
     },
+    /// An output file given as an existing directory, or a directory given as a file.
+    #[error("{flag} {path} is {what}; give {want}")]
+    Kind {
+        flag: String,
+        path: String,
+        what: &'static str,
+        want: &'static str,
+    },
     /// The cause is in the message, not a `source`: the CLI prints the chain on one line.
-    #[error("{file}: cannot write: {cause}")]
+    #[error("{file}: cannot write: {}", io_text(cause))]
     Io { file: String, cause: std::io::Error },
+}
+
+/// An I/O error as the user should read it: a full disk said as such.
+pub fn io_text(e: &std::io::Error) -> String {
+    if e.kind() == std::io::ErrorKind::StorageFull || e.raw_os_error() == Some(28) {
+        "the disk is full (No space left on device)".to_string()
+    } else {
+        e.to_string()
+    }
 }
 
 impl OutputError {
     /// The message without the file name, for callers whose own error names the file.
     pub fn cause(&self) -> String {
         match self {
-            OutputError::Io { cause, .. } => cause.to_string(),
+            OutputError::Io { cause, .. } => io_text(cause),
             other => other.to_string(),
         }
     }
@@ -76,10 +93,19 @@ fn resolve_parent(path: &Path) -> PathBuf {
     }
 }
 
+#[derive(Clone, Copy, PartialEq)]
+enum Role {
+    Input,
+    /// A file the command writes.
+    Output,
+    /// A directory the command writes into (its files are declared as outputs).
+    Dir,
+}
+
 struct Entry {
     flag: String,
     path: PathBuf,
-    output: bool,
+    role: Role,
 }
 
 /// The files one command reads and writes, named by the flag that gave them.
@@ -93,12 +119,12 @@ impl Files {
         Self::default()
     }
 
-    fn push(mut self, flag: &str, path: Option<&Path>, output: bool) -> Self {
+    fn push(mut self, flag: &str, path: Option<&Path>, role: Role) -> Self {
         if let Some(p) = path {
             self.entries.push(Entry {
                 flag: flag.to_string(),
                 path: p.to_path_buf(),
-                output,
+                role,
             });
         }
         self
@@ -106,36 +132,57 @@ impl Files {
 
     /// A file the command reads.
     pub fn input(self, flag: &str, path: Option<&Path>) -> Self {
-        self.push(flag, path, false)
+        self.push(flag, path, Role::Input)
     }
 
     /// A file the command writes.
     pub fn output(self, flag: &str, path: Option<&Path>) -> Self {
-        self.push(flag, path, true)
+        self.push(flag, path, Role::Output)
     }
 
-    /// Files the command writes into the directory `dir` (given by `flag`).
+    /// Files the command writes into the directory `dir` (given by `flag`); `dir` must not be
+    /// an existing file.
     pub fn outputs_in<I, S>(mut self, flag: &str, dir: &Path, names: I) -> Self
     where
         I: IntoIterator<Item = S>,
         S: AsRef<str>,
     {
+        self = self.push(flag, Some(dir), Role::Dir);
         for n in names {
             self = self.output(flag, Some(&dir.join(n.as_ref())));
         }
         self
     }
 
-    /// Refuses an output that is an input or another output. Writes nothing.
+    /// Refuses an output that is an input or another output, an output file that is an
+    /// existing directory and an output directory that is an existing file. Writes nothing.
     pub fn check(&self) -> Result<(), OutputError> {
+        for e in &self.entries {
+            let kind = |what, want| OutputError::Kind {
+                flag: e.flag.clone(),
+                path: e.path.display().to_string(),
+                what,
+                want,
+            };
+            match e.role {
+                Role::Output if e.path.is_dir() => {
+                    return Err(kind("a directory", "a file name"));
+                }
+                Role::Dir if e.path.exists() && !e.path.is_dir() => {
+                    return Err(kind("a file", "a directory (it is created if missing)"));
+                }
+                _ => {}
+            }
+        }
         let ids: Vec<Identity> = self.entries.iter().map(|e| Identity::of(&e.path)).collect();
         for (i, a) in self.entries.iter().enumerate() {
-            if !a.output {
+            if a.role != Role::Output {
                 continue;
             }
             for (j, b) in self.entries.iter().enumerate() {
+                let b_output = b.role == Role::Output;
                 // Each pair of outputs once; an output against every input.
-                if j == i || (b.output && j > i) || !ids[i].same(&ids[j]) {
+                if j == i || b.role == Role::Dir || (b_output && j > i) || !ids[i].same(&ids[j]) {
                     continue;
                 }
                 return Err(OutputError::Clash {
@@ -143,7 +190,7 @@ impl Files {
                     path: a.path.display().to_string(),
                     other_flag: b.flag.clone(),
                     other_path: b.path.display().to_string(),
-                    why: if b.output {
+                    why: if b_output {
                         "two outputs cannot share a file"
                     } else {
                         "an output never overwrites an input"
@@ -209,20 +256,41 @@ impl AtomicFile {
 
     /// Flushes, fsyncs and renames the file into place.
     pub fn commit(&mut self) -> Result<(), OutputError> {
+        self.sync()?;
+        self.rename()
+    }
+
+    /// Flushes and fsyncs: after this only the rename is left.
+    fn sync(&mut self) -> Result<(), OutputError> {
         let path = self.path.clone();
         self.out.flush().map_err(|e| OutputError::io(&path, e))?;
-        if let Some(tmp) = self.tmp.take() {
-            let done = self
-                .out
+        if self.tmp.is_some() {
+            self.out
                 .get_ref()
                 .sync_all()
-                .and_then(|()| std::fs::rename(&tmp, &path));
-            if let Err(e) = done {
+                .map_err(|e| OutputError::io(&path, e))?;
+        }
+        Ok(())
+    }
+
+    fn rename(&mut self) -> Result<(), OutputError> {
+        if let Some(tmp) = self.tmp.take() {
+            if let Err(e) = std::fs::rename(&tmp, &self.path) {
                 let _ = std::fs::remove_file(&tmp);
-                return Err(OutputError::io(&path, e));
+                return Err(OutputError::io(&self.path, e));
             }
         }
         Ok(())
+    }
+
+    /// Another handle on the file being written (for a writer that wants a `File`, such as the
+    /// MCAP writer); what it writes lands in the temporary file that [`AtomicFile::commit`]
+    /// renames.
+    pub fn file(&self) -> Result<File, OutputError> {
+        self.out
+            .get_ref()
+            .try_clone()
+            .map_err(|e| OutputError::io(&self.path, e))
     }
 
     /// The error of a failed write, naming the final file.
@@ -248,12 +316,25 @@ impl Drop for AtomicFile {
     }
 }
 
-/// Writes `bytes` to `path` whole or not at all (see [`AtomicFile`]).
+/// Commits every file or none: all are flushed and fsynced first, and only when every one of
+/// them succeeded are they renamed into place. On an error the temporaries are removed (when
+/// the files are dropped) and no final name has changed.
+pub fn commit_all(files: &mut [AtomicFile]) -> Result<(), OutputError> {
+    for f in files.iter_mut() {
+        f.sync()?;
+    }
+    for f in files.iter_mut() {
+        f.rename()?;
+    }
+    Ok(())
+}
+
 /// Whether a file name is one of [`AtomicFile`]'s temporaries (left by a killed process).
 pub fn is_temporary(name: &str) -> bool {
     name.starts_with('.') && name.ends_with(".tmp")
 }
 
+/// Writes `bytes` to `path` whole or not at all (see [`AtomicFile`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes).map_err(|e| f.error(e))?;
@@ -324,5 +405,42 @@ mod tests {
         use std::os::unix::fs::FileTypeExt;
         let kind = std::fs::metadata("/dev/full").unwrap().file_type();
         assert!(kind.is_char_device(), "/dev/full was replaced");
+    }
+
+    #[test]
+    fn commit_all_renames_none_when_one_fails() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.toml");
+        let mut files = vec![
+            AtomicFile::create(&a).unwrap(),
+            AtomicFile::create(Path::new("/dev/full")).unwrap(),
+        ];
+        files[0].write_all(b"robot").unwrap();
+        files[1].write_all(b"report").unwrap();
+        let e = commit_all(&mut files).unwrap_err().to_string();
+        assert!(e.contains("/dev/full") && e.contains("disk is full"), "{e}");
+        drop(files);
+        assert!(!a.exists(), "a.toml was renamed although /dev/full failed");
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "temporary files left: {left:?}");
+    }
+
+    #[test]
+    fn a_file_where_a_directory_is_wanted_and_the_reverse_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("f");
+        std::fs::write(&f, "x").unwrap();
+        let e = Files::new()
+            .outputs_in("--report", &f, ["index.md"])
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--report") && e.contains("is a file"), "{e}");
+        let e = Files::new()
+            .output("--json", Some(dir.path()))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--json") && e.contains("is a directory"), "{e}");
     }
 }

@@ -53,8 +53,9 @@ pub struct CompareRow {
     pub max_abs_error_after_1s: Option<f64>,
     /// Time after which |e| stays under 1e-4 (s); null if it never does.
     pub settle_time_1e4: Option<f64>,
-    /// Standard deviation of e for t >= 1 s (the error fluctuation).
-    pub std_after_1s: f64,
+    /// Standard deviation of e for t >= 1 s (the error fluctuation); null for a run shorter
+    /// than 1 s.
+    pub std_after_1s: Option<f64>,
     /// Peak |tau_i| over all limbs and the whole run (N): one figure per run, on each axis row.
     pub max_abs_tau: f64,
     pub kp_min: f64,
@@ -164,6 +165,8 @@ pub fn nominal_vs_identified(
 /// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each, as a feedforward. `origin`
 /// names the file in the one-line error.
 pub fn friction_of_report(text: &str, origin: &str) -> Result<FrictionCompensation, String> {
+    // A byte-order mark is read past, as the CSV reader does.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let v: serde_json::Value =
         serde_json::from_str(text).map_err(|e| format!("{origin}: not JSON: {e}"))?;
     let four = |key: &str| -> Result<[f64; 4], String> {
@@ -302,13 +305,13 @@ pub fn markdown(report: &CompareReport) -> String {
         );
         for r in report.rows.iter().filter(|r| r.plant == plant) {
             out += &format!(
-                "| {} | {} | {:.3e} | {} | {} | {:.3e} | {:.1} | {:.0} .. {:.0} | {:.1} .. {:.1} |\n",
+                "| {} | {} | {:.3e} | {} | {} | {} | {:.1} | {:.0} .. {:.0} | {:.1} .. {:.1} |\n",
                 r.controller,
                 r.axis,
                 r.rms_error,
                 sci_or_na(r.max_abs_error_after_1s),
                 settle_text(r.settle_time_1e4),
-                r.std_after_1s,
+                sci_or_na(r.std_after_1s),
                 r.max_abs_tau,
                 r.kp_min,
                 r.kp_max,
@@ -340,14 +343,14 @@ pub fn text_table(report: &CompareReport) -> String {
     );
     for r in &report.rows {
         out += &format!(
-            "{:<9} {:<14} {:<6} {:>10.3e} {:>12} {:>10} {:>10.3e} {:>10.1} {:>15} {:>13}\n",
+            "{:<9} {:<14} {:<6} {:>10.3e} {:>12} {:>10} {:>10} {:>10.1} {:>15} {:>13}\n",
             r.plant,
             r.controller,
             r.axis,
             r.rms_error,
             sci_or_na(r.max_abs_error_after_1s),
             settle_text(r.settle_time_1e4),
-            r.std_after_1s,
+            sci_or_na(r.std_after_1s),
             r.max_abs_tau,
             format!("{:.0}..{:.0}", r.kp_min, r.kp_max),
             format!("{:.0}..{:.0}", r.kd_min, r.kd_max),

@@ -3,5 +3,6 @@
 
 pub mod bench;
 pub mod compare;
+pub mod identify_page;
 pub mod plot;
 pub mod study;

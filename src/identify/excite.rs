@@ -101,6 +101,47 @@ pub struct PathExtremes {
 }
 
 impl PathExtremes {
+    /// The first limit the path breaks, named with its value and the limit.
+    pub fn broken(&self, limits: &DesignLimits) -> Option<String> {
+        use crate::config::number_text as n;
+        if self.stroke_clearance < limits.stroke_margin {
+            return Some(format!(
+                "stroke clearance {} m, below the margin {} m",
+                n(self.stroke_clearance),
+                n(limits.stroke_margin)
+            ));
+        }
+        [
+            (
+                "limb speed",
+                self.max_limb_speed,
+                limits.max_limb_speed,
+                "m/s",
+            ),
+            (
+                "limb acceleration",
+                self.max_limb_acceleration,
+                limits.max_limb_acceleration,
+                "m/s^2",
+            ),
+            (
+                "cond(J)",
+                self.max_jacobian_condition,
+                limits.max_jacobian_condition,
+                "",
+            ),
+            (
+                "U-joint |cos|",
+                self.max_u_joint_cos,
+                limits.max_u_joint_cos,
+                "",
+            ),
+        ]
+        .into_iter()
+        .find(|(_, v, lim, _)| v.is_nan() || v > lim)
+        .map(|(what, v, lim, unit)| format!("{what} {} {unit}, above the limit {}", n(v), n(lim)))
+    }
+
     /// Sum of the relative exceedances of `limits` (0 when every limit holds).
     pub fn violation(&self, limits: &DesignLimits) -> f64 {
         let over = |v: f64, lim: f64| ((v - lim) / lim).max(0.0);
@@ -138,7 +179,7 @@ pub enum ExciteError {
     Settings(String),
     #[error("the base parameters of the robot cannot be found: {0}")]
     Base(String),
-    #[error("no admissible start: even a small motion about the centre breaks a limit ({0})")]
+    #[error("no admissible start: even at rest at the centre the path breaks a limit: {0}")]
     NoStart(String),
 }
 
@@ -326,8 +367,13 @@ pub fn design(model: &RobotModel, s: &ExciteSettings) -> Result<Design, ExciteEr
         }
     }
     let Some((best, _)) = best else {
+        // Halved 60 times a start is the robot at rest at the centre: that breaks the limit.
+        let rest = s.at_rest();
+        let at_rest = sample_path(model, &mut data, |t| rest.eval(t), &times, &mut samples);
         return Err(ExciteError::NoStart(
-            "every random start, halved 60 times, still breaks a limit".into(),
+            at_rest.broken(&s.limits).unwrap_or_else(|| {
+                "every random start, halved 60 times, still breaks a limit".into()
+            }),
         ));
     };
     let mut fourier = s.at_rest();

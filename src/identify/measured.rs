@@ -10,6 +10,8 @@ use nalgebra::Vector4;
 
 use super::measured_mcap::read_mcap;
 use super::signal::{central_differences, filtfilt4, uniform};
+use crate::config::number_text;
+use crate::config::numeric_csv::read_numeric_csv;
 use crate::export::urdf::home_pose;
 use crate::robot::forward_kinematics::forward_kinematics;
 use crate::robot::names::JOINT_NAMES;
@@ -18,9 +20,14 @@ use crate::robot::RobotModel;
 /// The CSV header, exactly.
 pub const CSV_HEADER: &str = "t,q0,q1,q2,q3,tau0,tau1,tau2,tau3";
 
-/// Fewest samples a run must have: the filter's edges and the differences need some, and the
-/// identification needs many more rows than the 26 base parameters.
+/// Fewest samples a run must keep after the filter's edges are dropped: the identification
+/// needs many more rows than the 26 base parameters. The count a file needs is
+/// [`MeasuredRun::min_samples`].
 pub const MIN_SAMPLES: usize = 50;
+
+/// Largest |force| a measured run may hold (N): beyond any actuator of a robot this size (the
+/// controller's force limit is bounded alike, `run::bounds::MAX_FORCE_LIMIT`).
+pub const MAX_MEASURED_FORCE: f64 = crate::run::bounds::MAX_FORCE_LIMIT;
 
 /// Default low-pass cutoff (Hz): well above the motion of a robot this size (a few Hz), well
 /// below the 1 kHz of the twin's recordings.
@@ -65,7 +72,7 @@ impl Default for ReadOptions {
 }
 
 /// A measured run as read: limb lengths and actuator forces at increasing times.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct MeasuredRun {
     /// The file, for messages.
     pub source: String,
@@ -79,6 +86,21 @@ pub struct MeasuredRun {
     pub force_held: bool,
     /// Low-pass cutoff of [`ReadOptions::cutoff_hz`].
     pub cutoff_hz: Option<f64>,
+    /// The time of the first sample in the file's own time base (ns; an MCAP's log time or
+    /// header stamp, a CSV's `t` on the twin's fixed epoch): `t` counts from here, and a replay
+    /// keeps it so that it lines up with its run.
+    pub start_ns: u64,
+    /// The robot the recording names (the twin's own MCAP records it): (name, TOML text).
+    pub robot: Option<(String, String)>,
+}
+
+/// Whether `path` starts with the MCAP magic bytes (false when it cannot be read).
+pub fn is_mcap_file(path: &Path) -> bool {
+    use std::io::Read;
+    let mut magic = [0u8; 5];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut magic))
+        .is_ok_and(|()| &magic == b"\x89MCAP")
 }
 
 /// Model samples along a run: (t, x, x_dot, x_dd, tau), equal lengths.
@@ -130,7 +152,7 @@ impl MeasuredRun {
             .map_err(|e| MeasuredError::new(&file, format!("cannot read: {e}")))?;
         let mut run = if bytes.starts_with(b"\x89MCAP") {
             let js = read_mcap(&bytes, opts.topic.as_deref(), &opts.joints)
-                .map_err(|m| MeasuredError::new(&file, m))?;
+                .map_err(|m| MeasuredError::new(&file, m.to_string()))?;
             MeasuredRun {
                 source: file.clone(),
                 t: js.t,
@@ -138,39 +160,107 @@ impl MeasuredRun {
                 tau: js.tau,
                 force_held: js.force_held,
                 cutoff_hz: None,
+                start_ns: js.start_ns,
+                robot: js.robot,
             }
         } else {
-            let text = std::str::from_utf8(&bytes).map_err(|_| {
-                MeasuredError::new(&file, "is neither MCAP nor UTF-8 CSV text".to_string())
-            })?;
-            read_csv(text, &file)?
+            if std::str::from_utf8(&bytes).is_err() {
+                return Err(MeasuredError::new(
+                    &file,
+                    "is neither MCAP nor UTF-8 CSV text",
+                ));
+            }
+            read_csv_bytes(&bytes, &file)?
         };
         run.cutoff_hz = opts.cutoff_hz;
         run.check()?;
         Ok(run)
     }
 
-    /// Shared checks of both readers: enough samples, time strictly increasing, all finite.
+    /// The filter's edge (samples dropped at each end) at sampling rate `fs`: 1/fc seconds,
+    /// at least one sample (the central differences need a neighbour).
+    fn edge(&self, fs: f64) -> usize {
+        self.cutoff_hz
+            .map_or(1, |fc| ((fs / fc).ceil() as usize).max(1))
+    }
+
+    /// The samples a run at sampling rate `fs` needs: [`MIN_SAMPLES`] kept after the filter's
+    /// edges. Stated once, before any work, as the number it really is.
+    pub fn min_samples(&self, fs: f64) -> usize {
+        2 * self.edge(fs) + MIN_SAMPLES
+    }
+
+    /// Shared checks of both readers: enough samples for the cutoff, forces that can carry an
+    /// identification.
     fn check(&self) -> Result<(), MeasuredError> {
-        if self.t.len() < MIN_SAMPLES {
+        // Two samples at least, to know the sampling rate the count depends on.
+        let fs = if self.t.len() >= 2 {
+            1.0 / super::signal::median_period(&self.t)
+        } else {
+            f64::INFINITY
+        };
+        if let Some(fc) = self.cutoff_hz {
+            if fs.is_finite() && fc >= 0.5 * fs {
+                return Err(MeasuredError::new(
+                    &self.source,
+                    format!(
+                        "cutoff {} Hz is not allowed; must be below half the sampling rate ({} Hz)",
+                        number_text(fc),
+                        number_text(0.5 * fs)
+                    ),
+                ));
+            }
+        }
+        let need = if fs.is_finite() {
+            self.min_samples(fs)
+        } else {
+            MIN_SAMPLES
+        };
+        if self.t.len() < need {
+            let why = match self.cutoff_hz {
+                Some(fc) if fs.is_finite() => format!(
+                    "{MIN_SAMPLES} kept after the filter's edges ({} each side at {} Hz cutoff)",
+                    self.edge(fs),
+                    number_text(fc)
+                ),
+                _ => format!("{MIN_SAMPLES} kept after one edge sample each side"),
+            };
             return Err(MeasuredError::new(
                 &self.source,
                 format!(
-                    "has {} samples; at least {MIN_SAMPLES} are needed",
+                    "has {} samples; at least {need} are needed ({why})",
                     self.t.len()
                 ),
             ));
         }
-        if let Some(fc) = self.cutoff_hz {
-            let fs = 1.0 / super::signal::median_period(&self.t);
-            if fc >= 0.5 * fs {
-                return Err(MeasuredError::new(
-                    &self.source,
-                    format!(
-                        "cutoff {fc} Hz is not allowed; must be below half the sampling rate ({} Hz)",
-                        0.5 * fs
-                    ),
-                ));
+        self.check_forces()
+    }
+
+    /// Forces that cannot carry an identification, named as what they are (not blamed on the
+    /// motion): beyond any actuator, or the same in every sample of a limb.
+    fn check_forces(&self) -> Result<(), MeasuredError> {
+        for i in 0..4 {
+            if let Some(k) = self
+                .tau
+                .iter()
+                .position(|f| f[i].abs() > MAX_MEASURED_FORCE)
+            {
+                return Err(self.err(format!(
+                    "force of limb q{i} is {} N at t = {} s; allowed [-{}, {}] N (a force, not \
+                     another quantity, in the force column?)",
+                    number_text(self.tau[k][i]),
+                    number_text(self.t[k]),
+                    number_text(MAX_MEASURED_FORCE),
+                    number_text(MAX_MEASURED_FORCE)
+                )));
+            }
+            let first = self.tau[0][i];
+            if self.tau.iter().all(|f| f[i] == first) {
+                return Err(self.err(format!(
+                    "force of limb q{i} is {} N in every sample; a measured force varies with \
+                     the motion (is the force column filled?)",
+                    number_text(first)
+                )));
             }
         }
         Ok(())
@@ -182,7 +272,8 @@ impl MeasuredRun {
     /// The first and last 1/fc seconds (at least one sample) are dropped: there the filter and
     /// the differences see only one side.
     pub fn samples(&self, model: &RobotModel) -> Result<Samples, MeasuredError> {
-        let (grid, t, series) = uniform(&self.t, &[&self.q, &self.tau]).map_err(|m| self.err(m))?;
+        let (grid, t, series) =
+            uniform(&self.t, &[&self.q, &self.tau]).map_err(|m| self.err(m.to_string()))?;
         let (q, mut tau) = (&series[0], series[1].clone());
         let mut x = Vec::with_capacity(q.len());
         let mut guess = home_pose();
@@ -216,13 +307,12 @@ impl MeasuredRun {
         };
         let (xd, xdd) = central_differences(&x, grid.dt);
         let xd_sharp = sharp.unwrap_or_else(|| xd.clone());
-        let edge = self
-            .cutoff_hz
-            .map_or(1, |fc| ((fs / fc).ceil() as usize).max(1));
+        let edge = self.edge(fs);
         let n = t.len();
+        // Checked on the file's samples already; resampling can only shorten by one.
         if n < 2 * edge + MIN_SAMPLES {
             return Err(self.err(format!(
-                "has {n} samples; with the filter's edges ({edge} each side) at least {} are needed",
+                "has {n} samples after resampling; at least {} are needed",
                 2 * edge + MIN_SAMPLES
             )));
         }
@@ -247,64 +337,44 @@ impl MeasuredRun {
 
 /// Reads the CSV form; every bad row or field is named with its line number (1-based).
 pub fn read_csv(text: &str, file: &str) -> Result<MeasuredRun, MeasuredError> {
-    let mut lines = text.lines().enumerate();
-    let header = lines
-        .next()
-        .map(|(_, l)| l.trim().trim_start_matches('\u{feff}'))
-        .unwrap_or("");
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    if cols != CSV_HEADER.split(',').collect::<Vec<_>>() {
-        return Err(MeasuredError::new(
-            file,
-            format!("line 1: header is '{header}'; must be '{CSV_HEADER}'"),
-        ));
-    }
-    let names: Vec<&str> = CSV_HEADER.split(',').collect();
+    read_csv_bytes(text.as_bytes(), file)
+}
+
+fn read_csv_bytes(bytes: &[u8], file: &str) -> Result<MeasuredRun, MeasuredError> {
+    let columns: Vec<&str> = CSV_HEADER.split(',').collect();
+    // The reader's message names the file already.
+    let rows = read_numeric_csv(bytes, file, &columns).map_err(|e| MeasuredError {
+        file: file.to_string(),
+        msg: e
+            .to_string()
+            .strip_prefix(&format!("{file}: "))
+            .map(str::to_string)
+            .unwrap_or_else(|| e.to_string()),
+    })?;
+    let t0 = rows.first().map_or(0.0, |r| r.values[0]);
     let mut run = MeasuredRun {
         source: file.to_string(),
-        t: Vec::new(),
-        q: Vec::new(),
-        tau: Vec::new(),
+        t: Vec::with_capacity(rows.len()),
+        q: Vec::with_capacity(rows.len()),
+        tau: Vec::with_capacity(rows.len()),
         force_held: false,
         cutoff_hz: None,
+        start_ns: crate::record::mcap::RUN_EPOCH_NS
+            .saturating_add_signed((t0 * 1e9).round() as i64),
+        robot: None,
     };
-    let mut t0 = None;
-    for (i, line) in lines {
-        let n = i + 1;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != 9 {
-            return Err(MeasuredError::new(
-                file,
-                format!(
-                    "line {n}: has {} fields; must have 9 ({CSV_HEADER})",
-                    fields.len()
-                ),
-            ));
-        }
-        let mut v = [0.0; 9];
-        for (j, f) in fields.iter().enumerate() {
-            v[j] = match f.parse::<f64>() {
-                Ok(x) if x.is_finite() => x,
-                _ => {
-                    return Err(MeasuredError::new(
-                        file,
-                        format!("line {n}, field {}: '{f}' is not a finite number", names[j]),
-                    ))
-                }
-            };
-        }
-        let t = v[0] - *t0.get_or_insert(v[0]);
+    for r in rows {
+        let v = &r.values;
+        let t = v[0] - t0;
         if let Some(&last) = run.t.last() {
             if t <= last {
                 return Err(MeasuredError::new(
                     file,
                     format!(
-                        "line {n}: t = {} s does not increase (previous {} s); time must increase strictly",
-                        v[0],
-                        last + t0.unwrap_or(0.0)
+                        "line {}: t = {} s does not increase (previous {} s); time must increase strictly",
+                        r.line,
+                        number_text(v[0]),
+                        number_text(last + t0)
                     ),
                 ));
             }
@@ -336,8 +406,53 @@ mod tests {
     fn csv_run(n: usize) -> String {
         let t: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
         let q = vec![Vector4::new(0.313, 0.32, 0.33, 0.31); n];
-        let tau = vec![Vector4::new(60.0, 1.0, 2.0, 3.0); n];
+        let tau: Vec<Vector4<f64>> = (0..n)
+            .map(|k| Vector4::new(60.0, 1.0, 2.0, 3.0) + Vector4::repeat(k as f64 * 1e-3))
+            .collect();
         write_csv(&t, &q, &tau)
+    }
+
+    fn run_of(text: &str, cutoff_hz: Option<f64>) -> Result<MeasuredRun, MeasuredError> {
+        let mut run = read_csv(text, "r.csv")?;
+        run.cutoff_hz = cutoff_hz;
+        run.check().map(|()| run)
+    }
+
+    #[test]
+    fn the_sample_count_needed_is_stated_once_and_is_the_real_one() {
+        // 1 kHz with a 20 Hz cutoff: 50 dropped each side, so 150 needed, at 49 rows as at 149.
+        for n in [49, 50, 149] {
+            let e = run_of(&csv_run(n), Some(20.0)).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("has {n} samples; at least 150 are needed")),
+                "{e}"
+            );
+        }
+        run_of(&csv_run(150), Some(20.0)).unwrap();
+        let e = run_of(&csv_run(51), None).unwrap_err().to_string();
+        assert!(e.contains("at least 52 are needed"), "{e}");
+    }
+
+    #[test]
+    fn degenerate_forces_are_named_not_blamed_on_the_motion() {
+        let n = 200;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
+        let q = vec![Vector4::new(0.313, 0.32, 0.33, 0.31); n];
+        for (tau, want) in [
+            (
+                vec![Vector4::zeros(); n],
+                "force of limb q0 is 0 N in every sample",
+            ),
+            (
+                vec![Vector4::new(1.0, 2.0, 3.0, 1e300); n],
+                "force of limb q3 is 1e300 N at t = 0 s",
+            ),
+        ] {
+            let e = run_of(&write_csv(&t, &q, &tau), None)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{e}");
+        }
     }
 
     #[test]
@@ -349,7 +464,7 @@ mod tests {
 
         let bad = text.replacen("0.32,", "NaN,", 3);
         let e = read_csv(&bad, "r.csv").unwrap_err().to_string();
-        assert!(e.starts_with("r.csv: line 2, field q1"), "{e}");
+        assert!(e.starts_with("r.csv: line 2: column q1"), "{e}");
 
         let lines: Vec<&str> = text.lines().collect();
         let mut swapped = lines.clone();

@@ -85,9 +85,13 @@ pub const REPLAY_CHANNELS: [Channel; 7] = [
     },
 ];
 
-/// Writes the replay `series` of `robot` into `path`, with `report` attached as replay.json.
+/// Writes the replay `series` of `robot` into `f` (the file `path`), with `report` attached as
+/// replay.json. `start_ns` is the log time of the run's t = 0 ([`super::MeasuredRun::start_ns`]):
+/// each sample keeps its time in the run, so the replay opened beside its run lines up with it.
 pub fn write_replay_mcap(
+    f: File,
     path: &Path,
+    start_ns: u64,
     robot: &RobotParams,
     model: &RobotModel,
     series: &ReplaySeries,
@@ -99,9 +103,9 @@ pub fn write_replay_mcap(
         duration: report.duration.max(f64::MIN_POSITIVE),
         ..Default::default()
     };
-    let info = RunInfo::new(&scenario, robot);
+    let mut info = RunInfo::new(&scenario, robot);
+    info.start_ns = start_ns;
     let mut enc = Encoder::new(&info).map_err(|e| werr(&file, e))?;
-    let f = File::create(path).map_err(|e| werr(&file, format!("cannot create: {e}")))?;
     let mut w = WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .compression_threads(0)
@@ -124,7 +128,6 @@ pub fn write_replay_mcap(
     let max = ids.iter().copied().max().unwrap_or(0);
     let mut out = WriterThread::spawn(w, path, max)?;
     let start = info.start_ns;
-    let t0 = series.t.first().copied().unwrap_or(0.0);
     let mut next = [start; REPLAY_CHANNELS.len()];
     let mut buf = Vec::with_capacity(4096);
     let mut data = ModelData::new();
@@ -132,7 +135,7 @@ pub fn write_replay_mcap(
     for k in 0..series.t.len() {
         update_kinematics(model, &mut data, &series.x[k], &series.xd[k]);
         let mut s = StepSample {
-            t: series.t[k] - t0,
+            t: series.t[k],
             reference: Default::default(),
             state: State {
                 x: series.x[k],

@@ -8,7 +8,26 @@
 
 use nalgebra::Vector4;
 
+use crate::config::number_text;
 use crate::plant::imperfections::butterworth2_lowpass;
+
+/// Samples that cannot be put on a uniform grid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SignalError {
+    #[error(
+        "gap of {} s after t = {} s; at most {MAX_GAP_PERIODS} sampling periods ({} s) allowed",
+        number_text(*gap),
+        number_text(*after),
+        number_text(*allowed)
+    )]
+    Gap { gap: f64, after: f64, allowed: f64 },
+    #[error("has {0} samples; a sampling period needs two at least")]
+    TooFew(usize),
+}
+
+/// Relative slack of the gap bound: a gap of exactly [`MAX_GAP_PERIODS`] periods, computed
+/// from rounded times, is allowed.
+const GAP_SLACK: f64 = 1e-9;
 
 /// Largest allowed gap between samples, in median sampling periods; longer gaps are refused,
 /// since interpolating across them would invent motion.
@@ -38,17 +57,20 @@ pub struct Grid {
 pub fn uniform(
     t: &[f64],
     values: &[&[Vector4<f64>]],
-) -> Result<(Grid, Vec<f64>, Vec<Vec<Vector4<f64>>>), String> {
+) -> Result<(Grid, Vec<f64>, Vec<Vec<Vector4<f64>>>), SignalError> {
+    if t.len() < 2 {
+        return Err(SignalError::TooFew(t.len()));
+    }
     let dt = median_period(t);
     let mut jitter: f64 = 0.0;
     for w in t.windows(2) {
         let d = w[1] - w[0];
-        if d > MAX_GAP_PERIODS * dt {
-            return Err(format!(
-                "gap of {d} s after t = {} s; at most {MAX_GAP_PERIODS} sampling periods ({} s) allowed",
-                w[0],
-                MAX_GAP_PERIODS * dt
-            ));
+        if d > MAX_GAP_PERIODS * dt * (1.0 + GAP_SLACK) {
+            return Err(SignalError::Gap {
+                gap: d,
+                after: w[0],
+                allowed: MAX_GAP_PERIODS * dt,
+            });
         }
         jitter = jitter.max((d - dt).abs() / dt);
     }
@@ -197,9 +219,27 @@ mod tests {
         for s in t2.iter_mut().skip(50) {
             *s += 0.5;
         }
-        let e = uniform(&t2, &[&v]).unwrap_err();
-        assert!(e.contains("gap") && e.contains("0.49"), "{e}");
+        let e = uniform(&t2, &[&v]).unwrap_err().to_string();
+        assert!(e.contains("gap") && e.contains("0.51"), "{e}");
         let (g, _, _) = uniform(&t2[..50], &[&v[..50]]).unwrap();
         assert!(!g.resampled);
+    }
+
+    #[test]
+    fn a_gap_of_exactly_the_allowed_length_is_allowed_whatever_the_rounding() {
+        // Times as a CSV writes them at 1 kHz: k * 1e-3 rounds, and 0.047 - 0.037 != 0.010.
+        let mut t: Vec<f64> = (0..100).map(|k| k as f64 * 1e-3).collect();
+        t.retain(|&s| !(0.0375..0.0465).contains(&s));
+        let gap = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        assert!(
+            gap > 10.0 * median_period(&t),
+            "the case needs rounding noise: {gap}"
+        );
+        let v = vec![Vector4::zeros(); t.len()];
+        uniform(&t, &[&v]).unwrap();
+        let mut t2 = t.clone();
+        t2.remove(t2.iter().position(|&s| (s - 0.047).abs() < 1e-12).unwrap());
+        let e = uniform(&t2, &[&v[..t2.len()]]).unwrap_err();
+        assert!(matches!(e, SignalError::Gap { .. }), "{e}");
     }
 }

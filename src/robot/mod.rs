@@ -8,6 +8,7 @@
 //! | [`checks`] | strokes, U joints, cond(J) at a pose | returned cond(J) or [`ModelError`] |
 //! | [`forward_kinematics`] | the pose from limb lengths (Newton on Eq. 6) | returned x |
 //! | [`link_poses`] | world poses of every URDF link | returned poses |
+//! | [`states_csv`] | inverse dynamics of every row of a CSV of states | returned CSV text |
 //!
 //! [`params`] reads `models/robot.toml`; [`model`] holds the Model/Data pair; [`names`] the
 //! names of axes, limbs and links; [`error`] the failures.
@@ -21,6 +22,7 @@ pub mod link_poses;
 pub mod model;
 pub mod names;
 pub mod params;
+pub mod states_csv;
 
 pub use error::ModelError;
 pub use model::{ModelData, RobotModel, State, Variant};

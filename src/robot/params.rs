@@ -302,6 +302,30 @@ fn check_inertia(i: &Matrix3<f64>) -> Result<(), String> {
     Ok(())
 }
 
+/// The first geometric field (joint points, axes, strokes) in which `a` and `b` differ, by
+/// name (`legs[1].base`); `None` when the geometry is the same. Masses and inertias may differ.
+pub fn geometry_difference(a: &RobotParams, b: &RobotParams) -> Option<String> {
+    if a.central.stroke != b.central.stroke {
+        return Some("central.stroke".into());
+    }
+    if a.legs.len() != b.legs.len() {
+        return Some("legs (their number)".into());
+    }
+    for (i, (x, y)) in a.legs.iter().zip(&b.legs).enumerate() {
+        for (field, same) in [
+            ("base", x.base == y.base),
+            ("platform", x.platform == y.platform),
+            ("u_axis", x.u_axis == y.u_axis),
+            ("stroke", x.stroke == y.stroke),
+        ] {
+            if !same {
+                return Some(format!("legs[{i}].{field}"));
+            }
+        }
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -369,5 +393,15 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("legs[0].base") && e.contains("distinct"), "{e}");
+    }
+
+    #[test]
+    fn a_geometry_difference_is_named_and_a_mass_is_not_one() {
+        let a = RobotParams::default();
+        let mut b = a.clone();
+        b.platform.mass *= 2.0;
+        assert_eq!(geometry_difference(&a, &b), None);
+        b.legs[1].base[0] += 1e-3;
+        assert_eq!(geometry_difference(&a, &b).as_deref(), Some("legs[1].base"));
     }
 }

@@ -17,8 +17,9 @@ pub struct AxisMetrics {
     pub final_abs_error: f64,
     /// Time after which |e| stays under 1e-4 (None if it never does).
     pub settle_time_1e4: Option<f64>,
-    /// Standard deviation of e after 1 s (the error fluctuation).
-    pub std_after_1s: f64,
+    /// Standard deviation of e after 1 s (the error fluctuation); None (JSON null) for a run
+    /// that ends before 1 s, as the max.
+    pub std_after_1s: Option<f64>,
     pub kp_min: f64,
     pub kp_max: f64,
     pub kd_min: f64,
@@ -135,9 +136,11 @@ impl MetricsAccumulator {
                 max_abs_error_after_1s: (self.n_after > 0).then_some(self.max_after[i]),
                 final_abs_error: self.last[i].abs(),
                 settle_time_1e4: settle,
-                std_after_1s: (self.sum_sq_after[i] / na - mean_a * mean_a)
-                    .max(0.0)
-                    .sqrt(),
+                std_after_1s: (self.n_after > 0).then(|| {
+                    (self.sum_sq_after[i] / na - mean_a * mean_a)
+                        .max(0.0)
+                        .sqrt()
+                }),
                 kp_min: fin(self.kp_min[i]),
                 kp_max: fin(self.kp_max[i]),
                 kd_min: fin(self.kd_min[i]),
@@ -180,5 +183,19 @@ mod tests {
         // An error that ends above the bound never settles.
         m.error(3.0, &Vector4::repeat(2e-4));
         assert_eq!(m.axes().phi_z.settle_time_1e4, None);
+    }
+
+    #[test]
+    fn figures_after_1s_are_null_for_a_run_that_ends_before() {
+        let mut m = MetricsAccumulator::new(1e-3);
+        for k in 0..500 {
+            m.error(k as f64 * 1e-3, &Vector4::repeat(1e-3 * k as f64));
+        }
+        let a = m.axes();
+        assert_eq!(a.z.max_abs_error_after_1s, None);
+        assert_eq!(a.z.std_after_1s, None);
+        m.error(1.0, &Vector4::repeat(2.0));
+        m.error(1.001, &Vector4::repeat(4.0));
+        assert_eq!(m.axes().z.std_after_1s, Some(1.0));
     }
 }

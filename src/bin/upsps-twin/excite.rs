@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
+use upsps_twin::config::outputs::{write_atomic, Files};
+
 use upsps_twin::identify::excite::{design, ExciteSettings, DEFAULT_CENTRE};
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
 use upsps_twin::run::scenario::{FourierConfig, Scenario, TrajectoryKind};
@@ -28,32 +30,22 @@ pub struct ExciteArgs {
     out: PathBuf,
 }
 
-/// Refuses an output (given by `flag`) that is an input or a directory.
-pub fn check_output(out: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
-    if out.is_dir() {
-        bail!("{flag} {}: is a directory; give a file name", out.display());
-    }
-    let canonical = |p: &Path| p.canonicalize().ok();
-    if let Some(o) = canonical(out) {
-        for i in inputs {
-            if canonical(i).as_ref() == Some(&o) {
-                bail!(
-                    "{flag} {}: is also an input ({}); choose another file",
-                    out.display(),
-                    i.display()
-                );
-            }
-        }
-    }
-    Ok(())
-}
+/// The largest seed a scenario file holds (TOML integers are signed 64-bit).
+const MAX_SEED: u64 = i64::MAX as u64;
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) -> Result<()> {
-    check_output(
-        &args.out,
-        "--out",
-        &robot_path.into_iter().collect::<Vec<_>>(),
-    )?;
+    Files::new()
+        .input("--robot", robot_path)
+        .output("--out", Some(&args.out))
+        .check()?;
+    // The seed is written into the scenario: checked against what the file holds, before the
+    // optimisation, not after it.
+    if args.seed > MAX_SEED {
+        bail!(
+            "--seed {}: allowed range [0, {MAX_SEED}] (the scenario's `seed`)",
+            args.seed
+        );
+    }
     let settings = ExciteSettings {
         duration: args.duration,
         harmonics: args.harmonics,
@@ -96,8 +88,8 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         e.max_jacobian_condition,
         s.to_toml()
     );
-    std::fs::write(&args.out, text).with_context(|| format!("writing {file}"))?;
-    println!(
+    write_atomic(&args.out, text.as_bytes())?;
+    say!(
         "excite: cond(base regressor) = {:.4e} after {} evaluations (seed {}); worst along the \
          path: stroke clearance {:.1} mm, |q_dot| {:.3} m/s, |q_dd| {:.3} m/s^2, cond(J) {:.0}",
         d.condition,
@@ -108,6 +100,6 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         e.max_limb_acceleration,
         e.max_jacobian_condition
     );
-    println!("wrote {file}");
+    say!("wrote {file}");
     Ok(())
 }

@@ -2,16 +2,20 @@
 //! measured run (docs/identification.md). Writes a robot file, the friction as a scenario
 //! fragment, and optionally a JSON report and a Markdown page with figures.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::identify::measured::{MeasuredRun, ReadOptions, DEFAULT_CUTOFF_HZ};
+use upsps_twin::config::number_text;
+use upsps_twin::config::outputs::{commit_all, AtomicFile, Files};
+use upsps_twin::experiments::identify_page::{render, PAGE_FILES};
+use upsps_twin::identify::measured::{is_mcap_file, MeasuredRun, ReadOptions, DEFAULT_CUTOFF_HZ};
 use upsps_twin::identify::pipeline::{identify, validate, IdentifyOptions};
 use upsps_twin::robot::names::JOINT_NAMES;
 use upsps_twin::robot::{RobotParams, Variant};
-
-use crate::identify_report;
+use upsps_twin::run::bounds::MAX_COULOMB_VELOCITY;
+use upsps_twin::run::scenario::Scenario;
 
 #[derive(clap::Args)]
 pub struct IdentifyArgs {
@@ -34,21 +38,24 @@ pub struct IdentifyArgs {
     /// MCAP: the JointState topic (default /joint_states, or the only JointState channel).
     #[arg(long)]
     pub topic: Option<String>,
-    /// MCAP: the joint names of q0..q3, comma-separated.
-    #[arg(long, value_delimiter = ',', default_values_t = JOINT_NAMES.map(String::from))]
-    pub joints: Vec<String>,
+    /// MCAP: the joint names of q0..q3, comma-separated [default: the twin's own,
+    /// central,leg1,leg2,leg3].
+    #[arg(long, value_delimiter = ',', value_name = "Q0,Q1,Q2,Q3")]
+    pub joints: Option<Vec<String>>,
     /// Low-pass cutoff of positions and forces (Hz); 0 turns filtering off (noise-free data).
     #[arg(long, default_value_t = DEFAULT_CUTOFF_HZ)]
     pub cutoff: f64,
     /// The model variant of the regressor.
     #[arg(long, value_enum, default_value_t = Variant::Exact)]
     pub variant: Variant,
-    /// tanh smoothing velocity of the Coulomb term (m/s), as the plant's friction.
+    /// tanh smoothing velocity of the Coulomb term (m/s), as the plant's friction, in
+    /// (0, 10] [default: the scenario's default, 0.001].
     #[arg(long)]
     pub coulomb_velocity: Option<f64>,
 }
 
-fn friction_path(out: &Path) -> PathBuf {
+/// `<stem>_friction.toml` beside the robot file.
+pub fn friction_path(out: &Path) -> PathBuf {
     let stem = out
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -56,18 +63,25 @@ fn friction_path(out: &Path) -> PathBuf {
     out.with_file_name(format!("{stem}_friction.toml"))
 }
 
-pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
-    let joints: [String; 4] = args.joints.clone().try_into().map_err(|j: Vec<String>| {
-        anyhow::anyhow!(
-            "--joints: {} names given ({}); must be four, the limbs q0..q3",
-            j.len(),
-            j.join(",")
-        )
-    })?;
+/// The flag of the derived friction file, in messages.
+const FRICTION_FLAG: &str = "--out (its _friction.toml)";
+
+/// Every flag checked against what it ends up in, before any work.
+fn options(args: &IdentifyArgs) -> Result<(ReadOptions, IdentifyOptions)> {
+    let joints: [String; 4] = match &args.joints {
+        None => JOINT_NAMES.map(String::from),
+        Some(j) => j.clone().try_into().map_err(|j: Vec<String>| {
+            anyhow::anyhow!(
+                "--joints: {} names given ({}); must be four, the limbs q0..q3",
+                j.len(),
+                upsps_twin::config::echo(&j.join(","))
+            )
+        })?,
+    };
     if !(args.cutoff.is_finite() && args.cutoff >= 0.0) {
         bail!(
             "--cutoff: {} Hz; must be >= 0 (0: no filtering)",
-            args.cutoff
+            number_text(args.cutoff)
         );
     }
     let mut opts = IdentifyOptions {
@@ -75,21 +89,32 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
         ..Default::default()
     };
     if let Some(vc) = args.coulomb_velocity {
-        if !(vc.is_finite() && vc > 0.0) {
-            bail!("--coulomb-velocity: {vc} m/s; must be > 0");
+        // The friction file carries it: the scenario's range.
+        if !(vc.is_finite() && vc > 0.0 && vc <= MAX_COULOMB_VELOCITY) {
+            bail!(
+                "--coulomb-velocity: {} m/s; allowed range (0, {}] m/s (friction.coulomb_velocity)",
+                number_text(vc),
+                number_text(MAX_COULOMB_VELOCITY)
+            );
         }
         opts.coulomb_velocity = vc;
     }
-    let friction_out = friction_path(&args.out);
-    let mut outputs: Vec<&Path> = vec![&args.out, &friction_out];
-    outputs.extend(args.json.as_deref());
-    for o in &outputs {
-        let same = |p: &Path| p == *o || (p.exists() && o.exists() && same_file(p, o));
-        if same(&args.input) || args.validate.as_deref().is_some_and(same) {
-            bail!(
-                "{}: an output would overwrite an input; choose another --out or --json",
-                o.display()
-            );
+    // The flags that pick a channel mean nothing to a CSV file: say so rather than ignore them.
+    for input in std::iter::once(&args.input).chain(args.validate.as_ref()) {
+        if input.is_file() && !is_mcap_file(input) {
+            for (flag, given) in [
+                ("--topic", args.topic.is_some()),
+                ("--joints", args.joints.is_some()),
+            ] {
+                if given {
+                    bail!(
+                        "{flag} picks an MCAP channel, but {} is CSV (its columns are fixed: {}); \
+                         drop {flag}",
+                        input.display(),
+                        upsps_twin::identify::measured::CSV_HEADER
+                    );
+                }
+            }
         }
     }
     let read = ReadOptions {
@@ -97,28 +122,89 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
         joints,
         cutoff_hz: (args.cutoff > 0.0).then_some(args.cutoff),
     };
+    Ok((read, opts))
+}
+
+/// A warning when a recording names a robot of another geometry than the one it is read with.
+pub fn warn_on_other_geometry(run: &MeasuredRun, robot: &RobotParams, robot_origin: &str) {
+    let Some((name, text)) = &run.robot else {
+        return;
+    };
+    let Ok(recorded) = RobotParams::from_toml_str(text, name) else {
+        return;
+    };
+    if let Some(field) = upsps_twin::robot::params::geometry_difference(&recorded, robot) {
+        eprintln!(
+            "warning: {} was recorded with robot '{}', whose geometry differs from {robot_origin} \
+             ('{}') at {field}; the kinematics assume the latter",
+            run.source,
+            upsps_twin::config::echo(name),
+            upsps_twin::config::echo(&robot.name)
+        );
+    }
+}
+
+pub fn run(nominal: &RobotParams, robot_path: Option<&Path>, args: &IdentifyArgs) -> Result<()> {
+    let friction_out = friction_path(&args.out);
+    let mut files = Files::new()
+        .input("--input", Some(&args.input))
+        .input("--validate", args.validate.as_deref())
+        .input("--robot", robot_path)
+        .output("--out", Some(&args.out))
+        .output(FRICTION_FLAG, Some(&friction_out))
+        .output("--json", args.json.as_deref());
+    if let Some(dir) = &args.report {
+        files = files.outputs_in("--report", dir, PAGE_FILES);
+    }
+    files.check()?;
+    let (read, opts) = options(args)?;
+    let robot_origin = robot_path.map_or("the embedded robot".to_string(), |p| {
+        format!("--robot {}", p.display())
+    });
     let run = MeasuredRun::read(&args.input, &read)?;
+    warn_on_other_geometry(&run, nominal, &robot_origin);
     let id = identify(&run, nominal, &opts)?;
     let validation = match &args.validate {
-        Some(p) => Some(validate(&id, &MeasuredRun::read(p, &read)?, args.variant)?),
+        Some(p) => {
+            let other = MeasuredRun::read(p, &read)?;
+            warn_on_other_geometry(&other, nominal, &robot_origin);
+            Some(validate(&id, &other, args.variant)?)
+        }
         None => None,
     };
     let input = args.input.display().to_string();
     let report = id.report(&input, read.cutoff_hz, validation);
 
-    // Everything is computed: only now are files written.
-    let write = |p: &Path, text: &str| -> Result<()> {
-        std::fs::write(p, text).with_context(|| format!("{}: cannot write", p.display()))
-    };
-    write(&args.out, &id.robot_toml(&input))?;
-    write(&friction_out, &id.friction_toml())?;
+    // Everything is computed; every file is made in memory and must read back as what it is.
+    let robot_text = id.robot_toml(&input);
+    RobotParams::from_toml_str(&robot_text, &args.out.display().to_string())
+        .context("the identified robot file")?;
+    let friction_text = id.friction_toml();
+    Scenario::from_toml_str(&friction_text, &friction_out.display().to_string())
+        .context("the identified friction")?;
+    let mut texts: Vec<(PathBuf, String)> = vec![
+        (args.out.clone(), robot_text),
+        (friction_out.clone(), friction_text),
+    ];
     if let Some(p) = &args.json {
-        write(p, &(serde_json::to_string_pretty(&report)? + "\n"))?;
+        texts.push((p.clone(), serde_json::to_string_pretty(&report)? + "\n"));
     }
     if let Some(dir) = &args.report {
-        identify_report::write(dir, &id, &report)?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("--report {}: cannot create", dir.display()))?;
+        for (name, text) in render(&id, &report)? {
+            texts.push((dir.join(name), text));
+        }
     }
-    println!(
+    // All or nothing: every file to its temporary, then renamed only when all are written.
+    let mut out = Vec::with_capacity(texts.len());
+    for (path, text) in &texts {
+        let mut f = AtomicFile::create(path)?;
+        f.write_all(text.as_bytes()).map_err(|e| f.error(e))?;
+        out.push(f);
+    }
+    commit_all(&mut out)?;
+    say!(
         "identified {} samples of {input}: platform {:.4} kg, COM [{:.5}, {:.5}, {:.5}] m, \
          cond {:.3e}, residual {:.2} %{}",
         report.samples,
@@ -134,19 +220,12 @@ pub fn run(nominal: &RobotParams, args: &IdentifyArgs) -> Result<()> {
         ))
     );
     for note in &report.consistency_projection {
-        println!("made consistent: {note}");
+        say!("made consistent: {note}");
     }
-    println!(
+    say!(
         "wrote {} and {}",
         args.out.display(),
         friction_out.display()
     );
     Ok(())
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    }
 }

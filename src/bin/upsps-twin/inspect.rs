@@ -52,10 +52,9 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     if bytes.is_empty() {
         bail!("{}: empty file, not a readable MCAP file", path.display());
     }
-    // Written, not printed: a closed pipe (`| head`) is an error, not a panic.
+    // Written, not printed: a closed pipe (`| head`) ends the output quietly, not in a panic.
     let mut out = std::io::stdout().lock();
-    write!(out, "{}", render(path, bytes.len(), &r, args.full))?;
-    out.flush()?;
+    let _ = write!(out, "{}", render(path, bytes.len(), &r, args.full)).and_then(|()| out.flush());
     if code != 0 {
         let what = if code == EXIT_DAMAGED {
             "damaged"
@@ -66,6 +65,13 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         std::process::exit(code);
     }
     Ok(())
+}
+
+/// Whether the file is a run written by upsps-twin (its `run` metadata record says so).
+fn is_twin_run(r: &RunReport) -> bool {
+    r.metadata("run")
+        .and_then(|m| m.get("software"))
+        .is_some_and(|s| s.starts_with("upsps-twin"))
 }
 
 fn render(path: &std::path::Path, size: usize, r: &RunReport, full: bool) -> String {
@@ -164,6 +170,8 @@ fn render(path: &std::path::Path, size: usize, r: &RunReport, full: bool) -> Str
 
     out += "\nsummary\n";
     match r.metadata("summary").and_then(|m| m.get("json")) {
+        // A file from another writer (a ROS 2 bag) has no run to summarise.
+        None if !is_twin_run(r) => out += "  (none: not a run of upsps-twin)\n",
         None => out += "  (none: the run did not finish)\n",
         Some(json) => match serde_json::from_str::<Summary>(json) {
             Ok(s) => {

@@ -16,11 +16,19 @@ use upsps_twin::run::outcome::format_table;
 use upsps_twin::run::recorder::Tee;
 use upsps_twin::run::scenario::{ControllerKind, PlantKind, Scenario};
 
+/// `println!` that ends quietly on a closed standard output (`| head -1`) instead of
+/// panicking: the work is done and its files written whether or not anyone reads the rest.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod bench;
 mod compare;
 mod excite;
 mod identify;
-mod identify_report;
 mod inspect;
 mod inverse_dynamics;
 mod python_env;
@@ -182,11 +190,16 @@ fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateAr
         }
     };
     let s = &result;
-    println!(
+    say!(
         "scenario {} | plant {} | controller {} ({} model) | {} steps, {:.3} s simulated",
-        s.scenario, s.plant, s.controller, s.variant, s.steps, s.simulated_time
+        s.scenario,
+        s.plant,
+        s.controller,
+        s.variant,
+        s.steps,
+        s.simulated_time
     );
-    print!("{}", format_table(s));
+    say!("{}", format_table(s).trim_end_matches('\n'));
     let written = match &args.summary {
         Some(path) => write_atomic(path, (serde_json::to_string_pretty(s)? + "\n").as_bytes()),
         None => Ok(()),
@@ -210,7 +223,7 @@ fn main() {
             Command::InverseDynamics(a) => inverse_dynamics::run(&robot, cli.robot.as_deref(), a),
             Command::Study(a) => study::run(cli.robot.as_deref(), a),
             Command::Inspect(a) => inspect::run(a),
-            Command::Identify(a) => identify::run(&robot, a),
+            Command::Identify(a) => identify::run(&robot, cli.robot.as_deref(), a),
             Command::Validate(a) => validate::run(&robot, cli.robot.as_deref(), a),
             Command::Bench(a) => bench::run(&robot, cli.robot.as_deref(), a),
             Command::Excite(a) => excite::run(&robot, cli.robot.as_deref(), a),
@@ -224,7 +237,7 @@ fn main() {
                 for p in upsps_twin::export::write_all(&robot, out_dir)
                     .with_context(|| format!("writing into {}", out_dir.display()))?
                 {
-                    println!("wrote {}", p.display());
+                    say!("wrote {}", p.display());
                 }
                 Ok(())
             }

@@ -1,17 +1,19 @@
 //! `upsps-twin replay`: the model's inverse dynamics along a recorded run, beside the measured
 //! forces; an MCAP for Foxglove and Rerun and a JSON of per-limb residuals (docs/excitation.md).
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
+use upsps_twin::config::outputs::{commit_all, AtomicFile, Files};
 use upsps_twin::identify::replay::{replay, report};
 use upsps_twin::identify::replay_mcap::write_replay_mcap;
 use upsps_twin::identify::{MeasuredRun, ReadOptions};
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
 use upsps_twin::run::scenario::Scenario;
 
-use crate::excite::check_output;
+use crate::identify::warn_on_other_geometry;
 
 #[derive(clap::Args)]
 pub struct ReplayArgs {
@@ -31,13 +33,13 @@ pub struct ReplayArgs {
 }
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) -> Result<()> {
-    let mut inputs = vec![args.input.as_path()];
-    inputs.extend(robot_path);
-    inputs.extend(args.friction.as_deref());
-    check_output(&args.out, "--out", &inputs)?;
-    if let Some(j) = &args.json {
-        check_output(j, "--json", &inputs)?;
-    }
+    Files::new()
+        .input("--input", Some(&args.input))
+        .input("--robot", robot_path)
+        .input("--friction", args.friction.as_deref())
+        .output("--out", Some(&args.out))
+        .output("--json", args.json.as_deref())
+        .check()?;
     let friction = match &args.friction {
         // As the plant would apply it: nothing when the file says `enabled = false`.
         Some(p) => Some(Scenario::load(p)?.friction).filter(|f| f.enabled),
@@ -46,28 +48,49 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) ->
     let model = RobotModel::new(robot, Variant::Exact);
     let input = args.input.display().to_string();
     let run = MeasuredRun::read(&args.input, &ReadOptions::default())?;
+    let robot_origin = robot_path.map_or("the embedded robot".to_string(), |p| {
+        format!("--robot {}", p.display())
+    });
+    warn_on_other_geometry(&run, robot, &robot_origin);
     let samples = run.samples(&model)?;
     let series = replay(&model, &samples, friction.as_ref(), &input)?;
     let rep = report(&series, &input, friction.is_some());
-    write_replay_mcap(&args.out, robot, &model, &series, &rep)?;
+    // All or nothing: the MCAP and the JSON to temporaries, renamed when both are written.
+    let mut files = vec![AtomicFile::create(&args.out)?];
+    write_replay_mcap(
+        files[0].file()?,
+        &args.out,
+        run.start_ns,
+        robot,
+        &model,
+        &series,
+        &rep,
+    )?;
     if let Some(j) = &args.json {
-        std::fs::write(j, serde_json::to_string_pretty(&rep)? + "\n")
-            .with_context(|| format!("writing {}", j.display()))?;
+        let mut f = AtomicFile::create(j)?;
+        f.write_all((serde_json::to_string_pretty(&rep)? + "\n").as_bytes())
+            .map_err(|e| f.error(e))?;
+        files.push(f);
     }
-    println!(
+    commit_all(&mut files)?;
+    say!(
         "replay of {input}: {} samples, {:.3} s{}",
         rep.samples,
         rep.duration,
         if rep.friction { ", friction added" } else { "" }
     );
-    println!("limb                rms (N)   worst (N)   at t (s)   rms measured (N)");
+    say!("limb                rms (N)   worst (N)   at t (s)   rms measured (N)");
     for l in &rep.limbs {
-        println!(
+        say!(
             "{:<18} {:>8.4} {:>11.4} {:>10.3} {:>18.3}",
-            l.limb, l.rms, l.worst, l.worst_time, l.rms_measured
+            l.limb,
+            l.rms,
+            l.worst,
+            l.worst_time,
+            l.rms_measured
         );
     }
-    println!("rms relative residual: {:.4e}", rep.rms_relative);
-    println!("wrote {}", args.out.display());
+    say!("rms relative residual: {:.4e}", rep.rms_relative);
+    say!("wrote {}", args.out.display());
     Ok(())
 }

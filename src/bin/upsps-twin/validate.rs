@@ -55,6 +55,21 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
         .output("--report", Some(&args.report))
         .check()?;
     let python = venv_python(&args.venv)?;
+    // A venv without pytest would fail every check for a reason that is not the robot's.
+    let has_pytest = Command::new(&python)
+        .args(["-c", "import pytest"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .with_context(|| format!("{}: cannot run", python.display()))?;
+    if !has_pytest.success() {
+        bail!(
+            "{}: this Python environment has no pytest; install the validation requirements \
+             (`upsps-twin validate --print-requirements > requirements.txt`, then `pip install -r \
+             requirements.txt` in the venv)",
+            python.display()
+        );
+    }
     let dir = tempfile::tempdir().context("creating a temporary directory")?;
     let root = dir.path();
     write_files(root, VALIDATION_FILES)?;
@@ -84,7 +99,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
     let exe = std::env::current_exe().context("locating the upsps-twin binary")?;
     let report = absolute(&args.report)?;
     let staged = root.join("validation-report.json");
-    println!(
+    say!(
         "validating {} with {} (tests in {}, models in {})",
         robot_file.display(),
         python.display(),
@@ -102,25 +117,32 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ValidateArgs) 
         .env("UPSPS_SCENARIOS", models.join("scenarios"))
         .env("UPSPS_BIN", &exe)
         .env("UPSPS_REPORT", &staged)
+        .env("UPSPS_REPORT_NAME", &report)
         .status()
         .with_context(|| format!("{}: cannot run", python.display()))?;
-    if staged.is_file() {
+    let written = staged.is_file();
+    if written {
         let bytes =
             std::fs::read(&staged).with_context(|| format!("{}: cannot read", staged.display()))?;
         write_atomic(&report, &bytes)?;
     }
+    // Only a report that was written is named.
+    let figures = if written {
+        format!("figures in {}", report.display())
+    } else {
+        "no report was written".to_string()
+    };
     if !status.success() {
         bail!(
-            "validation failed ({}); figures in {}",
+            "validation failed ({}); {figures}",
             status
                 .code()
                 .map_or("killed by a signal".to_string(), |c| format!(
                     "pytest exit code {c}"
                 )),
-            report.display()
         );
     }
-    println!("validation passed; figures in {}", report.display());
+    say!("validation passed; {figures}");
     Ok(())
 }
 
@@ -136,6 +158,7 @@ mod tests {
         std::fs::create_dir_all(venv.join("bin")).unwrap();
         let script = format!(
             "#!/bin/sh\n\
+             test \"$1 $2\" = \"-c import pytest\" && exit 0\n\
              test \"$1 $2 $3 $4 $5\" = \"-m pytest -q -p no:cacheprovider\" || exit 10\n\
              test -f \"$UPSPS_MJCF\" && test -f \"$UPSPS_URDF\" && test -x \"$UPSPS_BIN\" || exit 11\n\
              grep -q 'mass = 6.25' \"$UPSPS_ROBOT\" || exit 12\n\
@@ -188,6 +211,26 @@ mod tests {
             e.contains("validation failed") && e.contains("exit code 1"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_venv_without_pytest_says_so_and_no_report_is_named_that_was_not_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let (robot_path, robot) = heavy_robot(dir.path());
+        let mut a = args(dir.path(), 0, None);
+        let python = a.venv.as_ref().unwrap().join("bin/python");
+        std::fs::write(&python, "#!/bin/sh\nexit 1\n").unwrap();
+        let e = run(&robot, Some(&robot_path), &a).unwrap_err().to_string();
+        assert!(e.contains("has no pytest"), "{e}");
+        // pytest present, but the session dies before it writes the report.
+        std::fs::write(&python, "#!/bin/sh\ntest \"$1\" = -c && exit 0\nexit 4\n").unwrap();
+        a.report = dir.path().join("never.json");
+        let e = run(&robot, Some(&robot_path), &a).unwrap_err().to_string();
+        assert!(
+            e.contains("exit code 4") && e.contains("no report was written"),
+            "{e}"
+        );
+        assert!(!e.contains("never.json"), "{e}");
     }
 
     #[test]

@@ -16,6 +16,25 @@ pub const FIXED_COLUMNS: [&str; 8] = [
 /// Scenario keys that take one number (every limb) or four (one per limb).
 const PER_LIMB_KEYS: [&str; 2] = ["friction.coulomb", "friction.viscous"];
 
+/// Whether two keys address the same value: equal, or one a part of the other
+/// (`friction.coulomb` and `friction.coulomb[2]`, `platform.com` and `platform.com[0]`).
+pub fn overlap(a: &str, b: &str) -> bool {
+    let within = |short: &str, long: &str| {
+        long.strip_prefix(short)
+            .is_some_and(|rest| rest.starts_with('[') || rest.starts_with('.'))
+    };
+    a == b || within(a, b) || within(b, a)
+}
+
+/// The first pair of `keys` (by position) that address the same value.
+pub fn first_overlap<S: AsRef<str>>(keys: &[S]) -> Option<(usize, usize)> {
+    (0..keys.len()).find_map(|j| {
+        (0..j)
+            .find(|&i| overlap(keys[i].as_ref(), keys[j].as_ref()))
+            .map(|i| (i, j))
+    })
+}
+
 /// Sets the number at a dotted path with optional `[i]` indices; errors name what is wrong.
 pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String> {
     let mut parts: Vec<(String, Vec<usize>)> = Vec::new();
@@ -82,6 +101,16 @@ pub fn set_path(table: &mut toml::Table, key: &str, v: f64) -> Result<(), String
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn keys_that_address_the_same_value_overlap() {
+        assert!(overlap("friction.coulomb", "friction.coulomb[2]"));
+        assert!(overlap("friction.coulomb[2]", "friction.coulomb"));
+        assert!(overlap("platform.com", "platform.com"));
+        assert!(!overlap("friction.coulomb[1]", "friction.coulomb[2]"));
+        assert!(!overlap("friction.coulomb", "friction.coulomb_velocity"));
+        assert_eq!(first_overlap(&["a.b", "c", "a.b[1]"]), Some((0, 2)));
+    }
 
     #[test]
     fn a_per_limb_value_given_once_is_indexed_as_four() {

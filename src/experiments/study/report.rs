@@ -125,13 +125,18 @@ pub fn wilson95(k: u64, n: u64) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
-/// True when the run completed with every axis's max |error| after 1 s below `bound`.
-fn meets(row: &RunRow, bound: f64) -> bool {
-    row.completed()
-        && row
-            .max_abs_error_after_1s()
-            .iter()
-            .all(|e| e.is_some_and(|e| e < bound))
+/// Whether the run meets `bound` (every axis's max |error| after 1 s below it; a failed run
+/// does not), or `None` when it cannot say: a completed run that ends before 1 s has no
+/// figure after 1 s to compare.
+fn meets(row: &RunRow, bound: f64) -> Option<bool> {
+    if !row.completed() {
+        return Some(false);
+    }
+    let e = row.max_abs_error_after_1s();
+    if e.iter().any(Option::is_none) {
+        return None;
+    }
+    Some(e.iter().all(|e| e.is_some_and(|e| e < bound)))
 }
 
 /// Writes `report.md` and plots into `DIR/report/`; returns the Markdown text. With a
@@ -171,14 +176,31 @@ pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), 
             "## Probability of max |e| after 1 s < {b:e} on every axis (95 % Wilson interval; failed runs do not meet it)\n"
         );
         md += "| plant | controller | met / runs | p | 95 % interval |\n|---|---|---|---|---|\n";
+        let mut unknown_total = 0;
         for ((plant, ctrl), rs) in &groups {
-            let k = rs.iter().filter(|r| meets(r, b)).count() as u64;
-            let n = rs.len() as u64;
+            let verdicts: Vec<Option<bool>> = rs.iter().map(|r| meets(r, b)).collect();
+            let unknown = verdicts.iter().filter(|v| v.is_none()).count();
+            unknown_total += unknown;
+            let k = verdicts.iter().filter(|v| **v == Some(true)).count() as u64;
+            let n = (rs.len() - unknown) as u64;
+            if n == 0 {
+                let _ = writeln!(
+                    md,
+                    "| {plant} | {ctrl} | - / 0 | cannot be evaluated: its {unknown} runs end before 1 s | - |"
+                );
+                continue;
+            }
             let (lo, hi) = wilson95(k, n);
             let _ = writeln!(
                 md,
                 "| {plant} | {ctrl} | {k} / {n} | {:.3} | [{lo:.3}, {hi:.3}] |",
                 k as f64 / n as f64
+            );
+        }
+        if unknown_total > 0 {
+            let _ = writeln!(
+                md,
+                "\n{unknown_total} completed runs end before 1 s: the bound cannot be evaluated on them, and they are left out of the counts."
             );
         }
         md += "\n";

@@ -8,7 +8,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::Deserialize;
 
-use super::keys::set_path;
+use super::keys::{first_overlap, set_path};
 use crate::config::ConfigError;
 
 /// Keys with this prefix go into the scenario's `[friction]`; every other key into the robot.
@@ -43,6 +43,8 @@ impl RobotDistribution {
             field: format!("robot_distribution.{field}"),
             msg,
         };
+        // A byte-order mark is read past, as the CSV reader does.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let r: Report = serde_json::from_str(text).map_err(|e| ConfigError::Parse {
             file: origin.to_string(),
             msg: format!("not an identification report: {e}"),
@@ -56,12 +58,14 @@ impl RobotDistribution {
         if n == 0 {
             return Err(invalid("keys", "is empty; name at least one field".into()));
         }
-        if let Some((i, k)) = keys
-            .iter()
-            .enumerate()
-            .find(|(i, k)| keys[..*i].contains(k))
-        {
-            return Err(invalid(&format!("keys[{i}]"), format!("repeats `{k}`")));
+        if let Some((i, j)) = first_overlap(&keys) {
+            return Err(invalid(
+                &format!("keys[{j}]"),
+                format!(
+                    "`{}` addresses the same value as keys[{i}] `{}`; keep one",
+                    keys[j], keys[i]
+                ),
+            ));
         }
         if mean.len() != n {
             return Err(invalid(

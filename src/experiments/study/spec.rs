@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::keys::{set_path, FIXED_COLUMNS};
+use super::keys::{overlap, set_path, FIXED_COLUMNS};
 use super::resolved::Resolved;
 use super::robot_draw::RobotDistribution;
 use crate::config::{Checker, ConfigError};
@@ -178,8 +178,14 @@ impl Study {
                     ),
                 ));
             }
-            if file.factors[..i].iter().any(|g| g.key == f.key) {
-                return Err(bad(&field, "repeats an earlier factor's key".into()));
+            if let Some(g) = file.factors[..i].iter().find(|g| overlap(&g.key, &f.key)) {
+                return Err(bad(
+                    &field,
+                    format!(
+                        "addresses the same value as an earlier factor's key `{}`; keep one",
+                        g.key
+                    ),
+                ));
             }
             // The key must name a number in the scenario.
             let mut probe = table.clone();
@@ -206,14 +212,18 @@ impl Study {
             (Some(name), Some(text)) => {
                 let d = RobotDistribution::parse(text, name)?;
                 d.check_keys(&robot_table, &table, name)?;
-                if let Some(k) = d
-                    .keys
-                    .iter()
-                    .find(|k| file.factors.iter().any(|f| &f.key == *k))
-                {
+                let both = d.keys.iter().find_map(|k| {
+                    file.factors
+                        .iter()
+                        .find(|f| overlap(&f.key, k))
+                        .map(|f| (k, &f.key))
+                });
+                if let Some((k, f)) = both {
                     return Err(bad(
                         "robot_from",
-                        format!("`{k}` is both a factor and in {name}; keep one"),
+                        format!(
+                            "`{k}` of {name} and the factor `{f}` address the same value; keep one"
+                        ),
                     ));
                 }
                 Some(d)

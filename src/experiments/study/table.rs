@@ -95,7 +95,10 @@ impl RunRow {
                 format!("{axis}_settle_time_1e4"),
                 a.and_then(|a| a.settle_time_1e4),
             ));
-            out.push((format!("{axis}_std_after_1s"), a.map(|a| a.std_after_1s)));
+            out.push((
+                format!("{axis}_std_after_1s"),
+                a.and_then(|a| a.std_after_1s),
+            ));
         }
         out.push(("max_abs_tau".into(), s.map(|s| s.max_abs_tau)));
         out.push((

@@ -86,7 +86,7 @@ pub fn werr(file: &str, e: impl std::fmt::Display) -> RecordError {
 /// An MCAP error with its cause: the crate's I/O variant alone says only "I/O error".
 pub fn mcap_msg(e: mcap::McapError) -> String {
     match e {
-        mcap::McapError::Io(io) => io.to_string(),
+        mcap::McapError::Io(io) => crate::config::outputs::io_text(&io),
         other => other.to_string(),
     }
 }
@@ -127,7 +127,9 @@ fn writer_loop(mut w: McapFile, rx: Receiver<Cmd>, back: Sender<Batch>) -> Resul
         }
     }
     w.finish().map_err(mcap_msg)?;
-    w.into_inner().flush().map_err(|e| e.to_string())
+    w.into_inner()
+        .flush()
+        .map_err(|e| crate::config::outputs::io_text(&e))
 }
 
 /// The loop's handle on the writer thread: queues messages (with per-channel sequence numbers),

@@ -1,30 +1,46 @@
-//! `upsps-twin identify --report DIR`: `DIR/index.md` with the parameter table and two SVG
-//! figures, measured vs predicted forces per limb and their residuals (the house style of
-//! `experiments::plot`: white background, the embedded font, one panel per limb).
+//! The page of an identification (`upsps-twin identify --report DIR`): `index.md` with the
+//! parameter table and two SVG figures, measured vs predicted forces per limb and their
+//! residuals (the house style of [`super::plot`]: white background, the embedded font, one
+//! panel per limb). Rendered into memory, so that the caller writes every file or none.
 
-use std::path::Path;
-
-use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 
-use upsps_twin::experiments::plot::{register_font, CTC_COLOR, GA_COLOR};
-use upsps_twin::identify::pipeline::{Identified, Report};
-use upsps_twin::robot::names::LIMB_NAMES;
+use super::plot::{register_font, PlotError, CTC_COLOR, GA_COLOR};
+use crate::identify::pipeline::{Identified, Report};
+use crate::robot::names::LIMB_NAMES;
+
+/// The page's files, in the order [`render`] returns them.
+pub const PAGE_FILES: [&str; 3] = ["index.md", "forces.svg", "residuals.svg"];
 
 const FAMILY: &str = "sans-serif";
 const SIZE: (u32, u32) = (1200, 860);
 /// Points per curve (every n-th sample): enough for the eye, small files.
 const POINTS: usize = 2000;
 
-/// One figure: per limb, the given series against time.
+/// One figure (SVG text): per limb, the given series against time; `name` names it in errors.
 fn figure(
-    path: &Path,
+    name: &str,
     title: &str,
     t: &[f64],
     series: &[(&str, RGBColor, Vec<[f64; 4]>)],
-) -> Result<()> {
-    let e = |err: DrawingAreaErrorKind<std::io::Error>| anyhow!("{}: {err}", path.display());
-    let root = SVGBackend::new(path, SIZE).into_drawing_area();
+) -> Result<String, PlotError> {
+    let mut svg = String::new();
+    draw(&mut svg, name, title, t, series)?;
+    Ok(svg)
+}
+
+fn draw(
+    svg: &mut String,
+    name: &str,
+    title: &str,
+    t: &[f64],
+    series: &[(&str, RGBColor, Vec<[f64; 4]>)],
+) -> Result<(), PlotError> {
+    let e = |err: DrawingAreaErrorKind<std::io::Error>| PlotError {
+        file: name.to_string(),
+        msg: err.to_string(),
+    };
+    let root = SVGBackend::with_string(svg, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, (FAMILY, 26)).map_err(e)?;
     let stride = t.len().div_ceil(POINTS).max(1);
@@ -79,9 +95,8 @@ fn figure(
     Ok(())
 }
 
-/// Writes `dir/index.md`, `dir/forces.svg` and `dir/residuals.svg`.
-pub fn write(dir: &Path, id: &Identified, report: &Report) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+/// The page's files as ([`PAGE_FILES`] name, contents).
+pub fn render(id: &Identified, report: &Report) -> Result<Vec<(&'static str, String)>, PlotError> {
     register_font()?;
     let s = &id.samples;
     let arr = |v: &nalgebra::Vector4<f64>| [v[0], v[1], v[2], v[3]];
@@ -93,8 +108,8 @@ pub fn write(dir: &Path, id: &Identified, report: &Report) -> Result<()> {
         .zip(&id.predicted)
         .map(|(m, p)| arr(&(m - p)))
         .collect();
-    figure(
-        &dir.join("forces.svg"),
+    let forces = figure(
+        PAGE_FILES[1],
         "Actuator forces: measured (filtered) and predicted by the identified model",
         &s.t,
         &[
@@ -102,8 +117,8 @@ pub fn write(dir: &Path, id: &Identified, report: &Report) -> Result<()> {
             ("identified model", GA_COLOR, predicted),
         ],
     )?;
-    figure(
-        &dir.join("residuals.svg"),
+    let residuals = figure(
+        PAGE_FILES[2],
         "Force residual: measured - predicted",
         &s.t,
         &[("residual", CTC_COLOR, residual)],
@@ -148,7 +163,9 @@ pub fn write(dir: &Path, id: &Identified, report: &Report) -> Result<()> {
         }
     }
     md += "\nMethod: docs/identification.md of the upsps-twin repository.\n";
-    let index = dir.join("index.md");
-    std::fs::write(&index, md).with_context(|| format!("{}: cannot write", index.display()))?;
-    Ok(())
+    Ok(vec![
+        (PAGE_FILES[0], md),
+        (PAGE_FILES[1], forces),
+        (PAGE_FILES[2], residuals),
+    ])
 }
