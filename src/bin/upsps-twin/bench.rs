@@ -55,7 +55,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &BenchArgs) -> 
     let pinned = m
         .pinned_cpu
         .map_or("not pinned".into(), |c| format!("both sides on CPU {c}"));
-    println!(
+    say!(
         "{} ({} CPUs), load average {} -> {}, {pinned}; MuJoCo {}; {}",
         m.cpu_model,
         m.cpus,
@@ -69,7 +69,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &BenchArgs) -> 
         }
     );
     print!("{}", bench::format_table(&report));
-    println!(
+    say!(
         "errors: max |x - x_exact| over {} s of open-loop forces (open_loop_fast), exact = analytic \
          RK4 x{} per ms; ratios: MuJoCo's time over the twin's per interleaved pair (CPU), median \
          [interquartile range]; targets on CPU time",
@@ -77,10 +77,10 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &BenchArgs) -> 
         bench::EXACT_SUBSTEPS
     );
     for (k, why) in &report.unavailable {
-        println!("unavailable: {k}: {why}");
+        say!("unavailable: {k}: {why}");
     }
     print!("{}", bench::format_targets(&report));
-    println!("bench took {:.1} s", report.elapsed_s);
+    say!("bench took {:.1} s", report.elapsed_s);
     if let Some(path) = &args.json {
         write_atomic(
             path,

@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
+use upsps_twin::config::outputs::Files;
 use upsps_twin::experiments::study::expand::{RunSetup, RunSpec};
+use upsps_twin::experiments::study::resolved::FILES as RESOLVED_FILES;
 use upsps_twin::experiments::study::{
     merge::merge, report::report, run_study, Shard, Study, StudyOptions,
 };
@@ -86,12 +88,68 @@ fn recorder_for(run: &RunSpec, setup: &RunSetup, mcap: Option<&Path>) -> Box<dyn
     }
 }
 
+/// The study's inputs (the study file, the robot, and the `base` and `robot_from` it names)
+/// against its output directory: `--out` must be a directory, and no input may lie inside it
+/// (a resumed or `--force`d study replaces what is there).
+fn check_files(config: &Path, robot: Option<&Path>, out: &Path) -> Result<()> {
+    #[derive(serde::Deserialize)]
+    struct Named {
+        base: Option<String>,
+        robot_from: Option<String>,
+    }
+    let dir = config.parent().unwrap_or(Path::new("."));
+    // A study file that cannot be read is refused by Study::load, with its own message.
+    let named: Option<Named> = std::fs::read_to_string(config)
+        .ok()
+        .and_then(|t| toml::from_str(&t).ok());
+    let named = named.unwrap_or(Named {
+        base: None,
+        robot_from: None,
+    });
+    let base = named.base.map(|b| dir.join(b));
+    let robot_from = named.robot_from.map(|r| dir.join(r));
+    let inputs: [(&str, Option<&Path>); 4] = [
+        ("--config", Some(config)),
+        ("--robot", robot),
+        ("base (of --config)", base.as_deref()),
+        ("robot_from (of --config)", robot_from.as_deref()),
+    ];
+    let mut files = Files::new();
+    for (flag, path) in inputs {
+        files = files.input(flag, path);
+    }
+    let resolved = RESOLVED_FILES.map(|f| format!("resolved/{f}"));
+    files
+        .outputs_in("--out", out, ["results.csv", "study.json"])
+        .outputs_in("--out", out, resolved)
+        .check()?;
+    if let Ok(o) = out.canonicalize() {
+        for (flag, path) in inputs {
+            let Some(p) = path.and_then(|p| p.canonicalize().ok()) else {
+                continue;
+            };
+            if p.starts_with(&o) {
+                bail!(
+                    "{flag} {} lies inside --out {}, which the study writes and replaces; move \
+                     it out or choose another --out",
+                    path.map_or(String::new(), |p| p.display().to_string()),
+                    out.display()
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 pub fn run(robot: Option<&Path>, args: &StudyArgs) -> Result<()> {
     match &args.action {
         Some(StudyAction::Merge { dirs, out }) => {
+            Files::new()
+                .outputs_in("--out", out, ["results.csv"])
+                .check()?;
             let dirs: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
             let n = merge(&dirs, out)?;
-            println!(
+            say!(
                 "merged {n} runs from {} directories into {}",
                 dirs.len(),
                 out.join("results.csv").display()
@@ -118,6 +176,7 @@ pub fn run(robot: Option<&Path>, args: &StudyArgs) -> Result<()> {
             let (Some(config), Some(out)) = (&a.config, &a.out) else {
                 bail!("study: --config F and --out DIR are required (or use `study merge` / `study report`)");
             };
+            check_files(config, robot, out)?;
             let study = Study::load(config, robot)?;
             let shard = match &a.shard {
                 Some(s) => Shard::parse(s).map_err(anyhow::Error::msg)?,
@@ -144,7 +203,7 @@ pub fn run(robot: Option<&Path>, args: &StudyArgs) -> Result<()> {
             let o = run_study(&study, &opts, &recorder_for)
                 .with_context(|| format!("study {}", config.display()))?;
             let dt = t0.elapsed().as_secs_f64();
-            println!(
+            say!(
                 "{} runs in this shard: {} ran, {} already done; {} of {} rows failed; {:.1} runs/s; table {}",
                 o.total_in_shard,
                 o.ran,

@@ -22,7 +22,7 @@ pub struct Resolved {
 }
 
 /// Files of `resolved/` and what each holds.
-const FILES: [&str; 4] = ["study.toml", "base.toml", "robot.toml", "robot_from.json"];
+pub const FILES: [&str; 4] = ["study.toml", "base.toml", "robot.toml", "robot_from.json"];
 
 impl Resolved {
     /// Reads a study file and the files it names (relative to it); `robot` is the robot file
