@@ -192,3 +192,57 @@ fn inverse_dynamics_names_the_bad_line() {
     let total: f64 = tau.iter().sum();
     assert!(total > 40.0 && total < 80.0, "{tau:?}");
 }
+
+/// Runs with standard output closed before the command writes to it (as `| head -1` leaves it
+/// once head has its line): (exit code, stderr).
+fn run_with_stdout_closed(args: &[&str], dir: &Path) -> (Option<i32>, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("waits");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_closed_standard_output_ends_quietly_with_the_files_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cases: [(&[&str], &str); 4] = [
+        (&["simulate", "--out", "run.mcap"], "run.mcap"),
+        (
+            &["identify", "--input", "run.mcap", "--out", "id.toml"],
+            "id_friction.toml",
+        ),
+        (
+            &["replay", "--input", "run.mcap", "--out", "res.mcap"],
+            "res.mcap",
+        ),
+        (
+            &[
+                "excite",
+                "--duration",
+                "4",
+                "--evaluations",
+                "8",
+                "--out",
+                "e.toml",
+            ],
+            "e.toml",
+        ),
+    ];
+    for (args, file) in cases {
+        let (code, err) = run_with_stdout_closed(args, d);
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        assert_eq!(code, Some(0), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: {err}");
+        assert!(d.join(file).is_file(), "{args:?} did not write {file}");
+    }
+}

@@ -117,3 +117,111 @@ fn mcap_joints_are_picked_by_name_and_wrong_names_are_refused() {
     let e = MeasuredRun::read(&path, &opts).unwrap_err().to_string();
     assert!(e.contains("/nothing") && e.contains("/joint_states"), "{e}");
 }
+
+/// A foreign MCAP with one JointState channel `/js` and the given messages:
+/// (log time ns, header stamp (sec, nanosec), names, positions, efforts).
+#[allow(clippy::type_complexity)]
+fn foreign_mcap(path: &Path, msgs: &[(u64, (i32, u32), Vec<&str>, [f64; 4], [f64; 4])]) {
+    use upsps_twin::record::cdr::{encode_joint_state, JOINT_STATE_SCHEMA};
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = mcap::Writer::new(f).unwrap();
+    let schema = w
+        .add_schema(
+            "sensor_msgs/msg/JointState",
+            "ros2msg",
+            JOINT_STATE_SCHEMA.as_bytes(),
+        )
+        .unwrap();
+    let ch = w
+        .add_channel(schema, "/js", "cdr", &Default::default())
+        .unwrap();
+    for (seq, (log, (sec, nsec), names, q, tau)) in msgs.iter().enumerate() {
+        let mut buf = Vec::new();
+        let stamp = *sec as u64 * 1_000_000_000 + *nsec as u64;
+        let mut pos = q.to_vec();
+        let mut eff = tau.to_vec();
+        pos.resize(names.len(), 0.0);
+        eff.resize(names.len(), 0.0);
+        encode_joint_state(stamp, "base", names, &pos, &[], &eff, &mut buf);
+        if *nsec >= 1_000_000_000 {
+            // The encoder takes nanoseconds; write the raw field after the 4-byte header + sec.
+            buf[8..12].copy_from_slice(&nsec.to_le_bytes());
+        }
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: seq as u32,
+                log_time: *log,
+                publish_time: *log,
+            },
+            &buf,
+        )
+        .unwrap();
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn joint_state_channels_have_one_time_base_unique_names_and_real_stamps() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bag.mcap");
+    let names = vec!["central", "leg1", "leg2", "leg3"];
+    let q = [0.313, 0.3233, 0.3233, 0.3233];
+    let msg = |k: u64, stamp: (i32, u32), names: &Vec<&str>| {
+        (
+            1_000 + k * 1_000_000,
+            stamp,
+            names.clone(),
+            q,
+            [60.0 + k as f64, 1.0, 2.0, 3.0],
+        )
+    };
+    let opts = ReadOptions {
+        cutoff_hz: None,
+        ..Default::default()
+    };
+    let read = |msgs: &[(u64, (i32, u32), Vec<&str>, [f64; 4], [f64; 4])]| {
+        foreign_mcap(&path, msgs);
+        MeasuredRun::read(&path, &opts).map_err(|e| e.to_string())
+    };
+    // Stamped throughout: read, on the stamps' clock.
+    let good: Vec<_> = (0..60)
+        .map(|k| msg(k, (5, 1_000_000 * k as u32), &names))
+        .collect();
+    let run = read(&good).unwrap();
+    assert_eq!(run.t.len(), 60);
+    assert_eq!(run.start_ns, 5_000_000_000);
+    // One message without a stamp among stamped ones: two clocks, refused.
+    let mut mixed = good.clone();
+    mixed[7].1 = (0, 0);
+    let e = read(&mixed).unwrap_err();
+    assert!(
+        e.contains("/js message 8") && e.contains("one time base"),
+        "{e}"
+    );
+    // The reverse: unstamped first (log time), then a stamp.
+    let mut mixed: Vec<_> = (0..60).map(|k| msg(k, (0, 0), &names)).collect();
+    mixed[3].1 = (1, 0);
+    let e = read(&mixed).unwrap_err();
+    assert!(
+        e.contains("/js message 4") && e.contains("one time base"),
+        "{e}"
+    );
+    // A nanosecond field that is not a time.
+    let mut bad = good.clone();
+    bad[2].1 = (5, 1_000_000_000);
+    let e = read(&bad).unwrap_err();
+    assert!(
+        e.contains("/js message 3") && e.contains("nanosec = 1000000000"),
+        "{e}"
+    );
+    // A joint named twice in one message.
+    let twice = vec!["central", "leg1", "leg2", "leg3", "leg1"];
+    let mut dup = good.clone();
+    dup[9].2 = twice;
+    let e = read(&dup).unwrap_err();
+    assert!(
+        e.contains("/js message 10") && e.contains("'leg1' is named twice"),
+        "{e}"
+    );
+}

@@ -229,6 +229,34 @@ fn the_report_names_missing_runs_and_the_bound_probability() {
         .count();
     assert!(md.contains(&format!("| {met} / 5 |")), "{md}");
     assert!(md.contains("Wilson"), "{md}");
+
+    // Runs that end before 1 s have no figure after 1 s (null, not 0): the bound cannot be
+    // evaluated on them, and the report says so instead of p = 0.
+    std::fs::write(d.join("short.toml"), STUDY).unwrap();
+    ok_run(
+        d,
+        &[
+            "--config",
+            "short.toml",
+            "--out",
+            "q",
+            "--jobs",
+            "1",
+            "--max-runs",
+            "2",
+            "--no-mcap",
+        ],
+    );
+    let row = std::fs::read_to_string(d.join("q/runs/00000-analytic-ctc.json")).unwrap();
+    assert!(
+        row.replace([' ', '\n'], "")
+            .contains("\"std_after_1s\":null"),
+        "{row}"
+    );
+    let (ok, md, err) = study_out(d, &["report", "q", "--bound", "1e-3"]);
+    assert!(ok, "{err}");
+    assert!(md.contains("cannot be evaluated"), "{md}");
+    assert!(!md.contains("| 0 / 2 |"), "{md}");
 }
 
 #[test]

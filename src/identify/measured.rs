@@ -406,6 +406,7 @@ mod tests {
     fn csv_run(n: usize) -> String {
         let t: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
         let q = vec![Vector4::new(0.313, 0.32, 0.33, 0.31); n];
+        // Forces that vary from the second row on (the first row is 60, 1, 2, 3).
         let tau: Vec<Vector4<f64>> = (0..n)
             .map(|k| Vector4::new(60.0, 1.0, 2.0, 3.0) + Vector4::repeat(k as f64 * 1e-3))
             .collect();
@@ -444,7 +445,9 @@ mod tests {
                 "force of limb q0 is 0 N in every sample",
             ),
             (
-                vec![Vector4::new(1.0, 2.0, 3.0, 1e300); n],
+                (0..n)
+                    .map(|k| Vector4::new(1.0, 2.0, 3.0, 1e300) + Vector4::repeat(k as f64))
+                    .collect(),
                 "force of limb q3 is 1e300 N at t = 0 s",
             ),
         ] {
@@ -460,7 +463,7 @@ mod tests {
         let text = csv_run(60);
         let run = read_csv(&text, "r.csv").unwrap();
         assert_eq!(run.t.len(), 60);
-        assert_eq!(run.tau[3][0], 60.0);
+        assert_eq!(run.tau[3][0], 60.003);
 
         let bad = text.replacen("0.32,", "NaN,", 3);
         let e = read_csv(&bad, "r.csv").unwrap_err().to_string();

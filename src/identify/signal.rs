@@ -227,19 +227,20 @@ mod tests {
 
     #[test]
     fn a_gap_of_exactly_the_allowed_length_is_allowed_whatever_the_rounding() {
-        // Times as a CSV writes them at 1 kHz: k * 1e-3 rounds, and 0.047 - 0.037 != 0.010.
-        let mut t: Vec<f64> = (0..100).map(|k| k as f64 * 1e-3).collect();
-        t.retain(|&s| !(0.0375..0.0465).contains(&s));
-        let gap = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        // Times as a 100 Hz CSV holds them (k * 0.01, rounded), nine samples missing after
+        // the 194th: a gap of ten periods that rounding makes 2e-15 longer than ten medians.
+        let mut t: Vec<f64> = (0..300).map(|k| k as f64 * 0.01).collect();
+        t.drain(194..203);
+        let gap = t[194] - t[193];
         assert!(
             gap > 10.0 * median_period(&t),
             "the case needs rounding noise: {gap}"
         );
         let v = vec![Vector4::zeros(); t.len()];
         uniform(&t, &[&v]).unwrap();
-        let mut t2 = t.clone();
-        t2.remove(t2.iter().position(|&s| (s - 0.047).abs() < 1e-12).unwrap());
-        let e = uniform(&t2, &[&v[..t2.len()]]).unwrap_err();
+        // One sample more missing: eleven periods, refused.
+        t.remove(194);
+        let e = uniform(&t, &[&v[..t.len()]]).unwrap_err();
         assert!(matches!(e, SignalError::Gap { .. }), "{e}");
     }
 }
