@@ -165,22 +165,22 @@ fn foreign_mcap(path: &Path, msgs: &[(u64, (i32, u32), Vec<&str>, [f64; 4], [f64
 fn joint_state_channels_have_one_time_base_unique_names_and_real_stamps() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bag.mcap");
-    let names = vec!["central", "leg1", "leg2", "leg3"];
+    let names: Vec<&'static str> = vec!["central", "leg1", "leg2", "leg3"];
     let q = [0.313, 0.3233, 0.3233, 0.3233];
-    let msg = |k: u64, stamp: (i32, u32), names: &Vec<&str>| {
+    let msg = |k: u64, stamp: (i32, u32), names: &Vec<&'static str>| {
         (
             1_000 + k * 1_000_000,
             stamp,
             names.clone(),
             q,
-            [60.0 + k as f64, 1.0, 2.0, 3.0],
+            [60.0, 1.0, 2.0, 3.0].map(|f| f + k as f64),
         )
     };
     let opts = ReadOptions {
         cutoff_hz: None,
         ..Default::default()
     };
-    let read = |msgs: &[(u64, (i32, u32), Vec<&str>, [f64; 4], [f64; 4])]| {
+    let read = |msgs: &[(u64, (i32, u32), Vec<&'static str>, [f64; 4], [f64; 4])]| {
         foreign_mcap(&path, msgs);
         MeasuredRun::read(&path, &opts).map_err(|e| e.to_string())
     };

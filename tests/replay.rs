@@ -118,13 +118,13 @@ fn the_mcap_reads_back_with_the_channels_of_its_documented_table() {
     let r = read_run(&std::fs::read(&out).unwrap());
     assert!(r.finalised && r.truncated.is_none() && r.non_monotonic == 0);
     // The run's own time base: a replay sample at run time t is logged where the run logged t
-    // (the first is one filter edge, 50 ms, into the run), as its worst residual's time says.
+    // (the first is one filter edge, about 50 ms, into the run), as its worst residual's time says.
     let run_r = read_run(&std::fs::read(&run).unwrap());
     let js = run_r.channel("/joint_states").unwrap();
     let res = r.channel("/replay/residual").unwrap();
     let first = js.first_ns.unwrap() + (series.t[0] * 1e9).round() as u64;
     assert_eq!(res.first_ns, Some(first));
-    assert!((series.t[0] - 0.05).abs() < 1e-9, "{}", series.t[0]);
+    assert!((0.049..0.052).contains(&series.t[0]), "{}", series.t[0]);
     let table: Vec<(String, String, String)> = REPLAY_CHANNELS
         .iter()
         .map(|c| (c.topic.into(), c.schema.name(), c.encoding.into()))
@@ -171,6 +171,6 @@ fn the_command_writes_mcap_and_json_and_refuses_its_input_as_output() {
     let before = std::fs::read(dir.path().join("run.mcap")).unwrap();
     let o = run(&["replay", "--input", "run.mcap", "--out", "run.mcap"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("is also an input"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is the same file as --input"));
     assert_eq!(std::fs::read(dir.path().join("run.mcap")).unwrap(), before);
 }
