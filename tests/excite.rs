@@ -168,7 +168,7 @@ fn the_command_writes_a_scenario_that_runs_and_refuses_its_input_as_output() {
         "r.toml",
     ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("is also an input"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is the same file as --robot"));
     assert_eq!(
         std::fs::read_to_string(&robot).unwrap(),
         upsps_twin::robot::params::DEFAULT_ROBOT_TOML

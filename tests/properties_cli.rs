@@ -1,5 +1,5 @@
-//! Through the binary: random CSV rows for `inverse-dynamics` and damaged robot files for
-//! `models` never panic or hang; each run either succeeds or exits 1 with one stderr line that
+//! Through the binary: random CSV rows for `inverse-dynamics`, random measured runs and output
+//! paths for `identify`, and damaged robot files for `models` never panic or hang; each run either succeeds or exits 1 with one stderr line that
 //! names the file and the row or key. Fewer cases than the library-level properties: each is
 //! a process.
 
@@ -118,4 +118,77 @@ proptest! {
             prop_assert!(!dir.path().join("m").exists(), "models written for a refused robot");
         }
     }
+
+    #[test]
+    fn random_measured_runs_and_outputs_never_destroy_an_input_or_half_write(
+        rows in proptest::collection::vec(measured_row(), 40..220),
+        out in output_path(),
+        json in proptest::option::of(output_path()),
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let rows: Vec<String> = rows
+            .iter()
+            .enumerate()
+            .map(|(k, r)| r.replacen('T', &format!("{}", k as f64 * 1e-3), 1))
+            .collect();
+        let csv = format!("t,q0,q1,q2,q3,tau0,tau1,tau2,tau3\n{}\n", rows.join("\n"));
+        std::fs::write(dir.path().join("r.csv"), &csv).unwrap();
+        let mut args = vec!["identify", "--input", "r.csv", "--cutoff", "0", "--out", out];
+        if let Some(j) = json {
+            args.extend(["--json", j]);
+        }
+        let (code, _, err) = run(&args, dir.path())?;
+        prop_assert!(!err.contains("panicked"), "{err}");
+        prop_assert_eq!(std::fs::read_to_string(dir.path().join("r.csv")).unwrap(), csv);
+        let written: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n != "r.csv")
+            .collect();
+        if code == 0 {
+            prop_assert!(written.len() >= 2, "{written:?}");
+        } else {
+            prop_assert_eq!(code, 1);
+            let lines: Vec<&str> = err.lines().collect();
+            prop_assert_eq!(lines.len(), 1, "{:?}", err);
+            prop_assert!(
+                lines[0].contains("r.csv") || lines[0].contains("--"),
+                "names no file or flag: {}",
+                lines[0]
+            );
+            // All or nothing: a refused run leaves no output (temporaries included).
+            prop_assert!(written.is_empty(), "left behind: {written:?}");
+        }
+    }
+}
+
+/// An output path: mostly fresh, sometimes the input or another output.
+fn output_path() -> impl Strategy<Value = &'static str> {
+    prop::sample::select(vec![
+        "id.toml",
+        "id.toml",
+        "id.json",
+        "r.csv",
+        "id_friction.toml",
+    ])
+}
+
+/// A measured row at 1 kHz, its time set by its position: limb lengths near the home pose,
+/// forces varying; sometimes a damaged field.
+fn measured_row() -> impl Strategy<Value = String> {
+    (
+        prop::array::uniform4(-0.005..0.005f64),
+        prop::array::uniform4(-50.0..50.0f64),
+        prop_oneof![12 => Just(None), 1 => (0..9usize, field(0.0)).prop_map(Some)],
+    )
+        .prop_map(|(dq, tau, damage)| {
+            let mut f: Vec<String> = vec!["T".to_string()];
+            let home = [0.313, 0.3233, 0.3233, 0.3233];
+            f.extend((0..4).map(|i| format!("{}", home[i] + dq[i])));
+            f.extend((0..4).map(|i| format!("{}", 60.0 * (i == 0) as u8 as f64 + tau[i])));
+            if let Some((i, v)) = damage {
+                f[i] = v;
+            }
+            f.join(",")
+        })
 }

@@ -247,7 +247,7 @@ pub fn read_mcap(
     if chosen.is_none() {
         return Err(match topic {
             Some(t) if !topics_seen.is_empty() => McapReadError::NoSuchTopic {
-                topic: t.to_string(),
+                topic: echo(t),
                 seen: topics_seen,
             },
             _ => McapReadError::NoChannel,
