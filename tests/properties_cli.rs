@@ -121,10 +121,18 @@ proptest! {
 
     #[test]
     fn random_measured_runs_and_outputs_never_destroy_an_input_or_half_write(
-        rows in proptest::collection::vec(measured_row(), 40..220),
+        rows in measured_rows(),
+        damage in proptest::option::weighted(0.3, (any::<prop::sample::Index>(), 0..9usize, field(0.0))),
         out in output_path(),
         json in proptest::option::of(output_path()),
     ) {
+        let mut rows = rows;
+        if let Some((row, col, value)) = damage {
+            let k = row.index(rows.len());
+            let mut f: Vec<String> = rows[k].split(',').map(str::to_string).collect();
+            f[col] = value;
+            rows[k] = f.join(",");
+        }
         let dir = tempfile::tempdir().unwrap();
         let rows: Vec<String> = rows
             .iter()
@@ -173,22 +181,30 @@ fn output_path() -> impl Strategy<Value = &'static str> {
     ])
 }
 
-/// A measured row at 1 kHz, its time set by its position: limb lengths near the home pose,
-/// forces varying; sometimes a damaged field.
-fn measured_row() -> impl Strategy<Value = String> {
+/// A measured run at 1 kHz, rows `T,q0..q3,tau0..tau3` (the time `T` set by the caller):
+/// limb lengths moving smoothly about the home pose, forces varying with them.
+fn measured_rows() -> impl Strategy<Value = Vec<String>> {
     (
-        prop::array::uniform4(-0.005..0.005f64),
-        prop::array::uniform4(-50.0..50.0f64),
-        prop_oneof![12 => Just(None), 1 => (0..9usize, field(0.0)).prop_map(Some)],
+        40..220usize,
+        prop::array::uniform4(0.0..0.003f64),
+        prop::array::uniform4(0.5..4.0f64),
+        prop::array::uniform4(1.0..50.0f64),
     )
-        .prop_map(|(dq, tau, damage)| {
-            let mut f: Vec<String> = vec!["T".to_string()];
+        .prop_map(|(n, amp, freq, force)| {
             let home = [0.313, 0.3233, 0.3233, 0.3233];
-            f.extend((0..4).map(|i| format!("{}", home[i] + dq[i])));
-            f.extend((0..4).map(|i| format!("{}", 60.0 * (i == 0) as u8 as f64 + tau[i])));
-            if let Some((i, v)) = damage {
-                f[i] = v;
-            }
-            f.join(",")
+            (0..n)
+                .map(|k| {
+                    let t = k as f64 * 1e-3;
+                    let s = |i: usize| (std::f64::consts::TAU * freq[i] * t + i as f64).sin();
+                    let mut f: Vec<String> = vec!["T".to_string()];
+                    f.extend((0..4).map(|i| format!("{}", home[i] + amp[i] * s(i))));
+                    f.extend(
+                        (0..4).map(|i| {
+                            format!("{}", if i == 0 { 60.0 } else { 0.0 } + force[i] * s(i))
+                        }),
+                    );
+                    f.join(",")
+                })
+                .collect()
         })
 }

@@ -18,7 +18,7 @@ use super::replay::{ReplayReport, ReplaySeries};
 use crate::record::mcap::channels::{Cadence, Channel, Content, Schema, CHANNELS, PLOT_PERIOD_NS};
 use crate::record::mcap::encoder::Encoder;
 use crate::record::mcap::metadata::{described, status_record, write_opening, Status};
-use crate::record::mcap::writer::{werr, Guarded, WriterThread};
+use crate::record::mcap::writer::{mcap_msg, werr, Guarded, WriterThread};
 use crate::record::mcap::{RunInfo, CHUNK_SIZE};
 use crate::record::proto;
 use crate::robot::kinematics::update_kinematics;
@@ -113,18 +113,18 @@ pub fn write_replay_mcap(
         .compression_level(1)
         .library(format!("upsps-twin {}", env!("CARGO_PKG_VERSION")))
         .create(BufWriter::new(Guarded::new(f)))
-        .map_err(|e| werr(&file, e))?;
+        .map_err(|e| werr(&file, mcap_msg(e)))?;
     let mut ids = [0u16; REPLAY_CHANNELS.len()];
     for (id, ch) in ids.iter_mut().zip(&REPLAY_CHANNELS) {
         let s = &ch.schema;
         let schema = w
             .add_schema(&s.name(), s.encoding(), &s.data())
-            .map_err(|e| werr(&file, e))?;
+            .map_err(|e| werr(&file, mcap_msg(e)))?;
         *id = w
             .add_channel(schema, ch.topic, ch.encoding, &described(ch.description))
-            .map_err(|e| werr(&file, e))?;
+            .map_err(|e| werr(&file, mcap_msg(e)))?;
     }
-    write_opening(&mut w, &info).map_err(|e| werr(&file, e))?;
+    write_opening(&mut w, &info).map_err(|e| werr(&file, mcap_msg(e)))?;
     let max = ids.iter().copied().max().unwrap_or(0);
     let mut out = WriterThread::spawn(w, path, max)?;
     let start = info.start_ns;

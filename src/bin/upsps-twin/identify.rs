@@ -177,11 +177,14 @@ pub fn run(nominal: &RobotParams, robot_path: Option<&Path>, args: &IdentifyArgs
 
     // Everything is computed; every file is made in memory and must read back as what it is.
     let robot_text = id.robot_toml(&input);
-    RobotParams::from_toml_str(&robot_text, &args.out.display().to_string())
-        .context("the identified robot file")?;
+    // An estimate a file cannot hold is refused here, not written for the next command to refuse.
+    RobotParams::from_toml_str(&robot_text, &args.out.display().to_string()).with_context(
+        || format!("{input}: the identified robot is not a valid robot file; nothing written"),
+    )?;
     let friction_text = id.friction_toml();
-    Scenario::from_toml_str(&friction_text, &friction_out.display().to_string())
-        .context("the identified friction")?;
+    Scenario::from_toml_str(&friction_text, &friction_out.display().to_string()).with_context(
+        || format!("{input}: the identified friction is not a valid scenario fragment; nothing written"),
+    )?;
     let mut texts: Vec<(PathBuf, String)> = vec![
         (args.out.clone(), robot_text),
         (friction_out.clone(), friction_text),
