@@ -118,10 +118,11 @@ fn mcap_joints_are_picked_by_name_and_wrong_names_are_refused() {
     assert!(e.contains("/nothing") && e.contains("/joint_states"), "{e}");
 }
 
-/// A foreign MCAP with one JointState channel `/js` and the given messages:
-/// (log time ns, header stamp (sec, nanosec), names, positions, efforts).
-#[allow(clippy::type_complexity)]
-fn foreign_mcap(path: &Path, msgs: &[(u64, (i32, u32), Vec<&str>, [f64; 4], [f64; 4])]) {
+/// One JointState message: (log time ns, header stamp (sec, nanosec), names, positions, efforts).
+type Msg = (u64, (i32, u32), Vec<&'static str>, [f64; 4], [f64; 4]);
+
+/// A foreign MCAP with one JointState channel `/js` and the given messages.
+fn foreign_mcap(path: &Path, msgs: &[Msg]) {
     use upsps_twin::record::cdr::{encode_joint_state, JOINT_STATE_SCHEMA};
     let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
     let mut w = mcap::Writer::new(f).unwrap();
@@ -177,10 +178,10 @@ fn joint_state_channels_have_one_time_base_unique_names_and_real_stamps() {
         )
     };
     let opts = ReadOptions {
-        cutoff_hz: None,
+        cutoff: upsps_twin::identify::measured::Cutoff::Off,
         ..Default::default()
     };
-    let read = |msgs: &[(u64, (i32, u32), Vec<&'static str>, [f64; 4], [f64; 4])]| {
+    let read = |msgs: &[Msg]| {
         foreign_mcap(&path, msgs);
         MeasuredRun::read(&path, &opts).map_err(|e| e.to_string())
     };

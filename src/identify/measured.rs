@@ -10,6 +10,7 @@ use nalgebra::Vector4;
 
 use super::measured_mcap::read_mcap;
 use super::signal::{central_differences, filtfilt4, uniform};
+use super::spectrum::{analyse, SpectralFindings};
 use crate::config::number_text;
 use crate::config::numeric_csv::read_numeric_csv;
 use crate::export::urdf::home_pose;
@@ -29,10 +30,6 @@ pub const MIN_SAMPLES: usize = 50;
 /// controller's force limit is bounded alike, `run::bounds::MAX_FORCE_LIMIT`).
 pub const MAX_MEASURED_FORCE: f64 = crate::run::bounds::MAX_FORCE_LIMIT;
 
-/// Default low-pass cutoff (Hz): well above the motion of a robot this size (a few Hz), well
-/// below the 1 kHz of the twin's recordings.
-pub const DEFAULT_CUTOFF_HZ: f64 = 20.0;
-
 /// A refused input: the file and what is wrong, in one line.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{file}: {msg}")]
@@ -50,6 +47,17 @@ impl MeasuredError {
     }
 }
 
+/// The low-pass cutoff of a read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cutoff {
+    /// Chosen from the spectra of the run (docs/identification.md, The cutoff).
+    Auto,
+    /// No filtering (exact data).
+    Off,
+    /// This cutoff (Hz).
+    Hz(f64),
+}
+
 /// How to read a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReadOptions {
@@ -57,8 +65,8 @@ pub struct ReadOptions {
     pub topic: Option<String>,
     /// MCAP: the joint names of q0..q3, in order.
     pub joints: [String; 4],
-    /// Low-pass cutoff (Hz) of positions and forces; `None`: no filtering (noise-free data).
-    pub cutoff_hz: Option<f64>,
+    /// Low-pass cutoff of positions and forces.
+    pub cutoff: Cutoff,
 }
 
 impl Default for ReadOptions {
@@ -66,7 +74,7 @@ impl Default for ReadOptions {
         Self {
             topic: None,
             joints: JOINT_NAMES.map(String::from),
-            cutoff_hz: Some(DEFAULT_CUTOFF_HZ),
+            cutoff: Cutoff::Auto,
         }
     }
 }
@@ -84,8 +92,10 @@ pub struct MeasuredRun {
     /// the twin records its commands): the force matching the central second difference at
     /// sample k is then the mean of samples k-1 and k.
     pub force_held: bool,
-    /// Low-pass cutoff of [`ReadOptions::cutoff_hz`].
+    /// Low-pass cutoff (Hz) of positions and forces, `None`: no filtering.
     pub cutoff_hz: Option<f64>,
+    /// Why this cutoff, in one line.
+    pub cutoff_reason: String,
     /// The time of the first sample in the file's own time base (ns; an MCAP's log time or
     /// header stamp, a CSV's `t` on the twin's fixed epoch): `t` counts from here, and a replay
     /// keeps it so that it lines up with its run.
@@ -140,7 +150,7 @@ impl MeasuredRun {
     /// Reads an MCAP (by its magic bytes) or a CSV file.
     pub fn read(path: &Path, opts: &ReadOptions) -> Result<MeasuredRun, MeasuredError> {
         let file = path.display().to_string();
-        if let Some(fc) = opts.cutoff_hz {
+        if let Cutoff::Hz(fc) = opts.cutoff {
             if !(fc.is_finite() && fc > 0.0) {
                 return Err(MeasuredError::new(
                     &file,
@@ -160,6 +170,7 @@ impl MeasuredRun {
                 tau: js.tau,
                 force_held: js.force_held,
                 cutoff_hz: None,
+                cutoff_reason: String::new(),
                 start_ns: js.start_ns,
                 robot: js.robot,
             }
@@ -172,9 +183,50 @@ impl MeasuredRun {
             }
             read_csv_bytes(&bytes, &file)?
         };
-        run.cutoff_hz = opts.cutoff_hz;
-        run.check()?;
+        // With the cutoff known the count is checked once, as the real one; else the spectra
+        // that choose it need MIN_SAMPLES first.
+        run.cutoff_hz = match opts.cutoff {
+            Cutoff::Hz(fc) => Some(fc),
+            _ => None,
+        };
+        match opts.cutoff {
+            Cutoff::Auto => run.check()?,
+            _ => run.check_count()?,
+        }
+        (run.cutoff_hz, run.cutoff_reason) = match opts.cutoff {
+            Cutoff::Off => (None, "no filter (--cutoff 0)".to_string()),
+            Cutoff::Hz(fc) => (Some(fc), format!("cutoff {fc} Hz, as given (--cutoff)")),
+            Cutoff::Auto => {
+                let f = run.spectrum()?;
+                (f.cutoff_hz, f.reason)
+            }
+        };
+        run.check_cutoff()?;
+        run.check_count()?;
+        run.check_forces()?;
         Ok(run)
+    }
+
+    /// What the spectra of the run say: the cutoff it calls for and its sensor noise
+    /// ([`super::spectrum`]), on the uniform grid.
+    pub fn spectrum(&self) -> Result<SpectralFindings, MeasuredError> {
+        let (grid, _, series) =
+            uniform(&self.t, &[&self.q, &self.tau]).map_err(|m| self.err(m.to_string()))?;
+        Ok(analyse(&series[0], &series[1], 1.0 / grid.dt))
+    }
+
+    /// Shared checks of both readers: enough samples, time strictly increasing, all finite.
+    fn check(&self) -> Result<(), MeasuredError> {
+        if self.t.len() < MIN_SAMPLES {
+            return Err(MeasuredError::new(
+                &self.source,
+                format!(
+                    "has {} samples; at least {MIN_SAMPLES} are needed",
+                    self.t.len()
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The filter's edge (samples dropped at each end) at sampling rate `fs`: 1/fc seconds,
@@ -190,27 +242,14 @@ impl MeasuredRun {
         2 * self.edge(fs) + MIN_SAMPLES
     }
 
-    /// Shared checks of both readers: enough samples for the cutoff, forces that can carry an
-    /// identification.
-    fn check(&self) -> Result<(), MeasuredError> {
+    /// Enough samples for the cutoff, stated as the number the run really needs.
+    fn check_count(&self) -> Result<(), MeasuredError> {
         // Two samples at least, to know the sampling rate the count depends on.
         let fs = if self.t.len() >= 2 {
             1.0 / super::signal::median_period(&self.t)
         } else {
             f64::INFINITY
         };
-        if let Some(fc) = self.cutoff_hz {
-            if fs.is_finite() && fc >= 0.5 * fs {
-                return Err(MeasuredError::new(
-                    &self.source,
-                    format!(
-                        "cutoff {} Hz is not allowed; must be below half the sampling rate ({} Hz)",
-                        number_text(fc),
-                        number_text(0.5 * fs)
-                    ),
-                ));
-            }
-        }
         let need = if fs.is_finite() {
             self.min_samples(fs)
         } else {
@@ -233,7 +272,7 @@ impl MeasuredRun {
                 ),
             ));
         }
-        self.check_forces()
+        Ok(())
     }
 
     /// Forces that cannot carry an identification, named as what they are (not blamed on the
@@ -266,9 +305,26 @@ impl MeasuredRun {
         Ok(())
     }
 
+    /// The cutoff against the sampling rate.
+    pub fn check_cutoff(&self) -> Result<(), MeasuredError> {
+        if let Some(fc) = self.cutoff_hz {
+            let fs = 1.0 / super::signal::median_period(&self.t);
+            if fc >= 0.5 * fs {
+                return Err(MeasuredError::new(
+                    &self.source,
+                    format!(
+                        "cutoff {fc} Hz is not allowed; must be below half the sampling rate ({} Hz)",
+                        0.5 * fs
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Model samples: poses by the forward kinematics of every q (warm-started from the previous
     /// pose; the first from the trajectory start), positions and forces low-passed alike
-    /// (zero-phase, [`ReadOptions::cutoff_hz`]), rates and accelerations by central differences.
+    /// (zero-phase, [`MeasuredRun::cutoff_hz`]), rates and accelerations by central differences.
     /// The first and last 1/fc seconds (at least one sample) are dropped: there the filter and
     /// the differences see only one side.
     pub fn samples(&self, model: &RobotModel) -> Result<Samples, MeasuredError> {
@@ -307,12 +363,13 @@ impl MeasuredRun {
         };
         let (xd, xdd) = central_differences(&x, grid.dt);
         let xd_sharp = sharp.unwrap_or_else(|| xd.clone());
-        let edge = self.edge(fs);
+        let edge = self
+            .cutoff_hz
+            .map_or(1, |fc| ((fs / fc).ceil() as usize).max(1));
         let n = t.len();
-        // Checked on the file's samples already; resampling can only shorten by one.
         if n < 2 * edge + MIN_SAMPLES {
             return Err(self.err(format!(
-                "has {n} samples after resampling; at least {} are needed",
+                "has {n} samples; with the filter's edges ({edge} each side) at least {} are needed",
                 2 * edge + MIN_SAMPLES
             )));
         }
@@ -359,6 +416,7 @@ fn read_csv_bytes(bytes: &[u8], file: &str) -> Result<MeasuredRun, MeasuredError
         tau: Vec::with_capacity(rows.len()),
         force_held: false,
         cutoff_hz: None,
+        cutoff_reason: String::new(),
         start_ns: crate::record::mcap::RUN_EPOCH_NS
             .saturating_add_signed((t0 * 1e9).round() as i64),
         robot: None,

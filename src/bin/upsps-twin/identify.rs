@@ -10,8 +10,10 @@ use anyhow::{bail, Context, Result};
 use upsps_twin::config::number_text;
 use upsps_twin::config::outputs::{commit_all, AtomicFile, Files};
 use upsps_twin::experiments::identify_page::{render, PAGE_FILES};
-use upsps_twin::identify::measured::{is_mcap_file, MeasuredRun, ReadOptions, DEFAULT_CUTOFF_HZ};
+use upsps_twin::identify::measured::{is_mcap_file, Cutoff, MeasuredRun, ReadOptions};
 use upsps_twin::identify::pipeline::{identify, validate, IdentifyOptions};
+use upsps_twin::identify::prior::Prior;
+use upsps_twin::identify::EstimateSet;
 use upsps_twin::robot::names::JOINT_NAMES;
 use upsps_twin::robot::{RobotParams, Variant};
 use upsps_twin::run::bounds::MAX_COULOMB_VELOCITY;
@@ -43,8 +45,17 @@ pub struct IdentifyArgs {
     #[arg(long, value_delimiter = ',', value_name = "Q0,Q1,Q2,Q3")]
     pub joints: Option<Vec<String>>,
     /// Low-pass cutoff of positions and forces (Hz); 0 turns filtering off (noise-free data).
-    #[arg(long, default_value_t = DEFAULT_CUTOFF_HZ)]
-    pub cutoff: f64,
+    /// Default: chosen from the spectra of the run, and printed with its reason.
+    #[arg(long)]
+    pub cutoff: Option<f64>,
+    /// What to estimate, comma-separated: payload, friction, offsets, legs, or all; the rest
+    /// is taken from --robot.
+    #[arg(long, default_value_t = EstimateSet::DEFAULT)]
+    pub estimate: EstimateSet,
+    /// A TOML file with a [prior] section: the standard deviations of the prior
+    /// (docs/identification.md, The prior). Default: the documented defaults.
+    #[arg(long)]
+    pub prior: Option<PathBuf>,
     /// The model variant of the regressor.
     #[arg(long, value_enum, default_value_t = Variant::Exact)]
     pub variant: Variant,
@@ -78,14 +89,23 @@ fn options(args: &IdentifyArgs) -> Result<(ReadOptions, IdentifyOptions)> {
             )
         })?,
     };
-    if !(args.cutoff.is_finite() && args.cutoff >= 0.0) {
-        bail!(
+    let cutoff = match args.cutoff {
+        None => Cutoff::Auto,
+        Some(c) if c == 0.0 => Cutoff::Off,
+        Some(c) if c.is_finite() && c > 0.0 => Cutoff::Hz(c),
+        Some(c) => bail!(
             "--cutoff: {} Hz; must be >= 0 (0: no filtering)",
-            number_text(args.cutoff)
-        );
-    }
+            number_text(c)
+        ),
+    };
+    let prior = match &args.prior {
+        Some(p) => Prior::load(p)?,
+        None => Prior::default(),
+    };
     let mut opts = IdentifyOptions {
         variant: args.variant,
+        set: args.estimate,
+        prior,
         ..Default::default()
     };
     if let Some(vc) = args.coulomb_velocity {
@@ -120,7 +140,7 @@ fn options(args: &IdentifyArgs) -> Result<(ReadOptions, IdentifyOptions)> {
     let read = ReadOptions {
         topic: args.topic.clone(),
         joints,
-        cutoff_hz: (args.cutoff > 0.0).then_some(args.cutoff),
+        cutoff,
     };
     Ok((read, opts))
 }
@@ -150,6 +170,7 @@ pub fn run(nominal: &RobotParams, robot_path: Option<&Path>, args: &IdentifyArgs
         .input("--input", Some(&args.input))
         .input("--validate", args.validate.as_deref())
         .input("--robot", robot_path)
+        .input("--prior", args.prior.as_deref())
         .output("--out", Some(&args.out))
         .output(FRICTION_FLAG, Some(&friction_out))
         .output("--json", args.json.as_deref());
@@ -173,7 +194,8 @@ pub fn run(nominal: &RobotParams, robot_path: Option<&Path>, args: &IdentifyArgs
         None => None,
     };
     let input = args.input.display().to_string();
-    let report = id.report(&input, read.cutoff_hz, validation);
+    let report = id.report(&input, validation);
+    say!("{}", run.cutoff_reason);
 
     // Everything is computed; every file is made in memory and must read back as what it is.
     let robot_text = id.robot_toml(&input);
@@ -222,8 +244,8 @@ pub fn run(nominal: &RobotParams, robot_path: Option<&Path>, args: &IdentifyArgs
             100.0 * v
         ))
     );
-    for note in &report.consistency_projection {
-        say!("made consistent: {note}");
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
     }
     say!(
         "wrote {} and {}",
