@@ -242,7 +242,11 @@ fn a_closed_standard_output_ends_quietly_with_the_files_written() {
         let (code, err) = run_with_stdout_closed(args, d);
         assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
         assert_eq!(code, Some(0), "{args:?}: {err}");
-        assert!(err.is_empty(), "{args:?}: {err}");
+        // Warnings about the estimate may be on stderr; a write error to stdout may not.
+        assert!(
+            !err.contains("Broken pipe") && !err.contains("error"),
+            "{args:?}: {err}"
+        );
         assert!(d.join(file).is_file(), "{args:?} did not write {file}");
     }
 }
