@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use upsps_twin::config::outputs::{write_atomic, Files};
+
 use upsps_twin::identify::excite::{design, ExciteSettings, DEFAULT_CENTRE};
 use upsps_twin::identify::excite_export::limb_csv;
 use upsps_twin::identify::EstimateSet;
@@ -39,37 +40,23 @@ pub struct ExciteArgs {
     export: Option<PathBuf>,
 }
 
-/// Refuses an output (given by `flag`) that is an input or a directory.
-pub fn check_output(out: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
-    if out.is_dir() {
-        bail!("{flag} {}: is a directory; give a file name", out.display());
-    }
-    let canonical = |p: &Path| p.canonicalize().ok();
-    if let Some(o) = canonical(out) {
-        for i in inputs {
-            if canonical(i).as_ref() == Some(&o) {
-                bail!(
-                    "{flag} {}: is also an input ({}); choose another file",
-                    out.display(),
-                    i.display()
-                );
-            }
-        }
-    }
-    Ok(())
-}
+/// The largest seed a scenario file holds (TOML integers are signed 64-bit).
+const MAX_SEED: u64 = i64::MAX as u64;
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) -> Result<()> {
-    let inputs: Vec<&Path> = robot_path.into_iter().collect();
-    check_output(&args.out, "--out", &inputs)?;
-    if let Some(e) = &args.export {
-        check_output(e, "--export", &inputs)?;
-    }
     Files::new()
         .input("--robot", robot_path)
         .output("--out", Some(&args.out))
         .output("--export", args.export.as_deref())
         .check()?;
+    // The seed is written into the scenario: checked against what the file holds, before the
+    // optimisation, not after it.
+    if args.seed > MAX_SEED {
+        bail!(
+            "--seed {}: allowed range [0, {MAX_SEED}] (the scenario's `seed`)",
+            args.seed
+        );
+    }
     let settings = ExciteSettings {
         duration: args.duration,
         harmonics: args.harmonics,
@@ -125,7 +112,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
     if let (Some(path), Some(csv)) = (&args.export, &limbs) {
         write_atomic(path, csv.as_bytes())?;
     }
-    println!(
+    say!(
         "excite: cond(base regressor) = {:.4e} after {} evaluations (seed {}); worst along the \
          path: stroke clearance {:.1} mm, |q_dot| {:.3} m/s, |q_dd| {:.3} m/s^2, cond(J) {:.0}",
         d.condition,
@@ -136,9 +123,9 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         e.max_limb_acceleration,
         e.max_jacobian_condition
     );
-    println!("wrote {file}");
+    say!("wrote {file}");
     if let Some(path) = &args.export {
-        println!(
+        say!(
             "wrote {} ({} rows at {} s)",
             path.display(),
             written.steps() + 1,

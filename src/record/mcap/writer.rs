@@ -90,7 +90,7 @@ pub fn mcap_msg(e: mcap::McapError) -> String {
 
 fn mcap_cause(e: &mcap::McapError) -> String {
     match e {
-        mcap::McapError::Io(io) => io.to_string(),
+        mcap::McapError::Io(io) => crate::config::outputs::io_text(&io),
         other => other.to_string(),
     }
 }
@@ -100,7 +100,7 @@ fn mcap_cause(e: &mcap::McapError) -> String {
 pub enum WriterFault {
     #[error("{}", mcap_cause(.0))]
     Mcap(mcap::McapError),
-    #[error("{0}")]
+    #[error("{}", crate::config::outputs::io_text(.0))]
     Flush(std::io::Error),
     #[error("cannot start the writer thread: {0}")]
     Spawn(std::io::Error),
