@@ -407,8 +407,7 @@ fn module_indexes_only_list_and_re_export() {
 
 /// Files whose `Result<_, String>` are still to be given a typed error; the list may only
 /// shrink (a listed file that has none left fails the check, so that it is taken off).
-const STRING_ERRORS_PENDING: [&str; 2] =
-    ["src/identify/measured_mcap.rs", "src/identify/signal.rs"];
+const STRING_ERRORS_PENDING: [&str; 0] = [];
 
 /// The error types written as `Result<T, E>` in a line, nested ones included: each `E`.
 fn result_error_types(line: &str) -> Vec<String> {

@@ -40,8 +40,8 @@ pub struct IdentifyArgs {
     /// MCAP: the JointState topic (default /joint_states, or the only JointState channel).
     #[arg(long)]
     pub topic: Option<String>,
-    /// MCAP: the joint names of q0..q3, comma-separated [default: the twin's own,
-    /// central,leg1,leg2,leg3].
+    /// MCAP: the joint names of q0..q3, comma-separated; the twin's own by default
+    /// [default: central,leg1,leg2,leg3]
     #[arg(long, value_delimiter = ',', value_name = "Q0,Q1,Q2,Q3")]
     pub joints: Option<Vec<String>>,
     /// Low-pass cutoff of positions and forces (Hz); 0 turns filtering off (noise-free data).
@@ -60,7 +60,7 @@ pub struct IdentifyArgs {
     #[arg(long, value_enum, default_value_t = Variant::Exact)]
     pub variant: Variant,
     /// tanh smoothing velocity of the Coulomb term (m/s), as the plant's friction, in
-    /// (0, 10] [default: the scenario's default, 0.001].
+    /// (0, 10]; the scenario's default [default: 0.001]
     #[arg(long)]
     pub coulomb_velocity: Option<f64>,
 }

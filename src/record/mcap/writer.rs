@@ -90,7 +90,7 @@ pub fn mcap_msg(e: mcap::McapError) -> String {
 
 fn mcap_cause(e: &mcap::McapError) -> String {
     match e {
-        mcap::McapError::Io(io) => crate::config::outputs::io_text(&io),
+        mcap::McapError::Io(io) => crate::config::outputs::io_text(io),
         other => other.to_string(),
     }
 }
