@@ -101,7 +101,7 @@ fn identified() -> &'static Identified {
 }
 
 #[test]
-#[ignore = "not yet within its bounds: docs/performance.md, Identification against known plants"]
+#[ignore = "centre of mass 1.2 mm and central viscous -18 % on the impulse preset: docs/performance.md, Identification against known plants"]
 fn identification_recovers_the_rapier_plant_within_its_bounds() {
     let t = truth();
     let id = identified();
@@ -197,7 +197,7 @@ fn nominal_and_identified(scenario: &Scenario) -> ([f64; 4], [f64; 4]) {
 }
 
 #[test]
-#[ignore = "not yet within its bounds: docs/performance.md, Identification against known plants"]
+#[ignore = "4.4x, 2.7x, 2.7x on the angles, as the oracle on the impulse preset: docs/performance.md, Identification against known plants"]
 fn ctc_on_the_identified_model_tracks_at_least_5x_better_on_every_axis() {
     let path = Path::new(SCENARIOS).join("identify_plant.toml");
     let scenario = Scenario::load(&path).unwrap();
