@@ -501,8 +501,8 @@ mod tests {
 
     fn run_of(text: &str, cutoff_hz: Option<f64>) -> Result<MeasuredRun, MeasuredError> {
         let mut run = read_csv(text, "r.csv")?;
-        run.cutoff_hz = cutoff_hz;
-        run.check().map(|()| run)
+        run.resolve(cutoff_hz.map_or(Cutoff::Off, Cutoff::Hz))?;
+        Ok(run)
     }
 
     #[test]
