@@ -20,9 +20,12 @@ use upsps_twin::control::ctc::FrictionCompensation;
 use upsps_twin::experiments::compare::{nominal_vs_identified, run_contenders};
 use upsps_twin::identify::measured::{MeasuredRun, ReadOptions};
 use upsps_twin::identify::pipeline::{identify, validate, IdentifyOptions};
+use upsps_twin::identify::replay::{replay, report, Verdict};
 use upsps_twin::identify::Identified as Estimate;
+use upsps_twin::plant::imperfections::{Friction, PerLimb};
 use upsps_twin::robot::names::AXIS_NAMES;
 use upsps_twin::robot::RobotParams;
+use upsps_twin::robot::{RobotModel, Variant};
 use upsps_twin::run::scenario::{PlantKind, Scenario};
 
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
@@ -31,6 +34,7 @@ const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios")
 struct Truth {
     mass: f64,
     com: [f64; 3],
+    inertia: [[f64; 3]; 3],
     coulomb: f64,
     viscous: f64,
 }
@@ -41,6 +45,7 @@ fn truth() -> Truth {
     Truth {
         mass: plant.platform.mass,
         com: plant.platform.com,
+        inertia: plant.platform.inertia,
         coulomb: s.friction.coulomb[0],
         viscous: s.friction.viscous[0],
     }
@@ -52,6 +57,8 @@ struct Identified {
     robot: PathBuf,
     estimate: Estimate,
     validation_residual: f64,
+    /// The validation run, as measured.
+    validation: MeasuredRun,
 }
 
 fn twin(args: &[&str]) {
@@ -89,6 +96,7 @@ fn identified() -> &'static Identified {
         let opts = IdentifyOptions::default();
         let estimate = identify(&runs[0], &nominal, &opts).unwrap();
         let validation_residual = validate(&estimate, &runs[1], opts.variant).unwrap();
+        let validation = runs.pop().unwrap();
         let robot = p("identified.toml");
         std::fs::write(&robot, estimate.robot_toml("identify_excite.mcap")).unwrap();
         Identified {
@@ -96,12 +104,34 @@ fn identified() -> &'static Identified {
             robot,
             estimate,
             validation_residual,
+            validation,
         }
     })
 }
 
+/// The plant's implicit limb friction adds no apparent inertia: with the friction law's secant
+/// taken at the step's starting rate instead of its end (docs/rapier.md, Forces) the platform's
+/// roll and pitch inertia read 4.6-5.5 % high on this proof, on rapier alone.
 #[test]
-#[ignore = "centre of mass 1.2 mm and central viscous -18 % on the impulse preset: docs/performance.md, Identification against known plants"]
+fn the_rapier_plant_shows_the_identification_its_true_inertia() {
+    let t = truth();
+    let id = identified();
+    let r = id.estimate.report("identify_excite.mcap", None);
+    let got = r.platform_inertia_com_kg_m2;
+    let rel: Vec<f64> = (0..3).map(|i| got[i][i] / t.inertia[i][i] - 1.0).collect();
+    println!("platform inertia about the COM, diagonal: {rel:.4?} relative to the truth");
+    for (i, e) in rel.iter().enumerate() {
+        assert!(
+            e.abs() <= 0.02,
+            "inertia [{i}][{i}] {} vs {}",
+            got[i][i],
+            t.inertia[i][i]
+        );
+    }
+}
+
+#[test]
+#[ignore = "centre of mass 1.3 mm (z) and central viscous -21 % on the impulse preset: docs/performance.md, Identification against known plants"]
 fn identification_recovers_the_rapier_plant_within_its_bounds() {
     let t = truth();
     let id = identified();
@@ -197,7 +227,7 @@ fn nominal_and_identified(scenario: &Scenario) -> ([f64; 4], [f64; 4]) {
 }
 
 #[test]
-#[ignore = "4.4x, 2.7x, 2.7x on the angles, as the oracle on the impulse preset: docs/performance.md, Identification against known plants"]
+#[ignore = "3.4x, 2.4x, 2.0x on the angles, as the oracle on the impulse preset: docs/performance.md, Identification against known plants"]
 fn ctc_on_the_identified_model_tracks_at_least_5x_better_on_every_axis() {
     let path = Path::new(SCENARIOS).join("identify_plant.toml");
     let scenario = Scenario::load(&path).unwrap();
@@ -230,4 +260,52 @@ fn ctc_on_the_identified_model_tracks_at_least_5x_better_on_every_axis() {
             ident[i]
         );
     }
+}
+
+/// replay's verdict: the validation run of the unchanged robot is explained by the identified
+/// model within its own noise; the same motion with 0.5 kg more payload is not.
+#[test]
+fn replay_tells_the_unchanged_robot_from_a_heavier_payload() {
+    let id = identified();
+    let r = id.estimate.report("identify_excite.mcap", None);
+    let model = RobotModel::new(&id.estimate.params, Variant::Exact);
+    let friction = Friction {
+        coulomb: PerLimb(id.estimate.friction.coulomb),
+        viscous: PerLimb(id.estimate.friction.viscous),
+        coulomb_velocity: id.estimate.coulomb_velocity,
+        ..Default::default()
+    };
+    let verdict = |run: &MeasuredRun| {
+        let samples = run.samples(&model).unwrap();
+        let series = replay(&model, &samples, Some(&friction), "run").unwrap();
+        Verdict::new(&report(&series, "run", true).limbs, &r.noise_std_n)
+    };
+    let same = verdict(&id.validation);
+    println!("unchanged robot: {}", same.line);
+    assert!(same.explains, "{}", same.line);
+
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("heavier.toml");
+    std::fs::write(
+        &scenario,
+        format!("base = \"{SCENARIOS}/identify_validate.toml\"\n[mismatch]\npayload_mass = 1.3\n"),
+    )
+    .unwrap();
+    let mcap = dir.path().join("heavier.mcap");
+    twin(&[
+        "simulate",
+        "--scenario",
+        &scenario.display().to_string(),
+        "--out",
+        &mcap.display().to_string(),
+    ]);
+    let heavier = verdict(&MeasuredRun::read(&mcap, &ReadOptions::default()).unwrap());
+    println!("0.5 kg more payload: {}", heavier.line);
+    assert!(!heavier.explains, "{}", heavier.line);
+    assert!(
+        heavier.ratio > 2.0 * same.ratio,
+        "{} vs {}",
+        heavier.ratio,
+        same.ratio
+    );
 }

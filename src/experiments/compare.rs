@@ -4,6 +4,7 @@
 //! "After convergence" means t >= [`CONVERGED_AFTER`] (1 s), as in [`crate::run::metrics`]; the
 //! settle time is the time after which |e| stays under [`SETTLE_BOUND`] (1e-4) to the end.
 
+use crate::identify::report_file::{ReportFile, ReportFileError};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -100,18 +101,7 @@ pub enum CompareError {
 }
 
 /// An identification report whose limb friction cannot be read; names the file and the key.
-#[derive(Debug, thiserror::Error)]
-pub enum FrictionReportError {
-    #[error("{origin}: not JSON: {source}")]
-    NotJson {
-        origin: String,
-        source: serde_json::Error,
-    },
-    #[error("{origin}: no `{key}` (an array of four numbers)")]
-    Missing { origin: String, key: &'static str },
-    #[error("{origin}: `{key}` must be four finite numbers >= 0")]
-    NotFour { origin: String, key: &'static str },
-}
+pub type FrictionReportError = ReportFileError;
 
 /// The per-run MCAP recorder (`<out>/<plant>-<controller>.mcap`).
 pub fn mcap_recorder(
@@ -185,30 +175,8 @@ pub fn friction_of_report(
     text: &str,
     origin: &str,
 ) -> Result<FrictionCompensation, FrictionReportError> {
-    // A byte-order mark is read past, as the CSV reader does.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let v: serde_json::Value =
-        serde_json::from_str(text).map_err(|source| FrictionReportError::NotJson {
-            origin: origin.to_string(),
-            source,
-        })?;
-    let four = |key: &'static str| -> Result<[f64; 4], FrictionReportError> {
-        let a =
-            v.get(key)
-                .and_then(|a| a.as_array())
-                .ok_or_else(|| FrictionReportError::Missing {
-                    origin: origin.to_string(),
-                    key,
-                })?;
-        let n: Vec<f64> = a.iter().filter_map(|x| x.as_f64()).collect();
-        if n.len() != 4 || a.len() != 4 || !n.iter().all(|x| x.is_finite() && *x >= 0.0) {
-            return Err(FrictionReportError::NotFour {
-                origin: origin.to_string(),
-                key,
-            });
-        }
-        Ok([n[0], n[1], n[2], n[3]])
-    };
+    let report = ReportFile::parse(text, origin)?;
+    let four = |key| report.four(key);
     Ok(FrictionCompensation {
         coulomb: four("limb_coulomb_n")?,
         viscous: four("limb_viscous_ns_per_m")?,

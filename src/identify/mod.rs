@@ -11,6 +11,7 @@
 //! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
 //! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
 //! | [`replay`] | the model's forces along a measured run, residuals per limb and their report |
+//! | [`report_file`] | the figures an identification report hands on (friction, noise), read back |
 //! | [`replay_mcap`] | the replay's MCAP: the robot moving, forces measured, predicted, residual |
 //! | [`set`] | what is estimated: the parameter groups (payload, legs, friction, offsets) and their columns |
 //! | [`signal`] | resampling, zero-phase filtering, central differences |
@@ -40,6 +41,7 @@ pub mod prior;
 pub mod regressor;
 pub mod replay;
 pub mod replay_mcap;
+pub mod report_file;
 pub mod set;
 pub mod signal;
 pub mod spectrum;

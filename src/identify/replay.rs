@@ -6,7 +6,9 @@
 use nalgebra::Vector4;
 use serde::Serialize;
 
+use super::estimate::predict;
 use super::measured::Samples;
+use super::regressor::{Theta, COULOMB, VISCOUS};
 use crate::plant::imperfections::Friction;
 use crate::robot::dynamics::{evaluate, inverse_dynamics};
 use crate::robot::names::{AXIS_NAMES, LIMB_NAMES};
@@ -64,8 +66,62 @@ pub struct ReplayReport {
     pub limbs: Vec<LimbResidual>,
     /// sqrt(sum |measured - predicted|^2 / sum |measured|^2) over every limb and sample.
     pub rms_relative: f64,
+    /// Whether the model explains the run within the identification's own noise (with
+    /// `--identified`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<Verdict>,
     /// The order of `phi_deg`.
     pub axes: [&'static str; 4],
+}
+
+/// How far a limb's RMS residual may exceed the identification's own residual (its noise and
+/// model error, `noise_std_n`) for the model to explain a run. On the rapier proof a second,
+/// different motion of the unchanged robot reaches 2.2x and 0.3 kg more payload 3.6x
+/// (docs/identification.md, Replay's verdict).
+pub const EXPLAINED_RATIO: f64 = 3.0;
+
+/// Whether a replay's residuals are what the identification left (docs/identification.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    pub explains: bool,
+    /// The limb whose RMS residual is the most times its identified noise, and that ratio.
+    pub limb: String,
+    pub rms: f64,
+    pub ratio: f64,
+    /// The one line a user acts on.
+    pub line: String,
+}
+
+impl Verdict {
+    /// The verdict of `limbs` against the identified noise per limb (N).
+    pub fn new(limbs: &[LimbResidual], noise: &[f64; 4]) -> Self {
+        let ratio = |i: usize| limbs[i].rms / noise[i].max(f64::MIN_POSITIVE);
+        let worst = (0..limbs.len().min(4))
+            .max_by(|&a, &b| ratio(a).total_cmp(&ratio(b)))
+            .unwrap_or(0);
+        let (rms, r) = (limbs[worst].rms, ratio(worst));
+        let explains = r <= EXPLAINED_RATIO;
+        let line = if explains {
+            format!(
+                "the model explains the run: every limb's rms residual within {EXPLAINED_RATIO}x \
+                 the identified noise (worst {}: {r:.2}x)",
+                limbs[worst].limb
+            )
+        } else {
+            format!(
+                "the robot changed: rms residual {rms:.3} N on {}, {r:.1} times the identified \
+                 noise ({:.3} N); identify it again",
+                limbs[worst].limb, noise[worst]
+            )
+        };
+        Self {
+            explains,
+            limb: limbs[worst].limb.clone(),
+            rms,
+            ratio: r,
+            line,
+        }
+    }
 }
 
 /// A replay that cannot be computed.
@@ -104,13 +160,29 @@ pub fn replay(
                 msg: e.to_string(),
             }
         })?;
-        // The actuator also overcomes the limb friction: limb_force is the friction's force.
-        let fric = friction.map_or(Vector4::zeros(), |f| {
-            Vector4::from_fn(|i, _| -f.limb_force(i, data.qd[i]))
-        });
         s.q.push(data.q);
         s.qd.push(data.qd);
-        s.predicted.push(tau + fric);
+        s.predicted.push(tau);
+    }
+    // The actuator also overcomes the limb friction, predicted as the identification fits it
+    // (its Coulomb term from the sharp rates, low-passed like the forces), so that a replay of
+    // an identified robot reproduces the residual its report states.
+    if let Some(f) = friction {
+        // Y is linear in theta: the friction's entries alone give the friction's forces.
+        let mut theta = Theta::zeros();
+        for i in 0..4 {
+            theta[COULOMB + i] = f.coulomb[i];
+            theta[VISCOUS + i] = f.viscous[i];
+        }
+        let fric =
+            predict(model, samples, &theta, f.coulomb_velocity).map_err(|e| ReplayError {
+                input: input.to_string(),
+                t: samples.t.first().copied().unwrap_or(0.0),
+                msg: e.to_string(),
+            })?;
+        for k in 0..n {
+            s.predicted[k] += fric[k];
+        }
     }
     Ok(s)
 }
@@ -153,6 +225,7 @@ pub fn report(s: &ReplaySeries, input: &str, friction: bool) -> ReplayReport {
         friction,
         limbs,
         rms_relative: if den > 0.0 { (num / den).sqrt() } else { 0.0 },
+        verdict: None,
         axes: AXIS_NAMES,
     }
 }

@@ -95,6 +95,19 @@ impl Friction {
         -(self.coulomb[i] * (v / self.coulomb_velocity).tanh() + self.viscous[i] * v)
     }
 
+    /// The law's secant -f(v) / v at rate v (N s/m, >= 0; its limit, the slope, at rest).
+    #[inline]
+    pub fn limb_secant(&self, i: usize, v: f64) -> f64 {
+        if !self.enabled {
+            return 0.0;
+        }
+        if v.abs() > 1e-12 {
+            -self.limb_force(i, v) / v
+        } else {
+            self.coulomb[i] / self.coulomb_velocity + self.viscous[i]
+        }
+    }
+
     /// Passive-joint viscous coefficient in force (0 when disabled).
     #[inline]
     pub fn passive(&self) -> f64 {
@@ -348,6 +361,23 @@ mod tests {
         // The deterministic part: f_z at t = 0.25 s is 2 sin(pi/2) = 2 plus noise.
         let w = a.wrench(0.25);
         assert!((w[0] - 2.0 - a.noise[250][0]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_secant_times_the_rate_is_the_law_and_rest_takes_the_slope() {
+        let f = Friction::default();
+        for v in [-0.3, -1e-3, 2e-4, 0.05] {
+            assert!((-f.limb_secant(1, v) * v - f.limb_force(1, v)).abs() < 1e-12);
+            assert!(f.limb_secant(1, v) > 0.0);
+        }
+        let slope = f.coulomb[1] / f.coulomb_velocity + f.viscous[1];
+        assert!((f.limb_secant(1, 0.0) - slope).abs() < 1e-9);
+        assert!((f.limb_secant(1, 1e-9) - slope).abs() < 1e-3);
+        let off = Friction {
+            enabled: false,
+            ..f
+        };
+        assert_eq!(off.limb_secant(1, 0.1), 0.0);
     }
 
     #[test]

@@ -7,8 +7,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 
 use upsps_twin::config::outputs::{commit_all, AtomicFile, Files};
-use upsps_twin::identify::replay::{replay, report};
+use upsps_twin::identify::replay::{replay, report, Verdict};
 use upsps_twin::identify::replay_mcap::write_replay_mcap;
+use upsps_twin::identify::report_file::ReportFile;
 use upsps_twin::identify::{MeasuredRun, ReadOptions};
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
 use upsps_twin::run::scenario::Scenario;
@@ -30,6 +31,10 @@ pub struct ReplayArgs {
     /// Also write the per-limb residuals as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// The identification report (`identify --json`) of this robot: a one-line verdict on
+    /// whether its noise (`noise_std_n`) explains the residuals or the robot changed.
+    #[arg(long, value_name = "REPORT_JSON")]
+    identified: Option<PathBuf>,
 }
 
 pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) -> Result<()> {
@@ -37,12 +42,23 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) ->
         .input("--input", Some(&args.input))
         .input("--robot", robot_path)
         .input("--friction", args.friction.as_deref())
+        .input("--identified", args.identified.as_deref())
         .output("--out", Some(&args.out))
         .output("--json", args.json.as_deref())
         .check()?;
     let friction = match &args.friction {
         // As the plant would apply it: nothing when the file says `enabled = false`.
         Some(p) => Some(Scenario::load(p)?.friction).filter(|f| f.enabled),
+        None => None,
+    };
+    // Read before the work, so that a bad report costs nothing.
+    let noise = match &args.identified {
+        Some(p) => {
+            let origin = format!("--identified {}", p.display());
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| anyhow::anyhow!("{origin}: cannot read: {e}"))?;
+            Some(ReportFile::parse(&text, &origin)?.four("noise_std_n")?)
+        }
         None => None,
     };
     let model = RobotModel::new(robot, Variant::Exact);
@@ -54,7 +70,8 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) ->
     warn_on_other_geometry(&run, robot, &robot_origin);
     let samples = run.samples(&model)?;
     let series = replay(&model, &samples, friction.as_ref(), &input)?;
-    let rep = report(&series, &input, friction.is_some());
+    let mut rep = report(&series, &input, friction.is_some());
+    rep.verdict = noise.map(|n| Verdict::new(&rep.limbs, &n));
     // All or nothing: the MCAP and the JSON to temporaries, renamed when both are written.
     let mut files = vec![AtomicFile::create(&args.out)?];
     write_replay_mcap(
@@ -91,6 +108,9 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) ->
         );
     }
     say!("rms relative residual: {:.4e}", rep.rms_relative);
+    if let Some(v) = &rep.verdict {
+        say!("{}", v.line);
+    }
     say!("wrote {}", args.out.display());
     Ok(())
 }

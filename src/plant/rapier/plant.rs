@@ -67,6 +67,8 @@ pub struct RapierPlant {
     friction: Friction,
     /// Implicitness of the limb friction ([`RapierSettings::friction_theta`]).
     theta: f64,
+    /// Each limb's rate at the start of the last rapier step (None before the first).
+    last_rate: [Option<f64>; 4],
     disturbance: Disturbance,
     closure_bound: f64,
     /// Leg (1..3) of the largest closure error of the last measurement.
@@ -155,6 +157,7 @@ impl RapierPlant {
             body_names,
             friction: cfg.friction,
             theta,
+            last_rate: [None; 4],
             disturbance: cfg.disturbance,
             closure_bound: cfg.closure_bound,
             worst_leg: 1,
@@ -199,17 +202,18 @@ impl RapierPlant {
             let s = self.sliders[i];
             let (_, qd) = self.slide(&s);
             friction[i] = self.friction.limb_force(i, qd);
-            // The theta method on the law's secant d = -f(v) / v at this step's rate: rapier
-            // applies -theta d v_end implicitly, the rest is an explicit force.
+            // The theta method on the law's secant d = -f(v) / v at the end-of-step rate
+            // predicted from the last step's change: rapier applies -theta d v_end implicitly,
+            // the rest is an explicit force. At the starting rate instead, the secant would add
+            // an apparent mass F_c dt / |v| to each limb (docs/rapier.md).
+            let predicted = self.last_rate[i].map_or(qd, |last| 2.0 * qd - last);
+            self.last_rate[i] = Some(qd);
             let explicit = match s.damping {
                 Some(h) if self.theta > 0.0 => {
-                    let secant = if qd.abs() > 1e-12 {
-                        -friction[i] / qd
-                    } else {
-                        self.friction.coulomb[i] / self.friction.coulomb_velocity
-                            + self.friction.viscous[i]
-                    };
-                    h.set(&mut self.world, self.theta * secant);
+                    h.set(
+                        &mut self.world,
+                        self.theta * self.friction.limb_secant(i, predicted),
+                    );
                     (1.0 - self.theta) * friction[i]
                 }
                 _ => friction[i],
