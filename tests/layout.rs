@@ -1,12 +1,18 @@
-//! The house rules of the source tree, checked: small files, the pipeline's layer order, no
-//! import cycle between files, and docs that stand alone (nothing points outside the
+//! The house rules of the source tree, checked: small files and functions, the pipeline's layer
+//! order, no import cycle between files, and docs that stand alone (nothing points outside the
 //! repository or to an issue tracker).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+#[path = "support/functions.rs"]
+mod functions;
+use functions::function_lengths;
+
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const MAX_LINES: usize = 600;
+/// The longest function allowed, in lines of code (blank and comment-only lines not counted).
+const MAX_FN_LINES: usize = 100;
 
 /// The library's top-level modules in dependency order: a module may use only modules of a
 /// lower or equal layer (equal: siblings that do not use each other).
@@ -153,6 +159,35 @@ fn no_source_file_is_over_600_lines() {
         }
     }
     assert!(long.is_empty(), "over {MAX_LINES} lines: {long:?}");
+}
+
+#[test]
+fn the_function_length_counter_counts_what_it_should() {
+    let text = "fn a() {\n    let s = \"}\"; // }\n\n    /* { */ let c = '{';\n}\n\
+                fn b<'x>(v: &'x str) -> &'x str {\n    let r = r#\"{\"#;\n    v\n}\n\
+                trait T { fn c(&self); }\n";
+    let got = function_lengths(text);
+    let names: Vec<(&str, usize)> = got.iter().map(|(n, _, l)| (n.as_str(), *l)).collect();
+    assert_eq!(names, [("a", 4), ("b", 4)]);
+    // Nested functions count inside their parent too.
+    assert_eq!(function_lengths("fn p() {\n fn q() {\n }\n}\n")[0].2, 4);
+}
+
+#[test]
+fn no_function_is_over_100_lines() {
+    let mut long = Vec::new();
+    for f in rust_sources() {
+        let text = std::fs::read_to_string(&f).unwrap();
+        for (name, line, n) in function_lengths(&text) {
+            if n > MAX_FN_LINES {
+                long.push(format!("{}:{line}: fn {name} ({n} lines)", f.display()));
+            }
+        }
+    }
+    assert!(
+        long.is_empty(),
+        "functions over {MAX_FN_LINES} lines of code (split them along what they do): {long:#?}"
+    );
 }
 
 #[test]

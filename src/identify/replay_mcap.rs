@@ -133,38 +133,11 @@ pub fn write_replay_mcap(
     let mut data = ModelData::new();
     let mut last = start;
     for k in 0..series.t.len() {
-        update_kinematics(model, &mut data, &series.x[k], &series.xd[k]);
-        let mut s = StepSample {
-            t: series.t[k],
-            reference: Default::default(),
-            state: State {
-                x: series.x[k],
-                xd: series.xd[k],
-            },
-            error: series.residual(k),
-            error_rate: Default::default(),
-            control: Default::default(),
-            telemetry: Default::default(),
-            link_poses: Some(link_poses(model, &data)),
-        };
-        s.telemetry.q = series.q[k];
-        s.telemetry.qd = series.qd[k];
-        s.telemetry.tau = series.measured[k];
-        s.control.tau = series.predicted[k];
+        let s = replay_sample(model, &mut data, series, k);
         let stamp = start + (s.t * 1e9).round() as u64;
         last = last.max(stamp);
         for (j, ch) in REPLAY_CHANNELS.iter().enumerate() {
-            let due = match ch.cadence {
-                Cadence::Once => k == 0,
-                Cadence::Every(p) | Cadence::ControlEvery(p) => {
-                    let due = stamp >= next[j];
-                    if due {
-                        next[j] = stamp + p;
-                    }
-                    due
-                }
-                Cadence::Period | Cadence::Control => true,
-            };
+            let due = is_due(ch.cadence, k, stamp, &mut next[j]);
             if due
                 && enc
                     .encode(ch, Some(&s), stamp, &mut buf)
@@ -190,4 +163,48 @@ pub fn write_replay_mcap(
         steps: None,
     }))?;
     out.finish()
+}
+
+/// Sample `k` of the replay as the encoder takes it (module docs: which field holds what).
+fn replay_sample(
+    model: &RobotModel,
+    data: &mut ModelData,
+    series: &ReplaySeries,
+    k: usize,
+) -> StepSample {
+    update_kinematics(model, data, &series.x[k], &series.xd[k]);
+    let mut s = StepSample {
+        t: series.t[k],
+        reference: Default::default(),
+        state: State {
+            x: series.x[k],
+            xd: series.xd[k],
+        },
+        error: series.residual(k),
+        error_rate: Default::default(),
+        control: Default::default(),
+        telemetry: Default::default(),
+        link_poses: Some(link_poses(model, data)),
+    };
+    s.telemetry.q = series.q[k];
+    s.telemetry.qd = series.qd[k];
+    s.telemetry.tau = series.measured[k];
+    s.control.tau = series.predicted[k];
+    s
+}
+
+/// Whether a channel of this cadence writes sample `k` at `stamp`; `next` is its next due
+/// time, moved on when it does.
+fn is_due(cadence: Cadence, k: usize, stamp: u64, next: &mut u64) -> bool {
+    match cadence {
+        Cadence::Once => k == 0,
+        Cadence::Every(p) | Cadence::ControlEvery(p) => {
+            let due = stamp >= *next;
+            if due {
+                *next = stamp + p;
+            }
+            due
+        }
+        Cadence::Period | Cadence::Control => true,
+    }
 }

@@ -18,7 +18,7 @@
 
 use nalgebra::{Matrix3, Matrix3x4, Matrix4, Vector3, Vector4};
 
-use super::model::{skew, ModelData, RobotModel, Variant};
+use super::model::{skew, LegData, ModelData, RobotModel, Variant};
 
 /// Platform rotation R = Rz(phi_z) Ry(phi_y) Rx(phi_x) (Eq. 1).
 pub fn rotation(x: &Vector4<f64>) -> Matrix3<f64> {
@@ -148,74 +148,105 @@ pub fn update_kinematics(
     data.jac = Matrix4::zeros();
     data.jac[(0, 0)] = 1.0; // central limb: q0 = z (Eq. 8, first row)
 
-    let spin = model.variant == Variant::Exact;
+    let frame = PlatformFrame {
+        rot: data.rot,
+        p,
+        e,
+        omega,
+        omega_dot_bias,
+        spin: model.variant == Variant::Exact,
+    };
     for i in 0..3 {
-        let leg = &mut data.legs[i];
-        let r = data.rot * model.a[i];
-        let l = p + r - model.b[i];
-        let q = l.norm();
-        let w = l / q;
-        let j_a = point_jacobian(&r, &e);
-        let v_a = j_a * xd;
-        let qd = w.dot(&v_a);
-        let w_dot = (v_a - w * qd) / q;
-        // Eq. 9: omega_perp = w x w_dot = S(w) v_A / q.
-        let omega_perp = w.cross(&w_dot);
-
-        // U-joint spin (docs/model.md, Universal joints): omega_leg lies in span{u1, u1'}, i.e. is normal to
-        // n = w - (u1.w) u1; solving omega_leg . n = 0 for s gives s = c (u1.omega_perp) / (1 - c^2).
-        let u = model.u1[i];
-        let c = u.dot(&w);
-        let one_m_c2 = 1.0 - c * c;
-        let sigma = if spin { c / one_m_c2 } else { 0.0 };
-        // u^T S(w) = (u x w)^T.
-        let j_spin = (u.cross(&w).transpose() * j_a) * (sigma / q);
-        let p_u = u.dot(&omega_perp);
-        let s = sigma * p_u;
-        let omega_leg = omega_perp + w * s;
-
-        // Bias accelerations (x_dd = 0): Eqs. 19-22 written through l, q, w.
-        let a_a_bias = omega_dot_bias.cross(&r) + omega.cross(&omega.cross(&r));
-        let qdd_bias = w.dot(&a_a_bias) + w_dot.dot(&v_a); // Eq. 19
-        let w_dd_bias = (a_a_bias - w * qdd_bias - w_dot * (2.0 * qd)) / q;
-        let operp_dot_bias = w.cross(&w_dd_bias); // w_dot x w_dot = 0
-        let omega_dot_leg_bias = if spin {
-            let c_dot = u.dot(&w_dot);
-            let p_dot = u.dot(&operp_dot_bias);
-            let s_dot = ((c_dot * p_u + c * p_dot) * one_m_c2 + 2.0 * c * c * c_dot * p_u)
-                / (one_m_c2 * one_m_c2);
-            operp_dot_bias + w * s_dot + w_dot * s
-        } else {
-            operp_dot_bias
-        };
-
-        leg.r = r;
-        leg.l = l;
-        leg.q = q;
-        leg.w = w;
-        let j_q = w.transpose() * j_a;
-        leg.j_a = j_a;
-        leg.j_q = j_q;
-        leg.j_spin = j_spin;
-        leg.v_a = v_a;
-        leg.qd = qd;
-        leg.w_dot = w_dot;
-        leg.omega = omega_leg;
-        leg.a_a_bias = a_a_bias;
-        leg.qdd_bias = qdd_bias;
-        leg.w_dd_bias = w_dd_bias;
-        leg.omega_dot_bias = omega_dot_leg_bias;
-        leg.a_cyl_bias = w_dd_bias * model.cyl_offset;
-        leg.a_pis_bias = a_a_bias - w_dd_bias * model.pis_offset;
-        leg.cos_u = c;
-
-        data.q[i + 1] = q;
-        data.qd[i + 1] = qd;
+        update_leg(model, &frame, i, xd, &mut data.legs[i]);
+        let leg = &data.legs[i];
+        data.q[i + 1] = leg.q;
+        data.qd[i + 1] = leg.qd;
         // Eq. 8 row: [w . w0, (a_i x w_i)^T E] (exactly dq_i/dx).
         data.jac
             .fixed_view_mut::<1, 4>(i + 1, 0)
-            .copy_from(&(w.transpose() * j_a));
+            .copy_from(&leg.j_q);
     }
+}
+
+/// What every leg's pass needs of the platform's: rotation, A0 (p = z e_z), E(phi), omega,
+/// the bias of omega_dot, and whether the U joints impose their spin (the exact variant).
+struct PlatformFrame {
+    rot: Matrix3<f64>,
+    p: Vector3<f64>,
+    e: Matrix3<f64>,
+    omega: Vector3<f64>,
+    omega_dot_bias: Vector3<f64>,
+    spin: bool,
+}
+
+/// Leg `i`'s length, direction, Jacobians, U-joint spin and bias accelerations (Eqs. 6-22).
+#[inline(always)]
+fn update_leg(
+    model: &RobotModel,
+    frame: &PlatformFrame,
+    i: usize,
+    xd: &Vector4<f64>,
+    leg: &mut LegData,
+) {
+    let (e, omega, omega_dot_bias, spin) =
+        (&frame.e, &frame.omega, &frame.omega_dot_bias, frame.spin);
+    let r = frame.rot * model.a[i];
+    let l = frame.p + r - model.b[i];
+    let q = l.norm();
+    let w = l / q;
+    let j_a = point_jacobian(&r, e);
+    let v_a = j_a * xd;
+    let qd = w.dot(&v_a);
+    let w_dot = (v_a - w * qd) / q;
+    // Eq. 9: omega_perp = w x w_dot = S(w) v_A / q.
+    let omega_perp = w.cross(&w_dot);
+
+    // U-joint spin (docs/model.md, Universal joints): omega_leg lies in span{u1, u1'}, i.e. is normal to
+    // n = w - (u1.w) u1; solving omega_leg . n = 0 for s gives s = c (u1.omega_perp) / (1 - c^2).
+    let u = model.u1[i];
+    let c = u.dot(&w);
+    let one_m_c2 = 1.0 - c * c;
+    let sigma = if spin { c / one_m_c2 } else { 0.0 };
+    // u^T S(w) = (u x w)^T.
+    let j_spin = (u.cross(&w).transpose() * j_a) * (sigma / q);
+    let p_u = u.dot(&omega_perp);
+    let s = sigma * p_u;
+    let omega_leg = omega_perp + w * s;
+
+    // Bias accelerations (x_dd = 0): Eqs. 19-22 written through l, q, w.
+    let a_a_bias = omega_dot_bias.cross(&r) + omega.cross(&omega.cross(&r));
+    let qdd_bias = w.dot(&a_a_bias) + w_dot.dot(&v_a); // Eq. 19
+    let w_dd_bias = (a_a_bias - w * qdd_bias - w_dot * (2.0 * qd)) / q;
+    let operp_dot_bias = w.cross(&w_dd_bias); // w_dot x w_dot = 0
+    let omega_dot_leg_bias = if spin {
+        let c_dot = u.dot(&w_dot);
+        let p_dot = u.dot(&operp_dot_bias);
+        let s_dot = ((c_dot * p_u + c * p_dot) * one_m_c2 + 2.0 * c * c * c_dot * p_u)
+            / (one_m_c2 * one_m_c2);
+        operp_dot_bias + w * s_dot + w_dot * s
+    } else {
+        operp_dot_bias
+    };
+
+    leg.r = r;
+    leg.l = l;
+    leg.q = q;
+    leg.w = w;
+    let j_q = w.transpose() * j_a;
+    leg.j_a = j_a;
+    leg.j_q = j_q;
+    leg.j_spin = j_spin;
+    leg.v_a = v_a;
+    leg.qd = qd;
+    leg.w_dot = w_dot;
+    leg.omega = omega_leg;
+    leg.a_a_bias = a_a_bias;
+    leg.qdd_bias = qdd_bias;
+    leg.w_dd_bias = w_dd_bias;
+    leg.omega_dot_bias = omega_dot_leg_bias;
+    leg.a_cyl_bias = w_dd_bias * model.cyl_offset;
+    leg.a_pis_bias = a_a_bias - w_dd_bias * model.pis_offset;
+    leg.cos_u = c;
 }
 
 /// Velocity Jacobian of a platform point at offset r (world) from A0: v = z_dot e_z + omega x r.

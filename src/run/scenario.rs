@@ -289,6 +289,27 @@ impl Scenario {
     /// Checks every field; an error names the file, the key and the allowed range.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         let c = Checker::new(origin);
+        self.validate_timing(&c)?;
+        self.trajectory.validate(&c)?;
+        self.validate_initial_and_controller(&c)?;
+        c.int_range("plant.substeps", self.plant.substeps, 1, 1000)?;
+        self.validate_disturbance(&c)?;
+        self.validate_mismatch(&c)?;
+        self.validate_limits_and_sensor(&c)?;
+        c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
+        self.controller.ga.validate(origin)?;
+        self.rapier.validate(origin)?;
+        let init = &self.initial;
+        let limit = self.controller.force_limit.as_ref();
+        bounds::check_initial(&c, &init.error, &init.velocity, limit)?;
+        bounds::check_friction(&c, &self.friction)?;
+        bounds::check_disturbance(&c, &self.disturbance, self.control_period)?;
+        bounds::check_mismatch(&c, &self.mismatch)?;
+        bounds::check_sensor(&c, &self.sensor)
+    }
+
+    /// `duration` and `control_period`.
+    fn validate_timing(&self, c: &Checker) -> Result<(), ConfigError> {
         c.range_open_closed("duration", self.duration, 0.0, 3600.0)?;
         c.range_open_closed("control_period", self.control_period, 0.0, 0.1)?;
         if self.control_period > self.duration {
@@ -300,7 +321,11 @@ impl Scenario {
                 ),
             ));
         }
-        self.trajectory.validate(&c)?;
+        Ok(())
+    }
+
+    /// `[initial]` and the controller's gains, force limit and friction compensation.
+    fn validate_initial_and_controller(&self, c: &Checker) -> Result<(), ConfigError> {
         c.finite_array("initial.error", &self.initial.error)?;
         c.finite_array("initial.velocity", &self.initial.velocity)?;
         for (name, gains) in [
@@ -332,7 +357,11 @@ impl Scenario {
                 f.coulomb_velocity,
             )?;
         }
-        c.int_range("plant.substeps", self.plant.substeps, 1, 1000)?;
+        Ok(())
+    }
+
+    /// The field ranges of `[disturbance]` (its combined bounds: `bounds::check_disturbance`).
+    fn validate_disturbance(&self, c: &Checker) -> Result<(), ConfigError> {
         let d = &self.disturbance;
         for (name, v) in [
             ("disturbance.force_amplitude", d.force_amplitude),
@@ -351,7 +380,11 @@ impl Scenario {
             0.0,
             nyquist,
         )
-        .map_err(|e| e.noted("Hz, below the Nyquist frequency of the control period"))?;
+        .map_err(|e| e.noted("Hz, below the Nyquist frequency of the control period"))
+    }
+
+    /// The field ranges of `[mismatch]`.
+    fn validate_mismatch(&self, c: &Checker) -> Result<(), ConfigError> {
         let m = &self.mismatch;
         for (name, v) in [
             ("mismatch.platform_mass_scale", m.platform_mass_scale),
@@ -365,7 +398,11 @@ impl Scenario {
         ] {
             c.range_open_closed(name, v, 0.0, 1000.0)?;
         }
-        c.non_negative("mismatch.payload_mass", m.payload_mass)?;
+        c.non_negative("mismatch.payload_mass", m.payload_mass)
+    }
+
+    /// `[limits]` and the sensor noise.
+    fn validate_limits_and_sensor(&self, c: &Checker) -> Result<(), ConfigError> {
         c.range_open(
             "limits.max_jacobian_condition",
             self.limits.max_jacobian_condition,
@@ -392,17 +429,7 @@ impl Scenario {
             "sensor.limb_length_noise_std",
             self.sensor.limb_length_noise_std,
         )?;
-        c.non_negative("sensor.force_noise_std", self.sensor.force_noise_std)?;
-        c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
-        self.controller.ga.validate(origin)?;
-        self.rapier.validate(origin)?;
-        let init = &self.initial;
-        let limit = self.controller.force_limit.as_ref();
-        bounds::check_initial(&c, &init.error, &init.velocity, limit)?;
-        bounds::check_friction(&c, &self.friction)?;
-        bounds::check_disturbance(&c, &self.disturbance, self.control_period)?;
-        bounds::check_mismatch(&c, &self.mismatch)?;
-        bounds::check_sensor(&c, &self.sensor)
+        c.non_negative("sensor.force_noise_std", self.sensor.force_noise_std)
     }
 }
 

@@ -114,6 +114,20 @@ fn render(path: &std::path::Path, size: usize, r: &RunReport, full: bool) -> Str
         }
     );
 
+    channels(&mut out, r);
+    if !r.attachments.is_empty() {
+        out += "\nattachments\n";
+        for a in &r.attachments {
+            out += &format!("  {} ({}, {} B)\n", a.name, a.media_type, a.data.len());
+        }
+    }
+    metadata(&mut out, r, full);
+    summary(&mut out, r);
+    out
+}
+
+/// The channel table, its columns as wide as their longest entry.
+fn channels(out: &mut String, r: &RunReport) {
     let w_topic = r
         .channels
         .iter()
@@ -128,63 +142,61 @@ fn render(path: &std::path::Path, size: usize, r: &RunReport, full: bool) -> Str
         .max()
         .unwrap_or(6)
         .max(6);
-    out += &format!(
+    *out += &format!(
         "{:<w_topic$}  {:<w_schema$}  {:<18}  {:>8}\n",
         "topic", "schema", "encoding", "messages"
     );
     for c in &r.channels {
         let enc = format!("{}/{}", c.schema_encoding, c.message_encoding);
-        out += &format!(
+        *out += &format!(
             "{:<w_topic$}  {:<w_schema$}  {:<18}  {:>8}\n",
             c.topic, c.schema_name, enc, c.messages
         );
     }
+}
 
-    if !r.attachments.is_empty() {
-        out += "\nattachments\n";
-        for a in &r.attachments {
-            out += &format!("  {} ({}, {} B)\n", a.name, a.media_type, a.data.len());
-        }
-    }
-
-    out += "\nmetadata\n";
+/// The metadata records but the summary; long values only with `--full`.
+fn metadata(out: &mut String, r: &RunReport, full: bool) {
+    *out += "\nmetadata\n";
     for (name, kv) in &r.metadata {
         if name == "summary" {
             continue; // printed as a table below
         }
-        out += &format!("  [{name}]\n");
+        *out += &format!("  [{name}]\n");
         for (k, v) in kv {
             let lines = v.lines().count();
             if !full && lines > SHORT_LINES {
-                out += &format!("    {k} = ({lines} lines; --full prints them)\n");
+                *out += &format!("    {k} = ({lines} lines; --full prints them)\n");
             } else if lines > 1 {
-                out += &format!("    {k} =\n");
+                *out += &format!("    {k} =\n");
                 for l in v.lines() {
-                    out += &format!("      {l}\n");
+                    *out += &format!("      {l}\n");
                 }
             } else {
-                out += &format!("    {k} = {v}\n");
+                *out += &format!("    {k} = {v}\n");
             }
         }
     }
+}
 
-    out += "\nsummary\n";
+/// The run's summary as the table `simulate` prints.
+fn summary(out: &mut String, r: &RunReport) {
+    *out += "\nsummary\n";
     match r.metadata("summary").and_then(|m| m.get("json")) {
         // A file from another writer (a ROS 2 bag) has no run to summarise.
-        None if !is_twin_run(r) => out += "  (none: not a run of upsps-twin)\n",
-        None => out += "  (none: the run did not finish)\n",
+        None if !is_twin_run(r) => *out += "  (none: not a run of upsps-twin)\n",
+        None => *out += "  (none: the run did not finish)\n",
         Some(json) => match serde_json::from_str::<Summary>(json) {
             Ok(s) => {
                 for l in format_table(&s).lines() {
-                    out += &format!("  {l}\n");
+                    *out += &format!("  {l}\n");
                 }
             }
             Err(_) => {
                 for l in json.lines() {
-                    out += &format!("  {l}\n");
+                    *out += &format!("  {l}\n");
                 }
             }
         },
     }
-    out
 }

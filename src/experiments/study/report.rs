@@ -150,7 +150,7 @@ pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), 
     crate::experiments::plot::register_font()?;
     let out = dir.join("report");
     std::fs::create_dir_all(&out).map_err(|e| io_err(&out, e))?;
-    let mut groups: BTreeMap<(String, String), Vec<&RunRow>> = BTreeMap::new();
+    let mut groups: Groups = BTreeMap::new();
     for r in &rows {
         groups
             .entry((r.plant.clone(), r.controller.clone()))
@@ -167,87 +167,10 @@ pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), 
         );
     }
     if let Some(b) = bound {
-        let _ = writeln!(
-            md,
-            "## Probability of max |e| after 1 s < {b:e} on every axis (95 % Wilson interval; failed runs do not meet it)\n"
-        );
-        md += "| plant | controller | met / runs | p | 95 % interval |\n|---|---|---|---|---|\n";
-        let mut unknown_total = 0;
-        for ((plant, ctrl), rs) in &groups {
-            let verdicts: Vec<Option<bool>> = rs.iter().map(|r| meets(r, b)).collect();
-            let unknown = verdicts.iter().filter(|v| v.is_none()).count();
-            unknown_total += unknown;
-            let k = verdicts.iter().filter(|v| **v == Some(true)).count() as u64;
-            let n = (rs.len() - unknown) as u64;
-            if n == 0 {
-                let _ = writeln!(
-                    md,
-                    "| {plant} | {ctrl} | - / 0 | cannot be evaluated: its {unknown} runs end before 1 s | - |"
-                );
-                continue;
-            }
-            let (lo, hi) = wilson95(k, n);
-            let _ = writeln!(
-                md,
-                "| {plant} | {ctrl} | {k} / {n} | {:.3} | [{lo:.3}, {hi:.3}] |",
-                k as f64 / n as f64
-            );
-        }
-        if unknown_total > 0 {
-            let _ = writeln!(
-                md,
-                "\n{unknown_total} completed runs end before 1 s: the bound cannot be evaluated on them, and they are left out of the counts."
-            );
-        }
-        md += "\n";
+        bound_section(&mut md, b, &groups);
     }
     for ((plant, ctrl), rs) in &groups {
-        let failed = rs.iter().filter(|r| !r.completed()).count();
-        let _ = writeln!(
-            md,
-            "## plant `{plant}`, controller `{ctrl}`: {} runs, failure rate {:.1} %\n",
-            rs.len(),
-            100.0 * failed as f64 / rs.len() as f64
-        );
-        let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
-        for r in rs.iter().filter(|r| !r.completed()) {
-            *kinds.entry(r.failure().unwrap_or("other")).or_default() += 1;
-        }
-        if !kinds.is_empty() {
-            let _ = writeln!(
-                md,
-                "failures: {}\n",
-                kinds
-                    .iter()
-                    .map(|(k, n)| format!("{k} {n}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-        }
-        md += "| metric | median | p95 | worst |\n|---|---|---|---|\n";
-        for (name, label) in METRICS {
-            let mut v: Vec<f64> = rs
-                .iter()
-                .filter(|r| r.completed())
-                .filter_map(|r| metric(r, name))
-                .collect();
-            match stats(&mut v) {
-                Some(s) => {
-                    let _ = writeln!(
-                        md,
-                        "| {} | {:.3e} | {:.3e} | {:.3e} |",
-                        cell(label),
-                        s.median,
-                        s.p95,
-                        s.worst
-                    );
-                }
-                None => {
-                    let _ = writeln!(md, "| {} | - | - | - |", cell(label));
-                }
-            }
-        }
-        md += "\n";
+        group_section(&mut md, plant, ctrl, rs);
     }
     let mut files = Vec::new();
     for (name, label) in METRICS.iter().take(5) {
@@ -269,6 +192,93 @@ pub fn report(dir: &Path, bound: Option<f64>) -> Result<(String, Vec<PathBuf>), 
     let md_path = out.join("report.md");
     std::fs::write(&md_path, &md).map_err(|e| io_err(&md_path, e))?;
     Ok((md, files))
+}
+
+/// The section on the probability of meeting `bound`, per plant and controller.
+fn bound_section(md: &mut String, b: f64, groups: &Groups) {
+    let _ = writeln!(
+        md,
+        "## Probability of max |e| after 1 s < {b:e} on every axis (95 % Wilson interval; failed runs do not meet it)\n"
+    );
+    *md += "| plant | controller | met / runs | p | 95 % interval |\n|---|---|---|---|---|\n";
+    let mut unknown_total = 0;
+    for ((plant, ctrl), rs) in groups {
+        let verdicts: Vec<Option<bool>> = rs.iter().map(|r| meets(r, b)).collect();
+        let unknown = verdicts.iter().filter(|v| v.is_none()).count();
+        unknown_total += unknown;
+        let k = verdicts.iter().filter(|v| **v == Some(true)).count() as u64;
+        let n = (rs.len() - unknown) as u64;
+        if n == 0 {
+            let _ = writeln!(
+                md,
+                "| {plant} | {ctrl} | - / 0 | cannot be evaluated: its {unknown} runs end before 1 s | - |"
+            );
+            continue;
+        }
+        let (lo, hi) = wilson95(k, n);
+        let _ = writeln!(
+            md,
+            "| {plant} | {ctrl} | {k} / {n} | {:.3} | [{lo:.3}, {hi:.3}] |",
+            k as f64 / n as f64
+        );
+    }
+    if unknown_total > 0 {
+        let _ = writeln!(
+            md,
+            "\n{unknown_total} completed runs end before 1 s: the bound cannot be evaluated on them, and they are left out of the counts."
+        );
+    }
+    *md += "\n";
+}
+
+/// The section of one plant and controller: failure rate and kinds, the metrics' statistics.
+fn group_section(md: &mut String, plant: &str, ctrl: &str, rs: &[&RunRow]) {
+    let failed = rs.iter().filter(|r| !r.completed()).count();
+    let _ = writeln!(
+        md,
+        "## plant `{plant}`, controller `{ctrl}`: {} runs, failure rate {:.1} %\n",
+        rs.len(),
+        100.0 * failed as f64 / rs.len() as f64
+    );
+    let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
+    for r in rs.iter().filter(|r| !r.completed()) {
+        *kinds.entry(r.failure().unwrap_or("other")).or_default() += 1;
+    }
+    if !kinds.is_empty() {
+        let _ = writeln!(
+            md,
+            "failures: {}\n",
+            kinds
+                .iter()
+                .map(|(k, n)| format!("{k} {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    *md += "| metric | median | p95 | worst |\n|---|---|---|---|\n";
+    for (name, label) in METRICS {
+        let mut v: Vec<f64> = rs
+            .iter()
+            .filter(|r| r.completed())
+            .filter_map(|r| metric(r, name))
+            .collect();
+        match stats(&mut v) {
+            Some(s) => {
+                let _ = writeln!(
+                    md,
+                    "| {} | {:.3e} | {:.3e} | {:.3e} |",
+                    cell(label),
+                    s.median,
+                    s.p95,
+                    s.worst
+                );
+            }
+            None => {
+                let _ = writeln!(md, "| {} | - | - | - |", cell(label));
+            }
+        }
+    }
+    *md += "\n";
 }
 
 /// Text for a Markdown table cell: a `|` (as in |e|) would end the cell.

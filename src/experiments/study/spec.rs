@@ -154,88 +154,9 @@ impl Study {
         let robot_table: toml::Table =
             toml::from_str(&toml::to_string(&robot).expect("robot serialises"))
                 .expect("a robot round-trips");
-        if file.controllers.is_empty() {
-            return Err(bad(
-                "controllers",
-                "is empty; list at least one of \"ctc\", \"ga-ctc\"".into(),
-            ));
-        }
-        if file.plants.is_empty() {
-            return Err(bad(
-                "plants",
-                "is empty; list at least one of \"analytic\", \"rapier\"".into(),
-            ));
-        }
-        let mut any_dist = false;
-        for (i, f) in file.factors.iter().enumerate() {
-            let field = format!("factors[{i}] ({})", f.key);
-            if FIXED_COLUMNS.contains(&f.key.as_str()) {
-                return Err(bad(
-                    &field,
-                    format!(
-                        "uses a reserved name (a column of every table); reserved: {}",
-                        FIXED_COLUMNS.join(", ")
-                    ),
-                ));
-            }
-            if let Some(g) = file.factors[..i].iter().find(|g| overlap(&g.key, &f.key)) {
-                return Err(bad(
-                    &field,
-                    format!(
-                        "addresses the same value as an earlier factor's key `{}`; keep one",
-                        g.key
-                    ),
-                ));
-            }
-            // The key must name a number in the scenario.
-            let mut probe = table.clone();
-            set_path(&mut probe, &f.key, 1.0).map_err(|e| bad(&field, e.to_string()))?;
-            if let (Some(DistributionKind::Normal), Some(m), Some(s)) =
-                (f.distribution, f.mean, f.std)
-            {
-                c.finite(&format!("{field}.mean"), m)?;
-                c.positive(&format!("{field}.std"), s)?;
-            }
-            any_dist |= check_factor(f, &table, origin).map_err(|e| bad(&field, e.to_string()))?;
-        }
-        match (any_dist, file.samples) {
-            (true, None) => {
-                return Err(bad(
-                    "samples",
-                    "is missing; distributions need a sample count".into(),
-                ))
-            }
-            (_, Some(n)) => c.int_range("samples", n, 1, MAX_SAMPLES)?,
-            _ => {}
-        }
-        let robot_dist = match (&file.robot_from, &resolved.robot_from) {
-            (Some(name), Some(text)) => {
-                let d = RobotDistribution::parse(text, name)?;
-                d.check_keys(&robot_table, &table, name)?;
-                let both = d.keys.iter().find_map(|k| {
-                    file.factors
-                        .iter()
-                        .find(|f| overlap(&f.key, k))
-                        .map(|f| (k, &f.key))
-                });
-                if let Some((k, f)) = both {
-                    return Err(bad(
-                        "robot_from",
-                        format!(
-                            "`{k}` of {name} and the factor `{f}` address the same value; keep one"
-                        ),
-                    ));
-                }
-                Some(d)
-            }
-            (Some(name), None) => {
-                return Err(bad(
-                    "robot_from",
-                    format!("names {name}, which was not read with the study"),
-                ))
-            }
-            (None, _) => None,
-        };
+        check_lists(&file, &c)?;
+        check_factors(&file, &table, &c, origin)?;
+        let robot_dist = robot_distribution(&file, &resolved, &robot_table, &table, &c)?;
         let sample_count = count_samples(&file, origin)?;
         Ok(Self {
             file,
@@ -273,6 +194,118 @@ impl Study {
     pub fn run_count(&self) -> u64 {
         self.sample_count * self.runs_per_sample()
     }
+}
+
+/// `controllers` and `plants` each name at least one.
+fn check_lists(file: &StudyFile, c: &Checker) -> Result<(), ConfigError> {
+    let bad = |field: &str, msg: String| c.invalid(field, msg);
+    if file.controllers.is_empty() {
+        return Err(bad(
+            "controllers",
+            "is empty; list at least one of \"ctc\", \"ga-ctc\"".into(),
+        ));
+    }
+    if file.plants.is_empty() {
+        return Err(bad(
+            "plants",
+            "is empty; list at least one of \"analytic\", \"rapier\"".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Every factor: not a reserved name, not overlapping an earlier one, a number of the scenario
+/// (`table`), a valid grid or distribution; `samples` given exactly when a factor is a
+/// distribution.
+fn check_factors(
+    file: &StudyFile,
+    table: &toml::Table,
+    c: &Checker,
+    origin: &str,
+) -> Result<(), ConfigError> {
+    let bad = |field: &str, msg: String| c.invalid(field, msg);
+    let mut any_dist = false;
+    for (i, f) in file.factors.iter().enumerate() {
+        let field = format!("factors[{i}] ({})", f.key);
+        if FIXED_COLUMNS.contains(&f.key.as_str()) {
+            return Err(bad(
+                &field,
+                format!(
+                    "uses a reserved name (a column of every table); reserved: {}",
+                    FIXED_COLUMNS.join(", ")
+                ),
+            ));
+        }
+        if let Some(g) = file.factors[..i].iter().find(|g| overlap(&g.key, &f.key)) {
+            return Err(bad(
+                &field,
+                format!(
+                    "addresses the same value as an earlier factor's key `{}`; keep one",
+                    g.key
+                ),
+            ));
+        }
+        // The key must name a number in the scenario.
+        let mut probe = table.clone();
+        set_path(&mut probe, &f.key, 1.0).map_err(|e| bad(&field, e.to_string()))?;
+        if let (Some(DistributionKind::Normal), Some(m), Some(s)) = (f.distribution, f.mean, f.std)
+        {
+            c.finite(&format!("{field}.mean"), m)?;
+            c.positive(&format!("{field}.std"), s)?;
+        }
+        any_dist |= check_factor(f, table, origin).map_err(|e| bad(&field, e.to_string()))?;
+    }
+    match (any_dist, file.samples) {
+        (true, None) => {
+            return Err(bad(
+                "samples",
+                "is missing; distributions need a sample count".into(),
+            ))
+        }
+        (_, Some(n)) => c.int_range("samples", n, 1, MAX_SAMPLES)?,
+        _ => {}
+    }
+    Ok(())
+}
+
+/// The robot distribution of `robot_from`, its keys checked against the robot and the
+/// scenario and against the factors.
+fn robot_distribution(
+    file: &StudyFile,
+    resolved: &Resolved,
+    robot_table: &toml::Table,
+    table: &toml::Table,
+    c: &Checker,
+) -> Result<Option<RobotDistribution>, ConfigError> {
+    let bad = |field: &str, msg: String| c.invalid(field, msg);
+    Ok(match (&file.robot_from, &resolved.robot_from) {
+        (Some(name), Some(text)) => {
+            let d = RobotDistribution::parse(text, name)?;
+            d.check_keys(robot_table, table, name)?;
+            let both = d.keys.iter().find_map(|k| {
+                file.factors
+                    .iter()
+                    .find(|f| overlap(&f.key, k))
+                    .map(|f| (k, &f.key))
+            });
+            if let Some((k, f)) = both {
+                return Err(bad(
+                    "robot_from",
+                    format!(
+                        "`{k}` of {name} and the factor `{f}` address the same value; keep one"
+                    ),
+                ));
+            }
+            Some(d)
+        }
+        (Some(name), None) => {
+            return Err(bad(
+                "robot_from",
+                format!("names {name}, which was not read with the study"),
+            ))
+        }
+        (None, _) => None,
+    })
 }
 
 /// Grid points x samples x plants x controllers with checked arithmetic, bounded by
