@@ -1,12 +1,15 @@
 //! Docs as tests (CONTRIBUTING.md, "Docs as tests"), for README.md and every page of docs/:
 //!
 //! - every ```console block runs with `trycmd`, and its output must be what the page shows
-//!   (`...` a left-out run of lines, `[..]` a left-out part of one); a page with such blocks
-//!   runs in a sandbox: `<page>.in/` copied in, `<page>.out/` the files it must leave;
-//! - every other `upsps-twin` command (```sh blocks and inline code, which are long runs or
-//!   need more than this machine) must parse: it runs with `--help` appended; a script it names
-//!   must exist and pass `bash -n`;
-//! - figures that pages quote from elsewhere are recomputed here.
+//!   (`...` a left-out run of lines, `[..]` a left-out part of one), in a sandbox: a fresh
+//!   directory holding a copy of the repository's `models/` (commands name `models/...` as
+//!   from the repository's root) and of `<page>.in/`; `<page>.out/` holds files the commands
+//!   must leave there;
+//! - every other `upsps-twin` command (```sh blocks and inline code) must parse: it runs with
+//!   `--help` appended; a script it names must pass `bash -n`, a cargo target it names must
+//!   exist. A command with arguments must also run somewhere: as a console command of a page,
+//!   in a named test ([`RUN_BY_TESTS`]), or be listed in [`NOT_RUN`] with the reason;
+//! - figures that pages quote from elsewhere are recomputed in tests/docs_figures.rs.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -45,8 +48,66 @@ fn blocks(text: &str) -> Vec<(String, String)> {
     out
 }
 
+/// Where the sandboxes of the console blocks are set up: the page (a symlink, so that
+/// `TRYCMD=overwrite` rewrites the page itself), `<page>.in/` and `<page>.out/` (copies; after
+/// an overwrite, `<page>.out/` is copied back).
+fn sandbox_root() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("docs-as-tests")
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        let dest = to.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_dir(&p, &dest);
+        } else {
+            std::fs::copy(&p, &dest).unwrap();
+        }
+    }
+}
+
+/// The page as trycmd is given it: `<root>/<page>.md` with `<page>.in/` = the repository's
+/// `models/` plus the page's own `<page>.in/`, and `<page>.out/` = the page's (or none).
+fn sandboxed(page: &Path) -> PathBuf {
+    let root = sandbox_root();
+    let name = page.file_stem().unwrap().to_string_lossy().into_owned();
+    let case = root.join(format!("{name}.md"));
+    let (input, output) = (case.with_extension("in"), case.with_extension("out"));
+    let _ = std::fs::remove_file(&case);
+    let _ = std::fs::remove_dir_all(&input);
+    copy_dir(&Path::new(ROOT).join("models"), &input.join("models"));
+    if page.with_extension("in").is_dir() {
+        copy_dir(&page.with_extension("in"), &input);
+    }
+    let _ = std::fs::remove_dir_all(&output);
+    std::os::unix::fs::symlink(page, &case).unwrap();
+    if page.with_extension("out").is_dir() {
+        copy_dir(&page.with_extension("out"), &output);
+    } else {
+        std::fs::create_dir_all(&output).unwrap(); // its presence makes trycmd sandbox the run
+    }
+    case
+}
+
+/// The commands of a page's console blocks (`$ upsps-twin ...`), without `upsps-twin`.
+fn console_commands(text: &str) -> Vec<String> {
+    blocks(text)
+        .into_iter()
+        .filter(|(info, _)| info == "console")
+        .flat_map(|(_, body)| {
+            body.lines()
+                .filter_map(|l| l.strip_prefix("$ upsps-twin "))
+                .map(|l| l.trim().to_string())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
 #[test]
 fn every_console_block_runs_and_prints_what_its_page_shows() {
+    std::fs::create_dir_all(sandbox_root()).unwrap();
     let cases = trycmd::TestCases::new();
     cases.register_bin("upsps-twin", Path::new(BIN));
     for page in pages() {
@@ -59,14 +120,17 @@ fn every_console_block_runs_and_prints_what_its_page_shows() {
             page.display()
         );
         if all.iter().any(|(info, _)| info == "console") {
-            assert!(
-                page.with_extension("out").is_dir(),
-                "{}: a page with console blocks needs {} (the files its commands leave; it \
-                 makes them run in a sandbox)",
-                page.display(),
-                page.with_extension("out").display()
+            cases.case(sandboxed(&page));
+        }
+    }
+    cases.run();
+    if std::env::var_os("TRYCMD").is_some_and(|m| m == "overwrite") {
+        for page in pages().iter().filter(|p| p.with_extension("out").is_dir()) {
+            let name = page.file_stem().unwrap().to_string_lossy().into_owned();
+            copy_dir(
+                &sandbox_root().join(format!("{name}.out")),
+                &page.with_extension("out"),
             );
-            cases.case(&page);
         }
     }
 }
@@ -89,8 +153,9 @@ fn twin_args(line: &str) -> Option<Vec<String>> {
     Some(rest.split_whitespace().map(str::to_string).collect())
 }
 
-/// Every command in ```sh / ```bash / ```text blocks and in inline code: (page, line).
-fn other_commands() -> Vec<(String, String)> {
+/// Every command in ```sh / ```bash / ```text blocks and in inline code: (page, line, whether
+/// it is a line of a block).
+fn other_commands() -> Vec<(String, String, bool)> {
     let mut out = Vec::new();
     for page in pages() {
         let name = page.file_name().unwrap().to_string_lossy().into_owned();
@@ -98,7 +163,7 @@ fn other_commands() -> Vec<(String, String)> {
         for (info, body) in blocks(&text) {
             if matches!(info.as_str(), "sh" | "bash" | "text") {
                 for l in body.lines() {
-                    out.push((name.clone(), l.trim().to_string()));
+                    out.push((name.clone(), l.trim().to_string(), true));
                 }
             }
         }
@@ -119,7 +184,7 @@ fn other_commands() -> Vec<(String, String)> {
             }
             for (i, span) in paragraph.split('`').enumerate() {
                 if i % 2 == 1 {
-                    out.push((name.clone(), span.to_string()));
+                    out.push((name.clone(), span.to_string(), false));
                 }
             }
             paragraph.clear();
@@ -128,11 +193,91 @@ fn other_commands() -> Vec<(String, String)> {
     out
 }
 
+/// Commands of the pages (arguments after `upsps-twin`) that a test other than the console
+/// blocks runs: (command, test file, test function).
+const RUN_BY_TESTS: [(&str, &str, &str); 2] = [
+    (
+        "simulate",
+        "tests/docs_figures.rs",
+        "readme_first_command_writes_the_run_and_prints_the_results_figures",
+    ),
+    (
+        "excite --out models/scenarios/excite.toml",
+        "tests/excite.rs",
+        "the_shipped_excitation_scenario_is_what_excite_writes_now",
+    ),
+];
+
+/// Commands of the pages that the suite does not run, and why; each page names what the
+/// command regenerates, and the --help check keeps it valid.
+const NOT_RUN: [(&str, &str); 12] = [
+    ("bench --json nN.json", "the benchmark beside MuJoCo: needs the venv; 30-80 s"),
+    ("bench --json bench.json", "the benchmark beside MuJoCo: needs the venv"),
+    ("--robot my_robot.toml validate", "the MuJoCo and Pinocchio checks: needs the venv"),
+    (
+        "simulate --plant rapier",
+        "its figure (the rapier /tf drift) is measured in Python, in the venv",
+    ),
+    (
+        "study --config models/studies/monte_carlo.toml --out out/mc --no-mcap",
+        "400 runs of 10 s (about a minute on 2 cores); studies.md runs its first 40",
+    ),
+    (
+        "study --config models/studies/mc200.toml --out mc200 --no-mcap",
+        "the timing benchmark of the 200-run study",
+    ),
+    (
+        "study --config big.toml --out big --no-mcap --shard 0/1000 --max-runs 200",
+        "a memory measurement of a 10^9-run study (30 GB of estimated output)",
+    ),
+    (
+        "study --config big.toml --out b7 --no-mcap",
+        "a memory measurement of a 7 x 10^6-run study, killed after 8 s",
+    ),
+    (
+        "simulate --scenario models/scenarios/identify_excite.toml --out identify_excite.mcap",
+        "the timing of identify on a 20-s rapier run (a benchmark)",
+    ),
+    ("excite --out t.toml", "the timing of the excitation design (a benchmark)"),
+    (
+        "identify --input excite.csv --validate validate.csv",
+        "the MuJoCo proof: its runs come from validation/sysid_mujoco.py, in the venv",
+    ),
+    (
+        "compare --scenario models/scenarios/identify_plant.toml --plant rapier --identified TRUE.toml --friction R.json",
+        "needs the plant's own robot file; the ignored proof tests/identify_rapier.rs runs it",
+    ),
+];
+
+/// Whether a `cargo ...` line names a target that exists: `--test T`, `--bench B`,
+/// `--example E` (None: not such a line).
+fn cargo_target_exists(line: &str) -> Option<(String, bool)> {
+    let words: Vec<&str> = line.split_whitespace().collect();
+    if words.first() != Some(&"cargo") {
+        return None;
+    }
+    let (i, dir) = [
+        ("--test", "tests"),
+        ("--bench", "benches"),
+        ("--example", "examples"),
+    ]
+    .iter()
+    .find_map(|(flag, dir)| words.iter().position(|w| w == flag).map(|i| (i, *dir)))?;
+    let target = format!("{dir}/{}.rs", words.get(i + 1)?);
+    let exists = Path::new(ROOT).join(&target).is_file();
+    Some((target, exists))
+}
+
 #[test]
 fn every_other_command_of_the_pages_parses_and_every_script_exists() {
     let mut checked = 0;
     let mut bad = Vec::new();
-    for (page, line) in other_commands() {
+    let mut console = Vec::new();
+    for page in pages() {
+        console.extend(console_commands(&std::fs::read_to_string(&page).unwrap()));
+    }
+    let (mut by_tests_seen, mut not_run_seen) = (Vec::new(), Vec::new());
+    for (page, line, in_block) in other_commands() {
         if let Some(args) = twin_args(&line) {
             if args.is_empty() {
                 continue;
@@ -153,6 +298,21 @@ fn every_other_command_of_the_pages_parses_and_every_script_exists() {
                         .unwrap_or("")
                 ));
             }
+            // A command (a block's line, or inline with arguments; not a bare subcommand's
+            // name in the text) runs somewhere, or says why not.
+            let command = args.join(" ");
+            if in_block || args.len() > 1 {
+                if let Some(e) = RUN_BY_TESTS.iter().find(|e| e.0 == command) {
+                    by_tests_seen.push(e.0);
+                } else if let Some(e) = NOT_RUN.iter().find(|e| e.0 == command) {
+                    not_run_seen.push(e.0);
+                } else if !console.contains(&command) {
+                    bad.push(format!(
+                        "{page}: `upsps-twin {command}` runs nowhere: make it a console command, \
+                         or list it in RUN_BY_TESTS or NOT_RUN"
+                    ));
+                }
+            }
         }
         if let Some(i) = line.find("bash scripts/") {
             let script = line[i + 5..].split_whitespace().next().unwrap();
@@ -169,115 +329,35 @@ fn every_other_command_of_the_pages_parses_and_every_script_exists() {
                 ));
             }
         }
-    }
-    assert!(
-        bad.is_empty(),
-        "commands that do not parse:\n{}",
-        bad.join("\n")
-    );
-    // The pages name many commands: a harness that finds none is broken.
-    assert!(checked > 30, "only {checked} commands found");
-}
-
-/// The per-axis rows of the `compare` tables of a page: one Vec of cells per row.
-fn compare_tables(text: &str) -> Vec<Vec<Vec<String>>> {
-    let mut tables: Vec<Vec<Vec<String>>> = Vec::new();
-    let mut open = false;
-    for l in text.lines() {
-        if l.starts_with("| ctc |") || l.starts_with("| ga-ctc |") {
-            if !open {
-                tables.push(Vec::new());
-                open = true;
+        if let Some((target, exists)) = cargo_target_exists(&line) {
+            checked += 1;
+            if !exists {
+                bad.push(format!("{page}: `{line}`: no {target}"));
             }
-            let cells = l.trim_matches('|').split('|').map(|c| c.trim().to_string());
-            tables.last_mut().unwrap().push(cells.collect());
-        } else {
-            open = false;
         }
     }
-    tables
-}
-
-#[test]
-fn ga_md_compares_its_two_plants_tables_as_they_are() {
-    let text = std::fs::read_to_string(Path::new(ROOT).join("docs/ga.md")).unwrap();
-    let tables = compare_tables(&text);
-    assert_eq!(tables.len(), 2, "the analytic and the rapier table");
-    let (a, r) = (&tables[0], &tables[1]);
-    let change = |col: usize| -> Vec<f64> {
-        a.iter()
-            .zip(r)
-            .map(|(ra, rr)| {
-                assert_eq!((&ra[0], &ra[1]), (&rr[0], &rr[1]));
-                let v = |c: &String| c.parse::<f64>().unwrap();
-                100.0 * (v(&rr[col]) / v(&ra[col]) - 1.0)
-            })
-            .collect()
-    };
-    let worst = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
-    // Columns: RMS e (2), max abs e after 1 s (3), std e (5), peak tau (6).
-    assert!(worst(&change(2)) < 6.0, "{:?}", change(2));
-    assert_eq!(worst(&change(3)).round(), 108.0, "{:?}", change(3));
-    assert_eq!(worst(&change(5)).round(), 97.0, "{:?}", change(5));
-    assert_eq!(change(6)[0].round(), -41.0);
-    for quoted in [
-        "the RMS errors agree within 6 %",
-        "up to 108 % higher (GA-CTC z: 1.373e-5 against 6.603e-6)",
-        "std e up to 97 % (CTC z)",
-        "41 % lower (146.1 N against 247.1 N)",
-    ] {
-        assert!(
-            text.replace('\n', " ").contains(quoted),
-            "ga.md no longer says {quoted:?}"
-        );
+    for (command, file, test) in RUN_BY_TESTS {
+        let text = std::fs::read_to_string(Path::new(ROOT).join(file)).unwrap();
+        if !text.contains(&format!("fn {test}()")) {
+            bad.push(format!(
+                "RUN_BY_TESTS: `{command}`: no test {test} in {file}"
+            ));
+        }
     }
-}
-
-#[test]
-fn model_md_paper_variant_figures_hold() {
-    let dir = tempfile::tempdir().unwrap();
-    let run = |extra: &[&str]| {
-        let o = Command::new(BIN)
-            .args(["simulate", "--variant", "paper", "--out"])
-            .arg(dir.path().join("r.mcap"))
-            .args(extra)
-            .output()
-            .unwrap();
-        (
-            o.status.success(),
-            String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr),
-        )
-    };
-    let (ok, out) = run(&[]);
-    assert!(!ok, "{out}");
-    assert!(
-        out.contains("at t = 0.442 s") && out.contains("outside its stroke"),
-        "{out}"
-    );
-    let peak: f64 = out
-        .split("peak |tau| = ")
-        .nth(1)
-        .and_then(|s| s.split(' ').next())
-        .unwrap()
-        .parse()
-        .unwrap();
-    assert_eq!((peak / 1e5).round() / 10.0, 2.7, "{out}");
-    let (ok, out) = run(&["--controller", "ga-ctc"]);
-    assert!(ok, "{out}");
-    let worst = out
-        .lines()
-        .filter(|l| l.starts_with("z ") || l.starts_with("phi_"))
-        .map(|l| l.split_whitespace().nth(2).unwrap().parse::<f64>().unwrap())
-        .fold(0.0, f64::max);
-    assert!(worst < 5.4e-5, "{out}");
-    let text = std::fs::read_to_string(Path::new(ROOT).join("docs/model.md")).unwrap();
-    let text = text.replace('\n', " ");
-    for quoted in [
-        "at t = 0.442 s after a peak force of 2.7 MN",
-        "under 5.4e-5 after 1 s",
-    ] {
-        assert!(text.contains(quoted), "model.md no longer says {quoted:?}");
+    for (command, _) in NOT_RUN
+        .iter()
+        .map(|e| (e.0, e.1))
+        .chain(RUN_BY_TESTS.iter().map(|e| (e.0, e.2)))
+    {
+        if !by_tests_seen.contains(&command) && !not_run_seen.contains(&command) {
+            bad.push(format!(
+                "`{command}` is listed but no page has it: take it off"
+            ));
+        }
     }
+    assert!(bad.is_empty(), "commands of the pages:\n{}", bad.join("\n"));
+    // The pages name many commands: a harness that finds none is broken.
+    assert!(checked > 30, "only {checked} commands found");
 }
 
 #[test]
