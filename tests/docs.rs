@@ -9,7 +9,8 @@
 //!   `--help` appended; a script it names must pass `bash -n`, a cargo target it names must
 //!   exist. A command with arguments must also run somewhere: as a console command of a page,
 //!   in a named test ([`RUN_BY_TESTS`]), or be listed in [`NOT_RUN`] with the reason;
-//! - figures that pages quote from elsewhere are recomputed in tests/docs_figures.rs.
+//! - figures that pages quote from elsewhere are recomputed in tests/docs_figures.rs and
+//!   tests/docs_ga.rs.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
