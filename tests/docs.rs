@@ -211,14 +211,10 @@ const RUN_BY_TESTS: [(&str, &str, &str); 2] = [
 
 /// Commands of the pages that the suite does not run, and why; each page names what the
 /// command regenerates, and the --help check keeps it valid.
-const NOT_RUN: [(&str, &str); 12] = [
+const NOT_RUN: [(&str, &str); 11] = [
     ("bench --json nN.json", "the benchmark beside MuJoCo: needs the venv; 30-80 s"),
     ("bench --json bench.json", "the benchmark beside MuJoCo: needs the venv"),
     ("--robot my_robot.toml validate", "the MuJoCo and Pinocchio checks: needs the venv"),
-    (
-        "simulate --plant rapier",
-        "its figure (the rapier /tf drift) is measured in Python, in the venv",
-    ),
     (
         "study --config models/studies/monte_carlo.toml --out out/mc --no-mcap",
         "400 runs of 10 s (about a minute on 2 cores); studies.md runs its first 40",

@@ -211,3 +211,77 @@ fn performance_md_analytic_identification_column_is_its_console_output() {
         format!("{validation:.2} % RMS")
     );
 }
+
+#[test]
+fn rapier_md_closed_loop_rows_are_its_console_output() {
+    let text = page("docs/rapier.md");
+    let cell = |case: &str, col: usize| -> String {
+        text.lines()
+            .find(|l| l.starts_with(&format!("| {case}")))
+            .unwrap_or_else(|| panic!("rapier.md has no row {case:?}"))
+            .trim_matches('|')
+            .split('|')
+            .nth(col)
+            .unwrap()
+            .trim()
+            .to_string()
+    };
+    let run = |command: &str| console_output(&text, command);
+    let (default, multibody) = (
+        run("simulate --plant rapier"),
+        run("simulate --scenario models/scenarios/rapier_multibody.toml"),
+    );
+    let (matched, matched_analytic) = (
+        run("simulate --scenario matched.toml --plant rapier"),
+        run("simulate --scenario matched.toml"),
+    );
+    let errors = |out: &str| {
+        let e = axis_column(out, 2);
+        format!(
+            "{:.2e} m / {:.1e} / {:.1e} / {:.1e} rad",
+            e[0], e[1], e[2], e[3]
+        )
+    };
+    let closure = |out: &str| format!("{:.0e} m", number_after(out, "loop-closure error ="));
+    let friction_row = "closed loop, CTC, default friction and disturbance";
+    assert_eq!(
+        cell(friction_row, 1),
+        format!(
+            "stable: {}; loops closed to {}",
+            errors(&default),
+            closure(&default)
+        )
+    );
+    // The multibody preset against the analytic plant's run (ga.md's CTC rows, checked there).
+    let analytic: Vec<f64> = page("docs/ga.md")
+        .lines()
+        .filter(|l| l.starts_with("| ctc |"))
+        .take(4)
+        .map(|l| l.split('|').nth(4).unwrap().trim().parse().unwrap())
+        .collect();
+    let worst = axis_column(&multibody, 2)
+        .iter()
+        .zip(&analytic)
+        .map(|(m, a)| (m / a - 1.0).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.02, "multibody vs analytic: {worst}");
+    assert_eq!(
+        cell(friction_row, 2),
+        format!(
+            "within 2 % of the analytic plant on every axis: {}",
+            errors(&multibody)
+        )
+    );
+    let e = axis_column(&matched, 2);
+    let one: Vec<String> = e.iter().map(|v| format!("{v:.1e}")).collect();
+    assert!(one.iter().all(|v| *v == one[0]), "{one:?}");
+    assert_eq!(
+        cell("closed loop, CTC, matched, no friction or disturbance", 1),
+        format!(
+            "{} on every axis (the analytic plant: {:.2e}, the CTC's own slow decay); loops closed to {}",
+            one[0],
+            axis_column(&matched_analytic, 2)[0],
+            closure(&matched)
+        )
+    );
+}
