@@ -285,3 +285,16 @@ fn rapier_md_closed_loop_rows_are_its_console_output() {
         )
     );
 }
+
+#[test]
+fn excitation_md_replay_accuracy_is_its_console_output() {
+    let text = page("docs/excitation.md");
+    let out = console_output(&text, "replay --input exact4.mcap");
+    let r = number_after(&out, "rms relative residual:");
+    assert!(r < 2e-3, "the bound of tests/replay.rs: {r}");
+    let quoted = format!("measured {r:.1e} on a 4-s run of the paper's move");
+    assert!(
+        prose("docs/excitation.md").contains(&quoted),
+        "excitation.md should say {quoted:?}"
+    );
+}

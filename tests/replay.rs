@@ -52,7 +52,7 @@ fn nominal_residuals_are_filter_error_and_a_mismatch_shows() {
     record(&rough, |s| s.friction.enabled = true);
     let g = replayed(&good, None);
     // The matched plant: what is left is the 20 Hz low-pass and the central differences
-    // (measured 6.7e-4 of the forces; bound 2e-3).
+    // (the figure: docs/excitation.md, Accuracy; bound 2e-3).
     assert!(g.rms_relative < 2e-3, "{g:?}");
     assert_eq!(g.limbs.len(), 4);
     // A 20 % heavier platform: the central limb carries most of its weight, so the residual
