@@ -115,22 +115,8 @@ fn the_requirements_the_binary_prints_are_the_validation_requirements() {
 }
 
 #[test]
-fn performance_md_analytic_identification_column_is_its_console_output() {
+fn performance_md_identification_table_is_its_console_output() {
     let text = page("docs/performance.md");
-    let out = console_output(
-        &text,
-        "identify --input e.mcap --validate v.mcap --json r.json",
-    );
-    let friction: toml::Table =
-        toml::from_str(&page("docs/performance.out/identified_friction.toml")).unwrap();
-    let limbs = |k: &str| -> Vec<f64> {
-        friction["friction"][k]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_float().unwrap())
-            .collect()
-    };
     let row = |name: &str| -> Vec<String> {
         text.lines()
             .find(|l| l.starts_with(&format!("| {name} |")))
@@ -140,75 +126,120 @@ fn performance_md_analytic_identification_column_is_its_console_output() {
             .map(|c| c.trim().to_string())
             .collect()
     };
-    // Columns: figure, truth, rapier default, rapier multibody, analytic (4), bound. The truth is
-    // the nominal platform with the proof plant's mismatch.
+    // Columns: figure, truth, rapier default (2), rapier multibody (3), analytic (4), bound. The
+    // truth is the nominal platform with the proof plant's mismatch.
     let plant: toml::Table = toml::from_str(&page("models/scenarios/identify_plant.toml")).unwrap();
     let robot: toml::Table = toml::from_str(&page("models/robot.toml")).unwrap();
     let num = |v: &toml::Value| v.as_float().unwrap();
     let m = &plant["mismatch"];
     let payload = num(&m["payload_mass"]);
     let truth_mass = num(&robot["platform"]["mass"]) * num(&m["platform_mass_scale"]) + payload;
-    let mass = number_after(&out, "platform");
-    assert_eq!(
-        row("platform mass")[4],
-        format!("{mass:.4} kg ({:+.3} %)", 100.0 * (mass / truth_mass - 1.0))
-    );
-    let com: Vec<f64> = out
-        .split("COM [")
-        .nth(1)
-        .unwrap()
-        .split(']')
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|v| v.trim().parse::<f64>().unwrap() * 1e3)
-        .collect();
     let at = m["payload_position"].as_array().unwrap();
     let truth: Vec<f64> = at
         .iter()
         .map(|c| 1e3 * payload * num(c) / truth_mass)
         .collect();
-    let off = com
-        .iter()
-        .zip(&truth)
-        .map(|(a, b)| (a - b).powi(2))
-        .sum::<f64>()
-        .sqrt();
     assert_eq!(row("platform mass")[1], format!("{truth_mass:.3} kg"));
     assert_eq!(
         row("centre of mass (mm)")[1],
         format!("({:.2}, {:.2}, {:.2})", truth[0], truth[1], truth[2])
     );
-    assert_eq!(
-        row("centre of mass (mm)")[4],
-        format!("({:.2}, {:.2}, {:.2}): {off:.2} mm", com[0], com[1], com[2])
-    );
-    let cells = |v: &[f64], truth: f64| {
-        let worst = v
+    let runs = [
+        (
+            2,
+            "identify --input e.mcap --validate v.mcap --out rapier.toml",
+            "rapier",
+        ),
+        (
+            3,
+            "identify --input mb_e.mcap --validate mb_v.mcap --out multibody.toml",
+            "multibody",
+        ),
+        (
+            4,
+            "identify --input a_e.mcap --validate a_v.mcap --out analytic.toml",
+            "analytic",
+        ),
+    ];
+    let mut worst_mass = 0.0f64;
+    for (col, command, out_stem) in runs {
+        let out = console_output(&text, command);
+        let friction: toml::Table = toml::from_str(&page(&format!(
+            "docs/performance.out/{out_stem}_friction.toml"
+        )))
+        .unwrap();
+        let limbs = |k: &str| -> Vec<f64> {
+            friction["friction"][k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(num)
+                .collect()
+        };
+        let mass = number_after(&out, "platform");
+        worst_mass = worst_mass.max(100.0 * (mass / truth_mass - 1.0).abs());
+        assert_eq!(
+            row("platform mass")[col],
+            format!("{mass:.4} kg ({:+.3} %)", 100.0 * (mass / truth_mass - 1.0)),
+            "{out_stem}"
+        );
+        let com: Vec<f64> = out
+            .split("COM [")
+            .nth(1)
+            .unwrap()
+            .split(']')
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|v| v.trim().parse::<f64>().unwrap() * 1e3)
+            .collect();
+        let off = com
             .iter()
-            .copied()
-            .max_by(|a, b| (a - truth).abs().total_cmp(&(b - truth).abs()))
-            .unwrap();
-        let list: Vec<String> = v.iter().map(|x| format!("{x:.2}")).collect();
-        format!(
-            "{} ({:+.1} %)",
-            list.join(", "),
-            100.0 * (worst / truth - 1.0)
-        )
-    };
-    let f = &plant["friction"];
-    assert_eq!(
-        row("Coulomb per limb (N)")[4],
-        cells(&limbs("coulomb"), num(&f["coulomb"]))
-    );
-    assert_eq!(
-        row("viscous per limb (N s/m)")[4],
-        cells(&limbs("viscous"), num(&f["viscous"]))
-    );
-    let validation = number_after(&out, "validation residual");
-    assert_eq!(
-        row("validation residual")[4],
-        format!("{validation:.2} % RMS")
+            .zip(&truth)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert_eq!(
+            row("centre of mass (mm)")[col],
+            format!("({:.2}, {:.2}, {:.2}): {off:.2} mm", com[0], com[1], com[2]),
+            "{out_stem}"
+        );
+        let cells = |v: &[f64], truth: f64| {
+            let worst = v
+                .iter()
+                .copied()
+                .max_by(|a, b| (a - truth).abs().total_cmp(&(b - truth).abs()))
+                .unwrap();
+            let list: Vec<String> = v.iter().map(|x| format!("{x:.2}")).collect();
+            format!(
+                "{} ({:+.1} %)",
+                list.join(", "),
+                100.0 * (worst / truth - 1.0)
+            )
+        };
+        let f = &plant["friction"];
+        assert_eq!(
+            row("Coulomb per limb (N)")[col],
+            cells(&limbs("coulomb"), num(&f["coulomb"])),
+            "{out_stem}"
+        );
+        assert_eq!(
+            row("viscous per limb (N s/m)")[col],
+            cells(&limbs("viscous"), num(&f["viscous"])),
+            "{out_stem}"
+        );
+        let validation = number_after(&out, "validation residual");
+        assert_eq!(
+            row("validation residual")[col],
+            format!("{validation:.2} % RMS"),
+            "{out_stem}"
+        );
+    }
+    // The README's line on it.
+    let quoted = format!("**Identification vs known plants**: mass {worst_mass:.2} %");
+    assert!(
+        prose("README.md").contains(&quoted),
+        "README.md should say {quoted:?}"
     );
 }
 
