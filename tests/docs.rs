@@ -211,10 +211,19 @@ const RUN_BY_TESTS: [(&str, &str, &str); 2] = [
 
 /// Commands of the pages that the suite does not run, and why; each page names what the
 /// command regenerates, and the --help check keeps it valid.
-const NOT_RUN: [(&str, &str); 11] = [
-    ("bench --json nN.json", "the benchmark beside MuJoCo: needs the venv; 30-80 s"),
-    ("bench --json bench.json", "the benchmark beside MuJoCo: needs the venv"),
-    ("--robot my_robot.toml validate", "the MuJoCo and Pinocchio checks: needs the venv"),
+const NOT_RUN: [(&str, &str); 10] = [
+    (
+        "bench --json nN.json",
+        "the benchmark beside MuJoCo: needs the venv; 30-80 s",
+    ),
+    (
+        "bench --json bench.json",
+        "the benchmark beside MuJoCo: needs the venv",
+    ),
+    (
+        "--robot my_robot.toml validate",
+        "the MuJoCo and Pinocchio checks: needs the venv",
+    ),
     (
         "study --config models/studies/monte_carlo.toml --out out/mc --no-mcap",
         "400 runs of 10 s (about a minute on 2 cores); studies.md runs its first 40",
@@ -235,14 +244,13 @@ const NOT_RUN: [(&str, &str); 11] = [
         "simulate --scenario models/scenarios/identify_excite.toml --out identify_excite.mcap",
         "the timing of identify on a 20-s rapier run (a benchmark)",
     ),
-    ("excite --out t.toml", "the timing of the excitation design (a benchmark)"),
+    (
+        "excite --out t.toml",
+        "the timing of the excitation design (a benchmark)",
+    ),
     (
         "identify --input excite.csv --validate validate.csv",
         "the MuJoCo proof: its runs come from validation/sysid_mujoco.py, in the venv",
-    ),
-    (
-        "compare --scenario models/scenarios/identify_plant.toml --plant rapier --identified TRUE.toml --friction R.json",
-        "needs the plant's own robot file; the ignored proof tests/identify_rapier.rs runs it",
     ),
 ];
 

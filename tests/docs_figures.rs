@@ -329,3 +329,86 @@ fn excitation_md_replay_accuracy_is_its_console_output() {
         "excitation.md should say {quoted:?}"
     );
 }
+
+#[test]
+fn performance_md_oracle_robot_is_the_proof_plant() {
+    // `plant.toml` of the oracle comparison: the nominal robot with identify_plant.toml's
+    // mismatch applied, as the plant has it.
+    let scenario = upsps_twin::run::scenario::Scenario::load(
+        &Path::new(ROOT).join("models/scenarios/identify_plant.toml"),
+    )
+    .unwrap();
+    let plant = scenario
+        .mismatch
+        .apply(&upsps_twin::robot::RobotParams::default());
+    let file = Path::new(ROOT).join("docs/performance.in/plant.toml");
+    let shipped = upsps_twin::robot::RobotParams::load(&file).ok();
+    assert!(
+        shipped.as_ref() == Some(&plant),
+        "docs/performance.in/plant.toml should be:\n{}",
+        toml::to_string(&plant).unwrap()
+    );
+}
+
+#[test]
+fn performance_md_oracle_table_is_its_console_output() {
+    let text = page("docs/performance.md");
+    // max |e| after 1 s (the fifth column) of a compare's rows for one contender.
+    let max = |command: &str, ctrl: &str| -> Vec<f64> {
+        console_output(&text, command)
+            .lines()
+            .map(|l| l.split_whitespace().collect::<Vec<_>>())
+            .filter(|w| w.get(1) == Some(&ctrl))
+            .map(|w| w[4].parse().unwrap())
+            .collect()
+    };
+    let tail =
+        "--plant rapier --identified plant.toml --friction plant_friction.json --out out/oracle";
+    let quiet = format!("compare --scenario oracle.toml {tail}");
+    let disturbed = format!("compare --scenario oracle_disturbed.toml {tail}_disturbed");
+    let impulse = format!("compare --scenario models/scenarios/identify_plant.toml {tail}_impulse");
+    let row = |e: Vec<f64>| {
+        assert_eq!(e.len(), 4);
+        e.iter()
+            .map(|v| format!("{v:.2e}"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    };
+    for (name, e) in [
+        (
+            "nominal model, no friction compensation",
+            max(&quiet, "ctc-nominal"),
+        ),
+        (
+            "the plant's parameters, friction compensated",
+            max(&quiet, "ctc-identified"),
+        ),
+        (
+            "the same, with the paper's disturbance and e0: nominal",
+            max(&disturbed, "ctc-nominal"),
+        ),
+        (
+            "the same, with the paper's disturbance and e0: plant's parameters",
+            max(&disturbed, "ctc-identified"),
+        ),
+    ] {
+        let line = format!("| {name} | {} |", row(e));
+        assert!(
+            text.contains(&line),
+            "performance.md should have the row {line:?}"
+        );
+    }
+    let gains: Vec<String> = max(&impulse, "ctc-nominal")
+        .iter()
+        .zip(max(&impulse, "ctc-identified"))
+        .map(|(n, i)| sig2(n / i).trim_end_matches(".0").to_string() + "x")
+        .collect();
+    let quoted = format!(
+        "the same oracle only gains {}, {}, {} and {} (z, phi_x, phi_y, phi_z)",
+        gains[0], gains[1], gains[2], gains[3]
+    );
+    assert!(
+        prose("docs/performance.md").contains(&quoted),
+        "performance.md should say {quoted:?}"
+    );
+}

@@ -115,15 +115,6 @@ fn ga_md_compares_its_two_plants_tables_as_they_are() {
     }
 }
 
-/// Two significant figures, as the pages write ratios: 8.7, 16.
-fn sig2(x: f64) -> String {
-    if x < 10.0 {
-        format!("{x:.1}")
-    } else {
-        format!("{x:.0}")
-    }
-}
-
 #[test]
 fn ga_md_claims_are_what_its_tables_say() {
     let text = page("docs/ga.md");

@@ -79,3 +79,12 @@ pub fn compare_tables(text: &str) -> Vec<Vec<Vec<String>>> {
     }
     tables
 }
+
+/// Two significant figures, as the pages write ratios: 8.7, 16.
+pub fn sig2(x: f64) -> String {
+    if x < 10.0 {
+        format!("{x:.1}")
+    } else {
+        format!("{x:.0}")
+    }
+}
