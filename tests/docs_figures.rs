@@ -412,3 +412,62 @@ fn performance_md_oracle_table_is_its_console_output() {
         "performance.md should say {quoted:?}"
     );
 }
+
+#[test]
+fn readme_results_are_the_figures_of_the_pages_they_cite() {
+    // The README quotes what the benchmark, the MuJoCo checks and the full Monte Carlo study
+    // measured (not run here: CONTRIBUTING.md, "Docs as tests"); it must quote the pages'
+    // current figures. (page, the page's cell or phrase, the README's phrase)
+    let cited = [
+        (
+            "docs/studies.md",
+            "| CTC (Table III) | **61.5 %**",
+            "CTC fails in 61.5 % of the runs",
+        ),
+        ("docs/studies.md", "| GA-CTC | **0 %**", "GA-CTC in none"),
+        (
+            "docs/validation.md",
+            "| 2.4e-13 | 1e-6 |",
+            "agrees with MuJoCo to 2.4e-13 (relative, 200 states; bound 1e-6)",
+        ),
+        (
+            "docs/performance.md",
+            "| **8.0x faster** [",
+            "model evaluation 8.0x faster than `mj_inverse`",
+        ),
+        (
+            "docs/performance.md",
+            "| **11.3x faster** [",
+            "the analytic plant period 11.3x faster than an RK4 `mj_step`",
+        ),
+        (
+            "docs/performance.md",
+            "| 42.9 / 42.9 ms: 233x real time,",
+            "a 10-s CTC run in 43 ms (233x real time)",
+        ),
+        (
+            "docs/performance.md",
+            "| **6.4x slower** [",
+            "the rapier plant period is 6.4x slower than an implicitfast `mj_step`",
+        ),
+        (
+            "docs/performance.md",
+            "ms: 19x real time, 1.9 runs/s/core",
+            "rapier + CTC runs at 19x real time",
+        ),
+    ];
+    let readme = prose("README.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    for (source, there, here) in cited {
+        assert!(
+            page(source).contains(there),
+            "{source} no longer has {there:?}"
+        );
+        assert!(
+            readme.contains(here),
+            "README.md should say {here:?} ({source})"
+        );
+    }
+}
