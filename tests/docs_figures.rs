@@ -162,8 +162,22 @@ fn performance_md_identification_table_is_its_console_output() {
         ),
     ];
     let mut worst_mass = 0.0f64;
+    let said = prose("docs/performance.md");
     for (col, command, out_stem) in runs {
         let out = console_output(&text, command);
+        // The prose's cutoff and sample count (the timing section's run is the rapier one).
+        let cutoff = format!("{:.1} Hz", number_after(&out, "cutoff"));
+        assert!(said.contains(&format!("chosen from the data is {cutoff} on every run")));
+        let n = number_after(&out, "identified") as u64;
+        let samples = format!(
+            "({} {:03} samples after the filter's edges",
+            n / 1000,
+            n % 1000
+        );
+        assert!(
+            said.contains(&samples),
+            "performance.md should say {samples:?}"
+        );
         let friction: toml::Table = toml::from_str(&page(&format!(
             "docs/performance.out/{out_stem}_friction.toml"
         )))
