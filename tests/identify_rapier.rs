@@ -309,3 +309,93 @@ fn replay_tells_the_unchanged_robot_from_a_heavier_payload() {
         same.ratio
     );
 }
+
+/// A study of 200 robots drawn from this rapier identification (`robot_from`), on the rapier
+/// plant: the drawn robots follow the report's distribution, and `study report --bound` gives
+/// the share of runs within the bound, as counted from the rows, with its 95 % Wilson interval.
+#[test]
+fn a_study_of_200_robots_drawn_from_the_rapier_identification_reports_its_probability() {
+    let id = identified();
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).display().to_string();
+    let r = id
+        .estimate
+        .report("identify_excite.mcap", Some(id.validation_residual));
+    std::fs::write(p("report.json"), serde_json::to_string(&r).unwrap()).unwrap();
+    std::fs::write(
+        p("study.toml"),
+        "name = \"from-rapier\"\nseed = 5\nrobot_from = \"report.json\"\ncontrollers = [\"ctc\"]\n\
+         plants = [\"rapier\"]\nsamples = 200\n\n[scenario]\nduration = 2.0\n",
+    )
+    .unwrap();
+    twin(&[
+        "study",
+        "--config",
+        &p("study.toml"),
+        "--out",
+        &p("study"),
+        "--no-mcap",
+    ]);
+    let text = std::fs::read_to_string(dir.path().join("study/results.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 200);
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let values =
+        |name: &str| -> Vec<f64> { rows.iter().map(|r| r[col(name)].parse().unwrap()).collect() };
+    // The draws: each key's mean within 4 standard errors of the report's, its spread within
+    // 30 % of the reported deviation (the sample deviation of 200 draws varies by 5 %).
+    let d = &r.robot_distribution;
+    for (i, key) in d.keys.iter().enumerate() {
+        let v = values(key);
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let std = (v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0)).sqrt();
+        let s = d.covariance[i][i].sqrt();
+        println!(
+            "{key}: drawn {mean:.6} +- {std:.3e}, report {:.6} +- {s:.3e}",
+            d.mean[i]
+        );
+        assert!(
+            (mean - d.mean[i]).abs() <= 4.0 * s / n.sqrt(),
+            "{key} mean {mean}"
+        );
+        assert!((std / s - 1.0).abs() <= 0.3, "{key} std {std} vs {s}");
+    }
+    // The probability of max |e| after 1 s under the bound on every axis, counted here.
+    let bound = 6e-4;
+    let k = (0..rows.len())
+        .filter(|&j| {
+            AXIS_NAMES.iter().all(|a| {
+                let x: f64 = rows[j][col(&format!("{a}_max_abs_error_after_1s"))]
+                    .parse()
+                    .unwrap();
+                x < bound
+            })
+        })
+        .count();
+    twin(&[
+        "study",
+        "report",
+        &p("study"),
+        "--bound",
+        &bound.to_string(),
+    ]);
+    let md = std::fs::read_to_string(dir.path().join("study/report/report.md")).unwrap();
+    let line = md
+        .lines()
+        .find(|l| l.starts_with("| rapier | ctc |"))
+        .unwrap_or_else(|| panic!("no probability row in\n{md}"));
+    println!("{line}");
+    // Wilson's 95 % interval, written out here independently of the report's code.
+    let (n, ph, z) = (200.0, k as f64 / 200.0, 1.959_963_984_540_054_f64);
+    let centre = (ph + z * z / (2.0 * n)) / (1.0 + z * z / n);
+    let half = z / (1.0 + z * z / n) * (ph * (1.0 - ph) / n + z * z / (4.0 * n * n)).sqrt();
+    let expected = format!(
+        "| rapier | ctc | {k} / 200 | {ph:.3} | [{:.3}, {:.3}] |",
+        (centre - half).max(0.0),
+        (centre + half).min(1.0)
+    );
+    assert_eq!(line, expected);
+}
