@@ -88,3 +88,54 @@ fn measure_identify_study_report_runs_and_reports_a_probability() {
     );
     assert!(hi - lo > 0.0, "a 12-run interval has width: {line}");
 }
+
+/// A friction estimated at 0 with a spread larger than itself: the report's normal puts half
+/// its draws below 0, the study draws only frictions the scenario accepts, the same from the
+/// same seed.
+#[test]
+fn a_friction_estimated_at_zero_gives_no_invalid_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).display().to_string();
+    std::fs::write(
+        p("report.json"),
+        r#"{"robot_distribution": {"keys": ["friction.coulomb[1]", "friction.viscous[2]",
+            "platform.mass"], "mean": [0.0, 0.0, 5.5],
+            "covariance": [[25.0, 0.0, 0.0], [0.0, 36.0, 0.0], [0.0, 0.0, 1.0]]}}"#,
+    )
+    .unwrap();
+    std::fs::write(
+        p("study.toml"),
+        "name = \"at-zero\"\nseed = 5\nrobot_from = \"report.json\"\ncontrollers = [\"ctc\"]\n\
+         plants = [\"analytic\"]\nsamples = 16\n\n[scenario]\nduration = 0.2\n",
+    )
+    .unwrap();
+    let table = |out: &str| {
+        twin(&[
+            "study",
+            "--config",
+            &p("study.toml"),
+            "--out",
+            &p(out),
+            "--no-mcap",
+        ]);
+        std::fs::read_to_string(dir.path().join(out).join("results.csv")).unwrap()
+    };
+    let rows = table("a");
+    let header: Vec<&str> = rows.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (c1, v2, failure) = (
+        col("friction.coulomb[1]"),
+        col("friction.viscous[2]"),
+        col("failure"),
+    );
+    assert_eq!(rows.lines().count(), 17, "16 runs and the header");
+    for line in rows.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_ne!(cells[failure], "invalid", "{line}");
+        for c in [c1, v2] {
+            let v: f64 = cells[c].parse().unwrap();
+            assert!(v > 0.0, "a drawn friction of {v}: {line}");
+        }
+    }
+    assert_eq!(rows, table("b"), "the same study drew differently");
+}

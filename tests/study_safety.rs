@@ -320,15 +320,18 @@ fn draws_outside_the_allowed_range_and_drawn_robots_are_rows() {
     );
     let rows: Vec<Vec<&str>> = t.lines().skip(1).map(|l| l.split(',').collect()).collect();
     let invalid: Vec<&Vec<&str>> = rows.iter().filter(|r| r[fail] == "invalid").collect();
-    // Exactly the rows with a negative scale or a non-positive drawn mass are invalid.
+    // Exactly the rows with a negative scale are invalid: the drawn robot is truncated to the
+    // robot checks (a mass of N(5.5, 2^2) is never <= 0), a factor's draw is not.
     let expect = rows
         .iter()
-        .filter(|r| {
-            r[scale].parse::<f64>().unwrap() <= 0.0 || r[mass].parse::<f64>().unwrap() <= 0.0
-        })
+        .filter(|r| r[scale].parse::<f64>().unwrap() <= 0.0)
         .count();
     assert!(expect > 0, "no draw left the range: {t}");
     assert_eq!(invalid.len(), expect, "{t}");
+    assert!(
+        rows.iter().all(|r| r[mass].parse::<f64>().unwrap() > 0.0),
+        "{t}"
+    );
     // The drawn masses differ between samples; the report is stored with the study.
     let masses: std::collections::BTreeSet<&str> = rows.iter().map(|r| r[mass]).collect();
     assert!(masses.len() > 6, "{masses:?}");

@@ -85,15 +85,19 @@ impl Study {
         for (f, v) in self.file.factors.iter().zip(&values) {
             set_path(&mut table, &f.key, *v).expect("checked at load");
         }
+        let mut drawn_valid = Ok(());
         if let Some(d) = &self.robot_dist {
             let mut rng = ChaCha8Rng::seed_from_u64(mix(self.file.seed, ROBOT_STREAM, sample));
-            let drawn = d.draw(&mut rng);
+            let (drawn, valid) =
+                d.draw_valid(&mut rng, &self.robot_table, &self.base_table, &self.origin);
             d.apply(&drawn, &mut robot, &mut table)
                 .expect("checked at load");
             values.extend(drawn);
+            drawn_valid = valid.map_err(Arc::new);
         }
         table.insert("seed".into(), toml::Value::Integer(seed as i64));
-        let setup = self.setup(&table, &robot, &run_id).map(|mut s| {
+        let setup = drawn_valid.and_then(|()| self.setup(&table, &robot, &run_id));
+        let setup = setup.map(|mut s| {
             s.scenario.plant.kind = plant;
             s.scenario.controller.kind = controller;
             s.scenario.name = format!("{}/{run_id}", self.file.name);

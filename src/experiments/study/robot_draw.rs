@@ -1,18 +1,35 @@
 //! The robot drawn from an identification report: `"robot_distribution": {"keys", "mean",
 //! "covariance"}`, a multivariate normal over robot-file fields (`platform.com[2]`) and the
 //! scenario's friction (`friction.viscous`). One draw per sample: x = mean + L z, with L the
-//! Cholesky factor of the covariance and z standard normal from the sample's seeded stream.
+//! Cholesky factor of the covariance and z standard normal from the sample's seeded stream,
+//! truncated to the robots the robot file's and the scenario's own checks accept (by rejection
+//! from the same stream: docs/studies.md, A robot from an identification report).
 
 use nalgebra::{DMatrix, DVector};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::Deserialize;
 
 use super::keys::{first_overlap, set_path, KeyError};
 use crate::config::ConfigError;
+use crate::robot::RobotParams;
+use crate::run::scenario::Scenario;
 
 /// Keys with this prefix go into the scenario's `[friction]`; every other key into the robot.
 pub const FRICTION_PREFIX: &str = "friction.";
+
+/// Draws a sample may try before its robot is given up (a row with `failure = invalid`). With
+/// at least [`MIN_ACCEPTANCE`] of the draws valid, all of them fail with probability below
+/// 0.95^1000 < 1e-22.
+pub const MAX_TRIES: usize = 1000;
+
+/// The share of draws that must pass the checks, estimated at load from [`PROBE_DRAWS`] draws
+/// of a fixed stream: below it the report's covariance is too wide for the limits it must
+/// respect, and truncating it would no longer be the report's distribution.
+pub const MIN_ACCEPTANCE: f64 = 0.05;
+
+/// Draws the load-time estimate of the acceptance takes.
+pub const PROBE_DRAWS: usize = 400;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotDistribution {
@@ -122,7 +139,94 @@ impl RobotDistribution {
         Ok(())
     }
 
-    /// One draw from `rng`, in key order.
+    /// One draw from `rng`, in key order, that passes the checks ([`Self::check_draw`]): draws
+    /// that fail are rejected and drawn again from the same stream, at most [`MAX_TRIES`]
+    /// times; then the last failure is returned.
+    pub fn draw_valid(
+        &self,
+        rng: &mut impl Rng,
+        robot: &toml::Table,
+        scenario: &toml::Table,
+        origin: &str,
+    ) -> (Vec<f64>, Result<(), ConfigError>) {
+        let mut last = None;
+        for _ in 0..MAX_TRIES {
+            let x = self.draw(rng);
+            match self.check_draw(&x, robot, scenario, origin) {
+                Ok(()) => return (x, Ok(())),
+                Err(e) => last = Some((x, e)),
+            }
+        }
+        let (x, e) = last.expect("MAX_TRIES > 0");
+        (x, Err(e))
+    }
+
+    /// Whether the robot and friction a draw makes (on the base robot and scenario tables) pass
+    /// the robot file's and the scenario's own checks: the limits of every key are stated once,
+    /// there.
+    pub fn check_draw(
+        &self,
+        values: &[f64],
+        robot: &toml::Table,
+        scenario: &toml::Table,
+        origin: &str,
+    ) -> Result<(), ConfigError> {
+        let (mut r, mut s) = (robot.clone(), scenario.clone());
+        let what = format!("robot drawn from {origin}");
+        self.apply(values, &mut r, &mut s)
+            .map_err(|e| ConfigError::Invalid {
+                file: origin.to_string(),
+                field: "robot_distribution.keys".into(),
+                msg: e.to_string(),
+            })?;
+        if self.keys.iter().any(|k| !k.starts_with(FRICTION_PREFIX)) {
+            let text = toml::to_string(&r).expect("a table serialises");
+            RobotParams::from_toml_str(&text, &what)?;
+        }
+        if self.keys.iter().any(|k| k.starts_with(FRICTION_PREFIX)) {
+            let text = toml::to_string(&s).expect("a table serialises");
+            Scenario::from_toml_str(&text, &what)?;
+        }
+        Ok(())
+    }
+
+    /// Refuses a distribution whose draws mostly break the limits: fewer than
+    /// [`MIN_ACCEPTANCE`] of [`PROBE_DRAWS`] draws of a fixed stream valid. The one line names
+    /// the share and the first refusal (its key and allowed range).
+    pub fn check_acceptance(
+        &self,
+        robot: &toml::Table,
+        scenario: &toml::Table,
+        origin: &str,
+    ) -> Result<(), ConfigError> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let mut valid = 0;
+        let mut first = None;
+        for _ in 0..PROBE_DRAWS {
+            match self.check_draw(&self.draw(&mut rng), robot, scenario, origin) {
+                Ok(()) => valid += 1,
+                Err(e) => {
+                    first.get_or_insert(e);
+                }
+            }
+        }
+        match first {
+            Some(e) if (valid as f64) < MIN_ACCEPTANCE * PROBE_DRAWS as f64 => {
+                Err(ConfigError::Invalid {
+                    file: origin.to_string(),
+                    field: "robot_distribution".into(),
+                    msg: format!(
+                        "gives a valid robot in {valid} of {PROBE_DRAWS} draws; at least {} must (the \
+                         mean or covariance lies outside the limits): {e}",
+                        (MIN_ACCEPTANCE * PROBE_DRAWS as f64).ceil()
+                    ),
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// One draw from `rng`, in key order, untruncated.
     pub fn draw(&self, rng: &mut impl Rng) -> Vec<f64> {
         let n = self.keys.len();
         let z = DVector::from_fn(n, |_, _| rng.sample::<f64, _>(StandardNormal));
@@ -151,7 +255,6 @@ impl RobotDistribution {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
 
     #[test]
     fn draws_have_the_report_mean_and_covariance() {
@@ -174,6 +277,64 @@ mod tests {
         assert!((cov(0, 0, m0, m0) - 4.0).abs() < 0.15);
         assert!((cov(0, 1, m0, m1) - 1.2).abs() < 0.06);
         assert!((cov(1, 1, m1, m1) - 0.9).abs() < 0.04);
+    }
+
+    fn tables() -> (toml::Table, toml::Table) {
+        let robot = toml::from_str(crate::robot::params::DEFAULT_ROBOT_TOML).unwrap();
+        let scenario = toml::from_str(&Scenario::default().to_toml()).unwrap();
+        (robot, scenario)
+    }
+
+    /// A friction estimated at 0 with a wide spread, and a light mass: the untruncated normal
+    /// puts about half the frictions and a tenth of the masses below 0.
+    const AT_ZERO: &str = r#"{"robot_distribution": {"keys": ["friction.coulomb[1]",
+        "friction.viscous[2]", "platform.mass"], "mean": [0.0, 0.0, 0.5],
+        "covariance": [[4.0, 0.0, 0.0], [0.0, 9.0, 0.0], [0.0, 0.0, 0.1]]}}"#;
+
+    #[test]
+    fn draws_at_a_bound_are_all_valid_and_the_same_from_the_seed() {
+        let d = RobotDistribution::parse(AT_ZERO, "r.json").unwrap();
+        let (robot, scenario) = tables();
+        d.check_acceptance(&robot, &scenario, "r.json").unwrap();
+        let draws = |seed: u64| -> Vec<Vec<f64>> {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            (0..300)
+                .map(|_| {
+                    let (x, ok) = d.draw_valid(&mut rng, &robot, &scenario, "r.json");
+                    ok.unwrap();
+                    x
+                })
+                .collect()
+        };
+        let xs = draws(11);
+        assert!(
+            xs.iter().all(|x| x[0] >= 0.0 && x[1] >= 0.0 && x[2] > 0.0),
+            "a draw outside the limits"
+        );
+        // Truncation, not clamping: no draw sits on the bound.
+        assert!(xs.iter().all(|x| x[0] != 0.0 && x[1] != 0.0));
+        assert_eq!(xs, draws(11), "not deterministic from the seed");
+        assert_ne!(xs, draws(12));
+        // The untruncated draws do break the limits: the test could fail.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        assert!((0..300).any(|_| d.draw(&mut rng)[0] < 0.0));
+    }
+
+    #[test]
+    fn a_distribution_mostly_outside_its_limits_is_refused_naming_the_key() {
+        let text = r#"{"robot_distribution": {"keys": ["platform.mass"], "mean": [-5.0],
+            "covariance": [[1.0]]}}"#;
+        let d = RobotDistribution::parse(text, "r.json").unwrap();
+        let (robot, scenario) = tables();
+        let e = d
+            .check_acceptance(&robot, &scenario, "r.json")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("r.json: field `robot_distribution` gives a valid robot in 0 of 400")
+                && e.contains("platform.mass"),
+            "{e}"
+        );
     }
 
     #[test]

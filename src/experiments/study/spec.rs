@@ -212,6 +212,7 @@ impl Study {
             (Some(name), Some(text)) => {
                 let d = RobotDistribution::parse(text, name)?;
                 d.check_keys(&robot_table, &table, name)?;
+                d.check_acceptance(&robot_table, &table, name)?;
                 let both = d.keys.iter().find_map(|k| {
                     file.factors
                         .iter()
