@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use upsps_twin::config::outputs::{write_atomic, Files};
+use std::io::Write;
+
+use upsps_twin::config::outputs::{commit_all, AtomicFile, Files};
 
 use upsps_twin::identify::excite::{design, ExciteSettings, DEFAULT_CENTRE};
 use upsps_twin::identify::excite_export::limb_csv;
@@ -108,10 +110,18 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         e.max_jacobian_condition,
         s.to_toml()
     );
-    write_atomic(&args.out, text.as_bytes())?;
-    if let (Some(path), Some(csv)) = (&args.export, &limbs) {
-        write_atomic(path, csv.as_bytes())?;
+    // The scenario and its export are one result: both land, or neither does.
+    let mut contents = vec![(&args.out, text)];
+    if let (Some(path), Some(csv)) = (&args.export, limbs) {
+        contents.push((path, csv));
     }
+    let mut files = Vec::with_capacity(contents.len());
+    for (path, bytes) in &contents {
+        let mut f = AtomicFile::create(path)?;
+        f.write_all(bytes.as_bytes()).map_err(|e| f.error(e))?;
+        files.push(f);
+    }
+    commit_all(&mut files)?;
     say!(
         "excite: cond(base regressor) = {:.4e} after {} evaluations (seed {}); worst along the \
          path: stroke clearance {:.1} mm, |q_dot| {:.3} m/s, |q_dd| {:.3} m/s^2, cond(J) {:.0}",
