@@ -174,3 +174,45 @@ fn the_command_writes_mcap_and_json_and_refuses_its_input_as_output() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("is the same file as --input"));
     assert_eq!(std::fs::read(dir.path().join("run.mcap")).unwrap(), before);
 }
+
+/// A recording cut short (a killed writer, a copy stopped half way) is read up to its last
+/// complete record, and the command says so on standard error instead of replaying the part as
+/// if it were the run.
+#[test]
+fn a_truncated_recording_is_replayed_with_a_warning_naming_where_it_ends() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("run.mcap");
+    record(&whole, |_| {});
+    let bytes = std::fs::read(&whole).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let full = MeasuredRun::read(&whole, &ReadOptions::default()).unwrap();
+    let part = MeasuredRun::read(&cut, &ReadOptions::default()).unwrap();
+    assert!(full.truncated.is_none(), "{:?}", full.truncated);
+    let why = part
+        .truncated
+        .clone()
+        .expect("the cut file is said to end early");
+    assert!(
+        part.t.len() < full.t.len() && part.t[..] == full.t[..part.t.len()],
+        "the part is not the start of the run"
+    );
+    assert!(
+        why.contains(&format!("its {} complete samples", part.t.len())),
+        "{why}"
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
+        .args(["replay", "--input"])
+        .arg(&cut)
+        .arg("--out")
+        .arg(dir.path().join("r.mcap"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.lines()
+            .any(|l| l.starts_with("warning: ") && l.contains("ends early after t = ")),
+        "{err}"
+    );
+}

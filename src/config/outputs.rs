@@ -82,6 +82,11 @@ impl Identity {
     }
 }
 
+/// Whether two paths are the same file (as [`Files::check`] decides it).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    Identity::of(a).same(&Identity::of(b))
+}
+
 /// `path` with its parent canonicalised (for a file that does not exist yet).
 fn resolve_parent(path: &Path) -> PathBuf {
     let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());

@@ -9,8 +9,10 @@ use std::path::Path;
 use nalgebra::Vector4;
 
 use super::measured_mcap::read_mcap;
+use super::run_memory;
 use super::signal::{central_differences, filtfilt4, uniform};
 use super::spectrum::{analyse, SpectralFindings};
+use crate::config::memory::available_memory_bytes;
 use crate::config::number_text;
 use crate::config::numeric_csv::read_numeric_csv;
 use crate::export::urdf::home_pose;
@@ -25,6 +27,10 @@ pub const CSV_HEADER: &str = "t,q0,q1,q2,q3,tau0,tau1,tau2,tau3";
 /// needs many more rows than the 26 base parameters. The count a file needs is
 /// [`MeasuredRun::min_samples`].
 pub const MIN_SAMPLES: usize = 50;
+
+/// The sampling periods of a measured run (s): up to 1 MHz, down to 10 Hz (the twin's own
+/// control period is at most 0.1 s too); slower cannot resolve the robot's dynamics.
+pub const SAMPLE_PERIOD: [f64; 2] = [1e-6, 0.1];
 
 /// Largest |force| a measured run may hold (N): beyond any actuator of a robot this size (the
 /// controller's force limit is bounded alike, `run::bounds::MAX_FORCE_LIMIT`).
@@ -102,6 +108,9 @@ pub struct MeasuredRun {
     pub start_ns: u64,
     /// The robot the recording names (the twin's own MCAP records it): (name, TOML text).
     pub robot: Option<(String, String)>,
+    /// Why the file ended before its end (an unfinished or damaged MCAP): its complete samples
+    /// are the run, and this is said as a warning.
+    pub truncated: Option<String>,
 }
 
 /// Whether `path` starts with the MCAP magic bytes (false when it cannot be read).
@@ -158,10 +167,18 @@ impl MeasuredRun {
                 ));
             }
         }
-        let bytes = std::fs::read(path)
-            .map_err(|e| MeasuredError::new(&file, format!("cannot read: {e}")))?;
-        let mut run = if bytes.starts_with(b"\x89MCAP") {
-            let js = read_mcap(&bytes, opts.topic.as_deref(), &opts.joints)
+        let cannot = |e: std::io::Error| MeasuredError::new(&file, format!("cannot read: {e}"));
+        // A device or pipe has no end to read to, a directory no run: refused before reading.
+        if !std::fs::metadata(path).map_err(cannot)?.is_file() {
+            return Err(MeasuredError::new(
+                &file,
+                "not a regular file (a device, pipe or directory); give a recorded run",
+            ));
+        }
+        let mut run = if is_mcap_file(path) {
+            let open = || std::fs::File::open(path).map(std::io::BufReader::new);
+            let fits = |n| run_memory::check(n, 0, available_memory_bytes());
+            let js = read_mcap(open, opts.topic.as_deref(), &opts.joints, fits)
                 .map_err(|m| MeasuredError::new(&file, m.to_string()))?;
             MeasuredRun {
                 source: file.clone(),
@@ -173,8 +190,13 @@ impl MeasuredRun {
                 cutoff_reason: String::new(),
                 start_ns: js.start_ns,
                 robot: js.robot,
+                truncated: js.truncated,
             }
         } else {
+            let (rows, size) = run_memory::count_lines(path).map_err(cannot)?;
+            run_memory::check(rows, size, available_memory_bytes())
+                .map_err(|m| MeasuredError::new(&file, m))?;
+            let bytes = std::fs::read(path).map_err(cannot)?;
             if std::str::from_utf8(&bytes).is_err() {
                 return Err(MeasuredError::new(
                     &file,
@@ -222,6 +244,7 @@ impl MeasuredRun {
             Cutoff::Auto => run.check()?,
             _ => run.check_count()?,
         }
+        run.check_period()?;
         (run.cutoff_hz, run.cutoff_reason) = match cutoff {
             Cutoff::Off => (None, "no filter (--cutoff 0)".to_string()),
             Cutoff::Hz(fc) => (Some(fc), format!("cutoff {fc} Hz, as given (--cutoff)")),
@@ -267,7 +290,8 @@ impl MeasuredRun {
     /// The samples a run at sampling rate `fs` needs: [`MIN_SAMPLES`] kept after the filter's
     /// edges. Stated once, before any work, as the number it really is.
     pub fn min_samples(&self, fs: f64) -> usize {
-        2 * self.edge(fs) + MIN_SAMPLES
+        // A tiny cutoff makes the edge huge: saturate, never wrap to a small count.
+        self.edge(fs).saturating_mul(2).saturating_add(MIN_SAMPLES)
     }
 
     /// Enough samples for the cutoff, stated as the number the run really needs.
@@ -333,6 +357,23 @@ impl MeasuredRun {
         Ok(())
     }
 
+    /// The sampling period in [`SAMPLE_PERIOD`]: t is in seconds (a period outside says the
+    /// column holds milli- or nanoseconds, or is not time).
+    fn check_period(&self) -> Result<(), MeasuredError> {
+        let dt = super::signal::median_period(&self.t);
+        let [lo, hi] = SAMPLE_PERIOD;
+        if !(lo..=hi).contains(&dt) {
+            return Err(self.err(format!(
+                "sampling period {} s (the median step of t); allowed range [{}, {}] s: t is in \
+                 seconds",
+                number_text(dt),
+                number_text(lo),
+                number_text(hi)
+            )));
+        }
+        Ok(())
+    }
+
     /// The cutoff against the sampling rate.
     pub fn check_cutoff(&self) -> Result<(), MeasuredError> {
         if let Some(fc) = self.cutoff_hz {
@@ -391,14 +432,12 @@ impl MeasuredRun {
         };
         let (xd, xdd) = central_differences(&x, grid.dt);
         let xd_sharp = sharp.unwrap_or_else(|| xd.clone());
-        let edge = self
-            .cutoff_hz
-            .map_or(1, |fc| ((fs / fc).ceil() as usize).max(1));
+        let (edge, need) = (self.edge(fs), self.min_samples(fs));
         let n = t.len();
-        if n < 2 * edge + MIN_SAMPLES {
+        if n < need {
             return Err(self.err(format!(
-                "has {n} samples; with the filter's edges ({edge} each side) at least {} are needed",
-                2 * edge + MIN_SAMPLES
+                "has {n} samples; with the filter's edges ({edge} each side) at least {need} are \
+                 needed"
             )));
         }
         let r = edge..n - edge;
@@ -448,6 +487,7 @@ fn read_csv_bytes(bytes: &[u8], file: &str) -> Result<MeasuredRun, MeasuredError
         start_ns: crate::record::mcap::RUN_EPOCH_NS
             .saturating_add_signed((t0 * 1e9).round() as i64),
         robot: None,
+        truncated: None,
     };
     for r in rows {
         let v = &r.values;

@@ -7,8 +7,14 @@
 //! decimation) hold each commanded force over the following period; that is flagged so that
 //! the samples align forces with accelerations ([`super::measured::MeasuredRun::force_held`]).
 
-use mcap::read::Options;
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::ops::ControlFlow;
+
+use mcap::records::{op, Record};
 use nalgebra::Vector4;
+
+use super::mcap_stream::for_each_record;
 
 use crate::config::{echo, number_text};
 
@@ -29,6 +35,9 @@ pub enum McapReadError {
     NoSuchTopic { topic: String, seen: Vec<String> },
     #[error("has no {JOINT_STATE} channel (cdr) with messages")]
     NoChannel,
+    /// The run does not fit in memory ([`super::run_memory`]).
+    #[error("{0}")]
+    Memory(String),
     #[error(
         "is the MCAP of a replay (its {REPLAY_PREFIX}* channels hold forces, not limb lengths); \
          give the measured run it was made from"
@@ -107,6 +116,8 @@ pub struct JointSeries {
     pub start_ns: u64,
     /// The robot file the recording names (the twin's own attaches it): (name, TOML text).
     pub robot: Option<(String, String)>,
+    /// Where and why the file ended early, when it did after some samples.
+    pub truncated: Option<String>,
 }
 
 /// The schema name accepted.
@@ -115,145 +126,249 @@ pub const JOINT_STATE: &str = "sensor_msgs/msg/JointState";
 /// Topics of a replay's MCAP (`upsps-twin replay`), which is not a measured run.
 pub const REPLAY_PREFIX: &str = "/replay/";
 
-/// Reads a JointState channel of an MCAP file (the whole file in `bytes`): `topic` as
-/// documented in the module, `joints` the names of q0..q3. Errors are one line, without the
+/// What the first pass over the file finds: its channels, its metadata, and how many messages
+/// each channel holds (to size the run before it is read).
+#[derive(Default)]
+struct FileHeader {
+    /// Channel id -> (topic, a JointState channel in CDR).
+    channels: BTreeMap<u16, (String, bool)>,
+    /// The first metadata record of each name.
+    metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Messages per channel id.
+    messages: BTreeMap<u16, u64>,
+    /// A summary section: the file was finished by its writer.
+    summary: bool,
+}
+
+impl FileHeader {
+    /// Reads everything but the messages' payloads. A damaged file is read up to the damage
+    /// (a killed writer's file keeps its complete records), which is returned beside.
+    fn scan<R: Read>(input: R) -> (Self, Option<String>) {
+        let mut h = FileHeader::default();
+        let mut schemas: BTreeMap<u16, bool> = BTreeMap::new();
+        let damage = for_each_record(input, |opcode, data| {
+            match opcode {
+                op::MESSAGE => {
+                    if let Some(id) = data.get(..2) {
+                        *h.messages
+                            .entry(u16::from_le_bytes([id[0], id[1]]))
+                            .or_default() += 1;
+                    }
+                }
+                op::SCHEMA | op::CHANNEL | op::METADATA | op::FOOTER => {
+                    match mcap::parse_record(opcode, data) {
+                        Ok(Record::Schema { header, .. }) => {
+                            let js = header.name == JOINT_STATE && header.encoding == "ros2msg";
+                            schemas.entry(header.id).or_insert(js);
+                        }
+                        Ok(Record::Channel(c)) => {
+                            let js = c.message_encoding == "cdr"
+                                && schemas.get(&c.schema_id).copied().unwrap_or(false);
+                            h.channels.entry(c.id).or_insert((c.topic, js));
+                        }
+                        Ok(Record::Metadata(m)) => {
+                            h.metadata.entry(m.name).or_insert(m.metadata);
+                        }
+                        Ok(Record::Footer(f)) => h.summary = f.summary_start != 0,
+                        _ => {}
+                    }
+                }
+                _ => {}
+            }
+            ControlFlow::Continue(())
+        });
+        (h, damage.err())
+    }
+
+    /// The JointState topics, sorted, each once.
+    fn joint_state_topics(&self) -> Vec<String> {
+        let mut topics: Vec<String> = self
+            .channels
+            .values()
+            .filter(|(_, js)| *js)
+            .map(|(t, _)| t.clone())
+            .collect();
+        topics.sort();
+        topics.dedup();
+        topics
+    }
+}
+
+/// Reads a JointState channel of an MCAP file, streamed in two passes over what `open` opens
+/// (the channels and metadata, then the messages): memory holds the run's samples, not the
+/// file. `topic` as documented in the module, `joints` the names of q0..q3; `fits` is asked
+/// with the run's sample count before the messages are read. Errors are one line, without the
 /// file name.
-pub fn read_mcap(
-    bytes: &[u8],
+pub fn read_mcap<R: Read>(
+    mut open: impl FnMut() -> std::io::Result<R>,
     topic: Option<&str>,
     joints: &[String; 4],
+    fits: impl FnOnce(u64) -> Result<(), String>,
 ) -> Result<JointSeries, McapReadError> {
-    let summary = mcap::Summary::read(bytes).ok().flatten();
-    if summary.as_ref().is_some_and(|sm| {
-        sm.channels
-            .values()
-            .any(|c| c.topic.starts_with(REPLAY_PREFIX))
-    }) {
+    let unreadable = |e: std::io::Error| McapReadError::Unreadable(e.to_string());
+    let (header, damage) = FileHeader::scan(open().map_err(unreadable)?);
+    if header
+        .channels
+        .values()
+        .any(|(t, _)| t.starts_with(REPLAY_PREFIX))
+    {
         return Err(McapReadError::Replay);
     }
-    let report = crate::record::inspect::read_run(bytes);
-    let held = summary.is_some() && twin_recording(&report);
-    let is_js = |ch: &mcap::Channel| {
-        ch.message_encoding == "cdr"
-            && ch
-                .schema
-                .as_ref()
-                .is_some_and(|s| s.name == JOINT_STATE && s.encoding == "ros2msg")
-    };
+    let held = header.summary && twin_recording(header.metadata.get("run"));
     // The topic: asked for; else /joint_states; else the only JointState channel.
-    let mut target = topic.map(str::to_string);
-    if target.is_none() {
-        if let Some(sm) = &summary {
-            let mut topics: Vec<String> = sm
-                .channels
-                .values()
-                .filter(|c| is_js(c))
-                .map(|c| c.topic.clone())
-                .collect();
-            topics.sort();
-            topics.dedup();
-            target = match topics.len() {
-                0 => None,
-                _ if topics.iter().any(|t| t == "/joint_states") => Some("/joint_states".into()),
-                1 => topics.pop(),
-                _ => return Err(McapReadError::SeveralChannels(topics)),
-            };
-        }
+    let mut topics = header.joint_state_topics();
+    if let (true, Some(e)) = (topics.is_empty(), &damage) {
+        return Err(McapReadError::Unreadable(e.clone()));
     }
-    let stream = mcap::MessageStream::new_with_options(bytes, Options::IgnoreEndMagic.into())
-        .map_err(|e| McapReadError::Unreadable(e.to_string()))?;
-    let mut topics_seen: Vec<String> = Vec::new();
-    let mut chosen: Option<u16> = None;
-    let mut run = JointSeries {
-        force_held: held,
-        robot: recorded_robot(&report),
-        ..Default::default()
+    let target = match topic {
+        Some(t) => t.to_string(),
+        None if topics.iter().any(|t| t == "/joint_states") => "/joint_states".into(),
+        None if topics.len() == 1 => topics.pop().expect("one topic"),
+        None if topics.is_empty() => return Err(McapReadError::NoChannel),
+        None => return Err(McapReadError::SeveralChannels(topics)),
     };
-    let mut index: Option<(Vec<String>, [usize; 4])> = None;
-    // The channel's time base, chosen at its first message: (header stamps?, first time).
-    let mut base: Option<(bool, u64)> = None;
-    let mut count = 0usize;
-    for msg in stream {
-        let msg = match msg {
-            Ok(m) => m,
-            // A killed writer leaves a truncated tail: keep what was complete.
-            Err(_) if !run.t.is_empty() => break,
-            Err(e) => return Err(McapReadError::Unreadable(e.to_string())),
+    let ids: Vec<u16> = header
+        .channels
+        .iter()
+        .filter(|(_, (t, js))| *js && *t == target)
+        .map(|(id, _)| *id)
+        .collect();
+    let count: u64 = ids
+        .iter()
+        .map(|id| header.messages.get(id).copied().unwrap_or(0))
+        .sum();
+    if count == 0 {
+        return Err(match topic {
+            Some(t) if !topics.is_empty() => McapReadError::NoSuchTopic {
+                topic: echo(t),
+                seen: topics,
+            },
+            _ => McapReadError::NoChannel,
+        });
+    }
+    fits(count).map_err(McapReadError::Memory)?;
+    let mut reader = SeriesReader {
+        joints,
+        run: JointSeries {
+            force_held: held,
+            robot: recorded_robot(header.metadata.get("robot")),
+            ..Default::default()
+        },
+        index: None,
+        base: None,
+        count: 0,
+    };
+    reader.reserve(count);
+    let mut failed = None;
+    let streamed = for_each_record(open().map_err(unreadable)?, |opcode, data| {
+        if opcode != op::MESSAGE {
+            return ControlFlow::Continue(());
+        }
+        let Ok(Record::Message { header: m, data }) = mcap::parse_record(opcode, data) else {
+            return ControlFlow::Continue(());
         };
-        let ch = &msg.channel;
-        if ch.topic.starts_with(REPLAY_PREFIX) {
-            return Err(McapReadError::Replay);
+        if !ids.contains(&m.channel_id) {
+            return ControlFlow::Continue(());
         }
-        if !is_js(ch) {
-            continue;
+        match reader.push(&data, m.log_time) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(error) => {
+                failed = Some(McapReadError::Message {
+                    topic: target.clone(),
+                    index: reader.count,
+                    error,
+                });
+                ControlFlow::Break(())
+            }
         }
-        if !topics_seen.contains(&ch.topic) {
-            topics_seen.push(ch.topic.clone());
-        }
-        // Without a summary (a killed writer) the first JointState topic is taken.
-        let target = target.get_or_insert_with(|| ch.topic.clone());
-        if *target != ch.topic {
-            continue;
-        }
-        chosen = Some(ch.id);
-        count += 1;
-        let fail = |error: MessageError| McapReadError::Message {
-            topic: ch.topic.clone(),
-            index: count,
-            error,
-        };
-        let js = decode_joint_state(&msg.data).map_err(|e| fail(e.into()))?;
-        if index.as_ref().is_none_or(|(names, _)| *names != js.name) {
-            index = Some((
-                js.name.clone(),
-                joint_index(&js.name, joints).map_err(fail)?,
+    });
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    match streamed {
+        // A killed writer leaves a truncated tail: keep what was complete, and say so.
+        Err(e) if !reader.run.t.is_empty() => {
+            let last = reader.run.t.last().copied().unwrap_or_default();
+            reader.run.truncated = Some(format!(
+                "ends early after t = {last:.3} s ({e}): an unfinished or damaged file; its {} complete \
+                 samples are the run",
+                reader.run.t.len()
             ));
         }
-        let idx = index.as_ref().map(|(_, i)| *i).unwrap_or_default();
+        Err(e) => return Err(McapReadError::Unreadable(e)),
+        Ok(()) => {}
+    }
+    Ok(reader.run)
+}
+
+/// The chosen channel's messages turned into the series, one at a time.
+struct SeriesReader<'a> {
+    joints: &'a [String; 4],
+    run: JointSeries,
+    /// The joint names of the last message and where q0..q3 are among them.
+    index: Option<(Vec<String>, [usize; 4])>,
+    /// The channel's time base, chosen at its first message: (header stamps?, first time).
+    base: Option<(bool, u64)>,
+    /// Messages read (1-based index of the last).
+    count: usize,
+}
+
+impl SeriesReader<'_> {
+    /// Room for `n` samples, once: the compact arrays are all the run holds.
+    fn reserve(&mut self, n: u64) {
+        let n = usize::try_from(n).unwrap_or(usize::MAX);
+        self.run.t.reserve_exact(n);
+        self.run.q.reserve_exact(n);
+        self.run.tau.reserve_exact(n);
+    }
+
+    fn push(&mut self, data: &[u8], log_time: u64) -> Result<(), MessageError> {
+        self.count += 1;
+        let js = decode_joint_state(data)?;
+        if self
+            .index
+            .as_ref()
+            .is_none_or(|(names, _)| *names != js.name)
+        {
+            self.index = Some((js.name.clone(), joint_index(&js.name, self.joints)?));
+        }
+        let idx = self.index.as_ref().map(|(_, i)| *i).unwrap_or_default();
         for (field, v) in [("position", &js.position), ("effort", &js.effort)] {
             if v.len() != js.name.len() {
-                return Err(fail(MessageError::FieldCount {
+                return Err(MessageError::FieldCount {
                     field,
                     values: v.len(),
                     names: js.name.len(),
-                }));
+                });
             }
         }
         let pick = |v: &[f64]| Vector4::new(v[idx[0]], v[idx[1]], v[idx[2]], v[idx[3]]);
         let (q, tau) = (pick(&js.position), pick(&js.effort));
         if q.iter().chain(tau.iter()).any(|v| !v.is_finite()) {
-            return Err(fail(MessageError::NotFinite));
+            return Err(MessageError::NotFinite);
         }
         let stamped = js.stamp_ns > 0;
-        let (base_stamped, t0) =
-            *base.get_or_insert((stamped, if stamped { js.stamp_ns } else { msg.log_time }));
+        let (base_stamped, t0) = *self
+            .base
+            .get_or_insert((stamped, if stamped { js.stamp_ns } else { log_time }));
         if stamped != base_stamped {
-            return Err(fail(MessageError::MixedTimeBase {
+            return Err(MessageError::MixedTimeBase {
                 stamped: base_stamped,
-            }));
+            });
         }
-        let stamp = if stamped { js.stamp_ns } else { msg.log_time };
+        let stamp = if stamped { js.stamp_ns } else { log_time };
         let t = (stamp as i128 - t0 as i128) as f64 * 1e-9;
-        if let Some(&last) = run.t.last() {
+        if let Some(&last) = self.run.t.last() {
             if t <= last {
-                return Err(fail(MessageError::NotIncreasing { t, last }));
+                return Err(MessageError::NotIncreasing { t, last });
             }
         }
-        run.start_ns = t0;
-        run.t.push(t);
-        run.q.push(q);
-        run.tau.push(tau);
+        self.run.start_ns = t0;
+        self.run.t.push(t);
+        self.run.q.push(q);
+        self.run.tau.push(tau);
+        Ok(())
     }
-    if chosen.is_none() {
-        return Err(match topic {
-            Some(t) if !topics_seen.is_empty() => McapReadError::NoSuchTopic {
-                topic: echo(t),
-                seen: topics_seen,
-            },
-            _ => McapReadError::NoChannel,
-        });
-    }
-    Ok(run)
 }
 
 /// Where each of `joints` (q0..q3) is among a message's `names`; every name must be unique.
@@ -280,14 +395,14 @@ fn joint_index(names: &[String], joints: &[String; 4]) -> Result<[usize; 4], Mes
 }
 
 /// The robot a recording names: the `robot` metadata record of the twin's own files.
-fn recorded_robot(report: &crate::record::inspect::RunReport) -> Option<(String, String)> {
-    let m = report.metadata("robot")?;
+fn recorded_robot(robot: Option<&BTreeMap<String, String>>) -> Option<(String, String)> {
+    let m = robot?;
     Some((m.get("name")?.clone(), m.get("toml")?.clone()))
 }
 
 /// True for the twin's own recording at full rate (its `run` metadata record).
-fn twin_recording(report: &crate::record::inspect::RunReport) -> bool {
-    report.metadata("run").is_some_and(|m| {
+fn twin_recording(run: Option<&BTreeMap<String, String>>) -> bool {
+    run.is_some_and(|m| {
         m.get("software")
             .is_some_and(|s| s.starts_with("upsps-twin"))
             && m.get("decimation").is_none_or(|d| d == "1")

@@ -10,6 +10,8 @@
 //! | [`excite_search`] | the excitation design's optimiser, a (1+1) evolution strategy |
 //! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
 //! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
+//! | [`mcap_stream`] | an MCAP file record by record, a chunk at a time (bounded memory) |
+//! | [`run_memory`] | the memory a run needs, checked against the memory free before the read |
 //! | [`replay`] | the model's forces along a measured run, residuals per limb and their report |
 //! | [`replay_mcap`] | the replay's MCAP: the robot moving, forces measured, predicted, residual |
 //! | [`set`] | what is estimated: the parameter groups (payload, legs, friction, offsets) and their columns |
@@ -32,6 +34,7 @@ pub mod estimate;
 pub mod excite;
 pub mod excite_export;
 pub mod excite_search;
+pub mod mcap_stream;
 pub mod measured;
 pub mod measured_mcap;
 pub mod physical;
@@ -40,6 +43,7 @@ pub mod prior;
 pub mod regressor;
 pub mod replay;
 pub mod replay_mcap;
+pub mod run_memory;
 pub mod set;
 pub mod signal;
 pub mod spectrum;

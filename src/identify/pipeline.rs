@@ -102,7 +102,10 @@ pub fn identify(
         .map_err(|e| MeasuredError::new(&run.source, format!("nominal robot: {e}")))?;
     let base_parameters = base_report(&base, &fit);
     let rms = rms_rel_residual(&samples.tau, &predicted);
-    let warnings = warnings(&fit, &base_parameters, rms);
+    let mut warnings = warnings(&fit, &base_parameters, rms);
+    if let Some(why) = &run.truncated {
+        warnings.insert(0, format!("{}: {why}", run.source));
+    }
     Ok(Identified {
         rms_rel_residual: rms,
         fit_rms_rel_residual: rms_rel_residual(&samples.tau, &full),

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use upsps_twin::config::number_text;
-use upsps_twin::config::outputs::{commit_all, AtomicFile, Files};
+use upsps_twin::config::outputs::{commit_all, same_file, AtomicFile, Files};
 use upsps_twin::experiments::identify_page::{render, PAGE_FILES};
 use upsps_twin::identify::measured::{is_mcap_file, Cutoff, MeasuredRun, ReadOptions};
 use upsps_twin::identify::pipeline::{identify, validate, IdentifyOptions};
@@ -89,6 +89,12 @@ fn options(args: &IdentifyArgs) -> Result<(ReadOptions, IdentifyOptions)> {
             )
         })?,
     };
+    if let Some(i) = (1..4).find(|&i| joints[..i].contains(&joints[i])) {
+        bail!(
+            "--joints: `{}` is named twice; each limb q0..q3 needs its own joint",
+            upsps_twin::config::echo(&joints[i])
+        );
+    }
     let cutoff = match args.cutoff {
         None => Cutoff::Auto,
         Some(0.0) => Cutoff::Off,
@@ -178,6 +184,17 @@ pub fn run(nominal: &RobotParams, robot_path: Option<&Path>, args: &IdentifyArgs
         files = files.outputs_in("--report", dir, PAGE_FILES);
     }
     files.check()?;
+    if let Some(v) = &args.validate {
+        // The fit's own run would pass for a validation: its in-sample residual.
+        if same_file(v, &args.input) {
+            bail!(
+                "--validate {} is the same file as --input {}: a validation needs another run \
+                 of the same robot",
+                v.display(),
+                args.input.display()
+            );
+        }
+    }
     let (read, opts) = options(args)?;
     let robot_origin = robot_path.map_or("the embedded robot".to_string(), |p| {
         format!("--robot {}", p.display())

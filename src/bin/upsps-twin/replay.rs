@@ -4,7 +4,7 @@
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 
 use upsps_twin::config::outputs::{commit_all, AtomicFile, Files};
 use upsps_twin::identify::replay::{replay, report};
@@ -41,8 +41,22 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) ->
         .output("--json", args.json.as_deref())
         .check()?;
     let friction = match &args.friction {
-        // As the plant would apply it: nothing when the file says `enabled = false`.
-        Some(p) => Some(Scenario::load(p)?.friction).filter(|f| f.enabled),
+        // As the plant would apply it: nothing when the file says `enabled = false`. A file
+        // without a [friction] table would add nothing without saying so: refused.
+        Some(p) => {
+            let scenario = Scenario::load(p)?;
+            // Loaded whole above: the text parses; its friction may come from a base file.
+            let table: toml::Table =
+                toml::from_str(&upsps_twin::config::read_config(p)?).unwrap_or_default();
+            if !table.contains_key("friction") && !table.contains_key("base") {
+                bail!(
+                    "{}: has no [friction] table; --friction adds the [friction] of a scenario \
+                     file (coulomb, viscous, ...)",
+                    p.display()
+                );
+            }
+            Some(scenario.friction).filter(|f| f.enabled)
+        }
         None => None,
     };
     let model = RobotModel::new(robot, Variant::Exact);
@@ -52,6 +66,9 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ReplayArgs) ->
         format!("--robot {}", p.display())
     });
     warn_on_other_geometry(&run, robot, &robot_origin);
+    if let Some(why) = &run.truncated {
+        eprintln!("warning: {input}: {why}");
+    }
     let samples = run.samples(&model)?;
     let series = replay(&model, &samples, friction.as_ref(), &input)?;
     let rep = report(&series, &input, friction.is_some());

@@ -99,13 +99,7 @@ pub fn free_disk_bytes(path: &Path) -> Option<u64> {
     (rc == 0).then(|| s.f_bavail as u64 * s.f_frsize as u64)
 }
 
-/// `MemAvailable` of /proc/meminfo, in bytes.
-pub fn available_memory_bytes() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
+pub use crate::config::memory::available_memory_bytes;
 
 /// Refuses a report of `rows` rows that cannot be held in the memory available.
 pub fn check_report_memory(rows: u64) -> Result<(), StudyError> {
