@@ -102,6 +102,16 @@ pub fn identify(
         .map_err(|e| MeasuredError::new(&run.source, format!("nominal robot: {e}")))?;
     let base_parameters = base_report(&base, &fit);
     let rms = rms_rel_residual(&samples.tau, &predicted);
+    let distribution = distribution(&fit);
+    // A study draws from it: nothing undefined is handed on.
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !finite(&distribution.mean) || !distribution.covariance.iter().all(|r| finite(r)) {
+        return Err(MeasuredError::new(
+            &run.source,
+            "the estimate's covariance is not finite (the run and the prior leave a parameter \
+             undetermined); estimate fewer groups (--estimate) or record a richer run",
+        ));
+    }
     let mut warnings = warnings(&fit, &base_parameters, rms);
     if let Some(why) = &run.truncated {
         warnings.insert(0, format!("{}: {why}", run.source));
@@ -109,7 +119,7 @@ pub fn identify(
     Ok(Identified {
         rms_rel_residual: rms,
         fit_rms_rel_residual: rms_rel_residual(&samples.tau, &full),
-        distribution: distribution(&fit),
+        distribution,
         friction: friction_of(&theta),
         base_parameters,
         warnings,

@@ -54,6 +54,15 @@ struct PriorFile {
 /// Largest standard deviation a prior may state in its unit: beyond it the prior says nothing.
 pub const MAX_PRIOR_STD: f64 = 1e6;
 
+/// Smallest standard deviation a prior may state in its unit (and relative, for the legs):
+/// below it the prior's precision 1/std^2 swamps the data's by so much that the fit and its
+/// covariance lose their digits, and at 1e-154 it overflows. A group known that well is fixed:
+/// leave it out of `--estimate`.
+pub const MIN_PRIOR_STD: f64 = 1e-3;
+
+/// Smallest payload size (m): the inertia's deviation is mass std x size^2.
+pub const MIN_PAYLOAD_SIZE: f64 = 0.01;
+
 impl Prior {
     /// Reads the `[prior]` section of a TOML file; every key is range-checked.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
@@ -68,15 +77,17 @@ impl Prior {
     pub fn check(&self, file: &str) -> Result<(), ConfigError> {
         let c = Checker::section(file, "prior");
         if let Some(v) = self.payload_mass_std {
-            c.range_open_closed("payload_mass_std", v, 0.0, MAX_PRIOR_STD)?;
+            c.range_closed("payload_mass_std", v, MIN_PRIOR_STD, MAX_PRIOR_STD)?;
         }
         if let Some(v) = self.payload_size {
-            c.range_open_closed("payload_size", v, 0.0, 10.0)?;
+            c.range_closed("payload_size", v, MIN_PAYLOAD_SIZE, 10.0)?;
         }
-        c.range_open_closed("legs_relative_std", self.legs_relative_std, 0.0, 100.0)?;
-        c.range_open_closed("coulomb_std", self.coulomb_std, 0.0, MAX_PRIOR_STD)?;
-        c.range_open_closed("viscous_std", self.viscous_std, 0.0, MAX_PRIOR_STD)?;
-        c.range_open_closed("offset_std", self.offset_std, 0.0, MAX_PRIOR_STD)
+        let legs = self.legs_relative_std;
+        c.range_closed("legs_relative_std", legs, MIN_PRIOR_STD, 100.0)?;
+        let (lo, hi) = (MIN_PRIOR_STD, MAX_PRIOR_STD);
+        c.range_closed("coulomb_std", self.coulomb_std, lo, hi)?;
+        c.range_closed("viscous_std", self.viscous_std, lo, hi)?;
+        c.range_closed("offset_std", self.offset_std, lo, hi)
     }
 
     /// The prior mean: the robot file's standard parameters, no friction, no offsets.

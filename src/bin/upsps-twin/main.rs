@@ -214,8 +214,31 @@ fn simulate(robot: &RobotParams, robot_path: &Option<PathBuf>, args: &SimulateAr
     }
 }
 
+/// A usage error said in one line, as every other refusal (clap's own adds a usage block and
+/// a tip on lines of their own); help and version are printed as clap prints them.
+fn usage_error(e: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        e.exit()
+    }
+    let text = e.render().to_string();
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let first = lines
+        .next()
+        .unwrap_or("error: the arguments cannot be read");
+    let tips: Vec<&str> = lines.filter(|l| l.starts_with("tip:")).collect();
+    let tips = tips.iter().map(|t| format!("; {t}")).collect::<String>();
+    eprintln!("{first}{tips} (see --help)");
+    std::process::exit(2)
+}
+
 fn main() {
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().unwrap_or_else(|e| usage_error(e));
     let outcome = (|| -> Result<()> {
         let robot = load_robot(&cli.robot)?;
         match &cli.command {
