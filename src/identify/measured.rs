@@ -9,6 +9,7 @@ use std::path::Path;
 use nalgebra::Vector4;
 
 use super::measured_mcap::read_mcap;
+pub use super::model_samples::{Samples, SHARP_CUTOFF_FACTOR};
 use super::run_memory;
 use super::signal::{central_differences, filtfilt4, uniform};
 use super::spectrum::{analyse, SpectralFindings};
@@ -122,39 +123,6 @@ pub fn is_mcap_file(path: &Path) -> bool {
         .is_ok_and(|()| &magic == b"\x89MCAP")
 }
 
-/// Model samples along a run: (t, x, x_dot, x_dd, tau), equal lengths.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Samples {
-    pub t: Vec<f64>,
-    pub x: Vec<Vector4<f64>>,
-    pub xd: Vec<Vector4<f64>>,
-    pub xdd: Vec<Vector4<f64>>,
-    pub tau: Vec<Vector4<f64>>,
-    /// Sampling period after resampling (s), and whether resampling was needed.
-    pub dt: f64,
-    pub resampled: bool,
-    /// The low-pass cutoff applied to positions and forces (Hz), if any.
-    pub cutoff_hz: Option<f64>,
-    /// Rates from positions low-passed at [`SHARP_CUTOFF_FACTOR`] x the cutoff (the same as
-    /// `xd` without filtering): the Coulomb columns' sign needs the reversals where they are,
-    /// not where the smoothed rate puts them.
-    pub xd_sharp: Vec<Vector4<f64>>,
-}
-
-/// The cutoff of [`Samples::xd_sharp`] relative to the main cutoff (at most a quarter of the
-/// sampling rate).
-pub const SHARP_CUTOFF_FACTOR: f64 = 5.0;
-
-impl Samples {
-    pub fn len(&self) -> usize {
-        self.t.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.t.is_empty()
-    }
-}
-
 impl MeasuredRun {
     /// Reads an MCAP (by its magic bytes) or a CSV file.
     pub fn read(path: &Path, opts: &ReadOptions) -> Result<MeasuredRun, MeasuredError> {
@@ -195,7 +163,7 @@ impl MeasuredRun {
         } else {
             let (rows, size) = run_memory::count_lines(path).map_err(cannot)?;
             run_memory::check(rows, size, available_memory_bytes())
-                .map_err(|m| MeasuredError::new(&file, m))?;
+                .map_err(|m| MeasuredError::new(&file, m.to_string()))?;
             let bytes = std::fs::read(path).map_err(cannot)?;
             if std::str::from_utf8(&bytes).is_err() {
                 return Err(MeasuredError::new(

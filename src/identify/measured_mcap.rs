@@ -15,6 +15,7 @@ use mcap::records::{op, Record};
 use nalgebra::Vector4;
 
 use super::mcap_stream::for_each_record;
+use super::run_memory::MemoryError;
 
 use crate::config::{echo, number_text};
 
@@ -37,7 +38,7 @@ pub enum McapReadError {
     NoChannel,
     /// The run does not fit in memory ([`super::run_memory`]).
     #[error("{0}")]
-    Memory(String),
+    Memory(#[from] MemoryError),
     #[error(
         "is the MCAP of a replay (its {REPLAY_PREFIX}* channels hold forces, not limb lengths); \
          give the measured run it was made from"
@@ -177,7 +178,7 @@ impl FileHeader {
             }
             ControlFlow::Continue(())
         });
-        (h, damage.err())
+        (h, damage.err().map(|e| e.to_string()))
     }
 
     /// The JointState topics, sorted, each once.
@@ -203,7 +204,7 @@ pub fn read_mcap<R: Read>(
     mut open: impl FnMut() -> std::io::Result<R>,
     topic: Option<&str>,
     joints: &[String; 4],
-    fits: impl FnOnce(u64) -> Result<(), String>,
+    fits: impl FnOnce(u64) -> Result<(), MemoryError>,
 ) -> Result<JointSeries, McapReadError> {
     let unreadable = |e: std::io::Error| McapReadError::Unreadable(e.to_string());
     let (header, damage) = FileHeader::scan(open().map_err(unreadable)?);
@@ -246,7 +247,7 @@ pub fn read_mcap<R: Read>(
             _ => McapReadError::NoChannel,
         });
     }
-    fits(count).map_err(McapReadError::Memory)?;
+    fits(count)?;
     let mut reader = SeriesReader {
         joints,
         run: JointSeries {
@@ -295,7 +296,7 @@ pub fn read_mcap<R: Read>(
                 reader.run.t.len()
             ));
         }
-        Err(e) => return Err(McapReadError::Unreadable(e)),
+        Err(e) => return Err(McapReadError::Unreadable(e.to_string())),
         Ok(()) => {}
     }
     Ok(reader.run)

@@ -10,6 +10,7 @@
 //! | [`excite_search`] | the excitation design's optimiser, a (1+1) evolution strategy |
 //! | [`measured`] | measured runs (MCAP JointState or CSV) and their model samples |
 //! | [`measured_mcap`] | the MCAP JointState reader (CDR) |
+//! | [`model_samples`] | model samples along a run: t, x, x_dot, x_dd, tau |
 //! | [`mcap_stream`] | an MCAP file record by record, a chunk at a time (bounded memory) |
 //! | [`run_memory`] | the memory a run needs, checked against the memory free before the read |
 //! | [`replay`] | the model's forces along a measured run, residuals per limb and their report |
@@ -37,6 +38,7 @@ pub mod excite_search;
 pub mod mcap_stream;
 pub mod measured;
 pub mod measured_mcap;
+pub mod model_samples;
 pub mod physical;
 pub mod pipeline;
 pub mod prior;

@@ -17,21 +17,40 @@ pub fn need_bytes(samples: u64, held: u64) -> u64 {
         .saturating_add(held)
 }
 
+/// A run that does not fit in the memory available.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "holds {samples} samples; reading and fitting them needs about {} MB ({} MB and \
+     {BYTES_PER_SAMPLE} bytes a sample{}), more than the {} MB of memory available; give a \
+     shorter run or free memory",
+    mb(*need),
+    mb(BASE_BYTES),
+    if *held > 0 { ", and the file" } else { "" },
+    mb(*free)
+)]
+pub struct MemoryError {
+    pub samples: u64,
+    /// Bytes of the file held while it is parsed.
+    pub held: u64,
+    pub need: u64,
+    pub free: u64,
+}
+
+fn mb(bytes: u64) -> u64 {
+    bytes.div_ceil(1 << 20)
+}
+
 /// Refuses a run whose need exceeds `free` bytes (None: unknown, not checked). The message
 /// has no file name.
-pub fn check(samples: u64, held: u64, free: Option<u64>) -> Result<(), String> {
+pub fn check(samples: u64, held: u64, free: Option<u64>) -> Result<(), MemoryError> {
     let need = need_bytes(samples, held);
-    let mb = |b: u64| b.div_ceil(1 << 20);
     match free {
-        Some(free) if need > free => Err(format!(
-            "holds {samples} samples; reading and fitting them needs about {} MB ({} MB and \
-             {BYTES_PER_SAMPLE} bytes a sample{}), more than the {} MB of memory available; give \
-             a shorter run or free memory",
-            mb(need),
-            mb(BASE_BYTES),
-            if held > 0 { ", and the file" } else { "" },
-            mb(free)
-        )),
+        Some(free) if need > free => Err(MemoryError {
+            samples,
+            held,
+            need,
+            free,
+        }),
         _ => Ok(()),
     }
 }
@@ -63,7 +82,7 @@ mod tests {
         // 200 s at 1 kHz: 32 MB + 200 001 x 640 B = 155 MB.
         check(200_001, 0, Some(1 << 30)).unwrap();
         check(200_001, 0, None).unwrap();
-        let e = check(200_001, 0, Some(100 << 20)).unwrap_err();
+        let e = check(200_001, 0, Some(100 << 20)).unwrap_err().to_string();
         assert!(
             e.contains("holds 200001 samples")
                 && e.contains("about 155 MB")
