@@ -135,9 +135,19 @@ pub fn to_params(th: &Theta, nominal: &RobotParams) -> RobotParams {
         b.com_offset = th[k + 1] / th[k];
         b.inertia_transverse = th[k + 2] - th[k] * b.com_offset * b.com_offset;
         b.inertia_axial = th[k + 3];
+        // A fit on the triangle inequality's boundary (I_axial = 2 I_transverse) is left a few
+        // ulps beyond it by the subtraction above: the boundary is what the fit meant.
+        let bound = 2.0 * b.inertia_transverse;
+        if b.inertia_axial > bound && b.inertia_axial <= bound * (1.0 + BOUNDARY_ROUNDING) {
+            b.inertia_axial = bound;
+        }
     }
     p
 }
+
+/// Relative excess over a bound that is rounding, not a body (the subtraction of m d^2 from
+/// the moment about the joint loses up to a few hundred ulps).
+const BOUNDARY_ROUNDING: f64 = 1e-12;
 
 /// The friction entries of theta.
 pub fn friction_of(th: &Theta) -> LimbFriction {
@@ -192,6 +202,25 @@ mod tests {
         // The projection moves only what was wrong.
         assert_eq!(bad[COULOMB + 1], th[COULOMB + 1]);
         assert_eq!(bad[16], th[16]);
+    }
+
+    #[test]
+    fn a_leg_body_on_the_triangle_boundary_stays_a_valid_robot_file() {
+        let p = RobotParams::default();
+        let mut th = nominal_theta(&p);
+        let k = 15;
+        let t = to_params(&th, &p).leg_piston.inertia_transverse;
+        // One ulp beyond the boundary (as the subtraction leaves it), and clearly beyond.
+        th[k + 3] = f64::from_bits((2.0 * t).to_bits() + 1);
+        let q = to_params(&th, &p);
+        assert_eq!(
+            q.leg_piston.inertia_axial,
+            2.0 * q.leg_piston.inertia_transverse
+        );
+        q.validate("identified robot").unwrap();
+        th[k + 3] = 2.0 * t * (1.0 + 1e-6);
+        let e = to_params(&th, &p).validate("identified robot").unwrap_err();
+        assert!(e.to_string().contains("triangle inequality"), "{e}");
     }
 
     #[test]

@@ -144,7 +144,7 @@ mod tests {
         std::fs::write(&f, "[prior]\ncoulomb_std = -5.0\n").unwrap();
         let e = Prior::load(&f).unwrap_err().to_string();
         assert!(
-            e.contains("prior.coulomb_std") && e.contains("(0, 1e6]"),
+            e.contains("prior.coulomb_std") && e.contains("[0.001, 1e6]"),
             "{e}"
         );
         std::fs::write(&f, "[prior]\ncolomb_std = 5.0\n").unwrap();
