@@ -20,16 +20,16 @@ pub const FRICTION_PREFIX: &str = "friction.";
 
 /// Draws a sample may try before its robot is given up (a row with `failure = invalid`). With
 /// at least [`MIN_ACCEPTANCE`] of the draws valid, all of them fail with probability below
-/// 0.95^1000 < 1e-22.
-pub const MAX_TRIES: usize = 1000;
+/// (1 - 1e-3)^100000 < 1e-43.
+pub const MAX_TRIES: usize = 100_000;
 
 /// The share of draws that must pass the checks, estimated at load from [`PROBE_DRAWS`] draws
-/// of a fixed stream: below it the report's covariance is too wide for the limits it must
-/// respect, and truncating it would no longer be the report's distribution.
-pub const MIN_ACCEPTANCE: f64 = 0.05;
+/// of a fixed stream: below it the report's mean or covariance lies outside the limits rather
+/// than near them. Eight frictions estimated at 0 keep 2^-8 = 0.4 % of the draws, above it.
+pub const MIN_ACCEPTANCE: f64 = 1e-3;
 
 /// Draws the load-time estimate of the acceptance takes.
-pub const PROBE_DRAWS: usize = 400;
+pub const PROBE_DRAWS: usize = 4000;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotDistribution {
@@ -321,6 +321,35 @@ mod tests {
     }
 
     #[test]
+    fn eight_frictions_at_zero_are_drawn_as_a_frictionless_identification_gives_them() {
+        let keys: Vec<String> = ["coulomb", "viscous"]
+            .iter()
+            .flat_map(|n| (0..4).map(move |i| format!("\"friction.{n}[{i}]\"")))
+            .collect();
+        let cov: Vec<String> = (0..8)
+            .map(|r| {
+                let row: Vec<&str> = (0..8).map(|c| if r == c { "1.0" } else { "0.0" }).collect();
+                format!("[{}]", row.join(", "))
+            })
+            .collect();
+        let text = format!(
+            r#"{{"robot_distribution": {{"keys": [{}], "mean": [{}], "covariance": [{}]}}}}"#,
+            keys.join(", "),
+            ["0.0"; 8].join(", "),
+            cov.join(", ")
+        );
+        let d = RobotDistribution::parse(&text, "r.json").unwrap();
+        let (robot, scenario) = tables();
+        d.check_acceptance(&robot, &scenario, "r.json").unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..20 {
+            let (x, ok) = d.draw_valid(&mut rng, &robot, &scenario, "r.json");
+            ok.unwrap();
+            assert!(x.iter().all(|v| *v >= 0.0), "{x:?}");
+        }
+    }
+
+    #[test]
     fn a_distribution_mostly_outside_its_limits_is_refused_naming_the_key() {
         let text = r#"{"robot_distribution": {"keys": ["platform.mass"], "mean": [-5.0],
             "covariance": [[1.0]]}}"#;
@@ -331,7 +360,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.starts_with("r.json: field `robot_distribution` gives a valid robot in 0 of 400")
+            e.starts_with("r.json: field `robot_distribution` gives a valid robot in 0 of 4000")
                 && e.contains("platform.mass"),
             "{e}"
         );
