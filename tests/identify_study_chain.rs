@@ -139,3 +139,77 @@ fn a_friction_estimated_at_zero_gives_no_invalid_rows() {
     }
     assert_eq!(rows, table("b"), "the same study drew differently");
 }
+
+/// The chain on a frictionless run: identification puts the eight frictions at 0, each limb's
+/// Coulomb and viscous terms anti-correlated (whole draws of the report's normal are almost
+/// never all >= 0), and the study still draws only valid robots, none of them below 0.
+#[test]
+fn a_frictionless_run_identified_gives_a_study_without_invalid_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).display().to_string();
+    std::fs::write(
+        p("run.toml"),
+        format!("base = \"{SCENARIOS}/identify_excite.toml\"\n\n[friction]\nenabled = false\n"),
+    )
+    .unwrap();
+    twin(&[
+        "simulate",
+        "--scenario",
+        &p("run.toml"),
+        "--plant",
+        "analytic",
+        "--out",
+        &p("run.mcap"),
+    ]);
+    twin(&[
+        "identify",
+        "--input",
+        &p("run.mcap"),
+        "--out",
+        &p("id.toml"),
+        "--json",
+        &p("report.json"),
+    ]);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("report.json")).unwrap()).unwrap();
+    let d = &report["robot_distribution"];
+    let keys: Vec<&str> = d["keys"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k.as_str().unwrap())
+        .collect();
+    let at_zero = keys
+        .iter()
+        .zip(d["mean"].as_array().unwrap())
+        .filter(|(k, m)| k.starts_with("friction.") && m.as_f64().unwrap() == 0.0)
+        .count();
+    assert!(at_zero >= 4, "the frictions are not at their bound: {d}");
+    std::fs::write(
+        p("study.toml"),
+        "name = \"frictionless\"\nseed = 9\nrobot_from = \"report.json\"\ncontrollers = \
+         [\"ctc\"]\nplants = [\"analytic\"]\nsamples = 8\n\n[scenario]\nduration = 0.2\n",
+    )
+    .unwrap();
+    twin(&[
+        "study",
+        "--config",
+        &p("study.toml"),
+        "--out",
+        &p("study"),
+        "--no-mcap",
+    ]);
+    let rows = std::fs::read_to_string(dir.path().join("study/results.csv")).unwrap();
+    let header: Vec<&str> = rows.lines().next().unwrap().split(',').collect();
+    let failure = header.iter().position(|h| *h == "failure").unwrap();
+    assert_eq!(rows.lines().count(), 9, "8 runs and the header");
+    for line in rows.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_ne!(cells[failure], "invalid", "{line}");
+        for (h, c) in header.iter().zip(&cells) {
+            if h.starts_with("friction.") {
+                assert!(c.parse::<f64>().unwrap() >= 0.0, "{h} = {c}: {line}");
+            }
+        }
+    }
+}

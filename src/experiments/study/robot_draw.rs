@@ -11,24 +11,23 @@ use rand_distr::StandardNormal;
 use serde::Deserialize;
 
 use super::keys::{first_overlap, set_path, KeyError};
-use crate::config::ConfigError;
+use crate::config::{Checker, ConfigError};
+use crate::plant::imperfections::Friction;
 use crate::robot::RobotParams;
-use crate::run::scenario::Scenario;
+use crate::run::bounds::check_friction;
 
 /// Keys with this prefix go into the scenario's `[friction]`; every other key into the robot.
 pub const FRICTION_PREFIX: &str = "friction.";
 
-/// Draws a sample may try before its robot is given up (a row with `failure = invalid`). With
-/// at least [`MIN_ACCEPTANCE`] of the draws valid, all of them fail with probability below
-/// (1 - 1e-3)^100000 < 1e-43.
-pub const MAX_TRIES: usize = 100_000;
+/// Gibbs sweeps per sample: the start's influence decays as rho^2 a sweep for keys correlated
+/// by rho, below 0.2 % after 30 sweeps at |rho| = 0.9 (a limb's Coulomb and viscous terms).
+pub const GIBBS_SWEEPS: usize = 30;
 
-/// The share of draws that must pass the checks, estimated at load from [`PROBE_DRAWS`] draws
-/// of a fixed stream: below it the report's mean or covariance lies outside the limits rather
-/// than near them. Eight frictions estimated at 0 keep 2^-8 = 0.4 % of the draws, above it.
-pub const MIN_ACCEPTANCE: f64 = 1e-3;
+/// Draws of one key's conditional normal tried before the key keeps its value for the sweep
+/// (a conditional mean many deviations beyond a limit).
+pub const MAX_TRIES: usize = 1000;
 
-/// Draws the load-time estimate of the acceptance takes.
+/// Draws of a fixed stream tried at load for a valid start when the mean itself is not one.
 pub const PROBE_DRAWS: usize = 4000;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -37,6 +36,10 @@ pub struct RobotDistribution {
     pub mean: Vec<f64>,
     /// Lower Cholesky factor of the covariance.
     chol: DMatrix<f64>,
+    /// The precision (inverse covariance): each key's normal given the others.
+    precision: DMatrix<f64>,
+    /// A valid robot to start each sample's Gibbs chain from ([`Self::prepare`]).
+    start: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -112,7 +115,18 @@ impl RobotDistribution {
             .cholesky()
             .ok_or_else(|| invalid("covariance", "is not positive definite".into()))?
             .l();
-        Ok(Self { keys, mean, chol })
+        let linv = chol
+            .clone()
+            .solve_lower_triangular(&DMatrix::identity(n, n))
+            .ok_or_else(|| invalid("covariance", "is not positive definite".into()))?;
+        let precision = linv.transpose() * linv;
+        Ok(Self {
+            keys,
+            mean,
+            chol,
+            precision,
+            start: None,
+        })
     }
 
     /// Every key must name a number in the robot file or the scenario's friction.
@@ -139,9 +153,11 @@ impl RobotDistribution {
         Ok(())
     }
 
-    /// One draw from `rng`, in key order, that passes the checks ([`Self::check_draw`]): draws
-    /// that fail are rejected and drawn again from the same stream, at most [`MAX_TRIES`]
-    /// times; then the last failure is returned.
+    /// One draw from `rng`, in key order, of the report's normal truncated to the robots that
+    /// pass the checks: [`GIBBS_SWEEPS`] sweeps of a Gibbs sampler from the valid start, each
+    /// key drawn from its normal given the others and redrawn (up to [`MAX_TRIES`]) until the
+    /// robot or friction it makes passes its checks. Errs only without a start (refused at
+    /// load).
     pub fn draw_valid(
         &self,
         rng: &mut impl Rng,
@@ -149,16 +165,41 @@ impl RobotDistribution {
         scenario: &toml::Table,
         origin: &str,
     ) -> (Vec<f64>, Result<(), ConfigError>) {
-        let mut last = None;
-        for _ in 0..MAX_TRIES {
-            let x = self.draw(rng);
-            match self.check_draw(&x, robot, scenario, origin) {
-                Ok(()) => return (x, Ok(())),
-                Err(e) => last = Some((x, e)),
+        let Some(mut x) = self.start.clone() else {
+            let e = self.check_draw(&self.mean, robot, scenario, origin);
+            return (self.mean.clone(), e.and(Err(self.no_start(origin))));
+        };
+        let q = &self.precision;
+        for _ in 0..GIBBS_SWEEPS {
+            for i in 0..x.len() {
+                let shift: f64 = (0..x.len())
+                    .filter(|&j| j != i)
+                    .map(|j| q[(i, j)] * (x[j] - self.mean[j]))
+                    .sum();
+                let (m, sd) = (self.mean[i] - shift / q[(i, i)], q[(i, i)].sqrt().recip());
+                let old = x[i];
+                let friction = self.keys[i].starts_with(FRICTION_PREFIX);
+                for _ in 0..MAX_TRIES {
+                    x[i] = m + sd * rng.sample::<f64, _>(StandardNormal);
+                    if self
+                        .check_part(&x, friction, robot, scenario, origin)
+                        .is_ok()
+                    {
+                        break;
+                    }
+                    x[i] = old;
+                }
             }
         }
-        let (x, e) = last.expect("MAX_TRIES > 0");
-        (x, Err(e))
+        (x, Ok(()))
+    }
+
+    fn no_start(&self, origin: &str) -> ConfigError {
+        ConfigError::Invalid {
+            file: origin.to_string(),
+            field: "robot_distribution".into(),
+            msg: "has no valid start (call prepare)".into(),
+        }
     }
 
     /// Whether the robot and friction a draw makes (on the base robot and scenario tables) pass
@@ -171,59 +212,89 @@ impl RobotDistribution {
         scenario: &toml::Table,
         origin: &str,
     ) -> Result<(), ConfigError> {
-        let (mut r, mut s) = (robot.clone(), scenario.clone());
-        let what = format!("robot drawn from {origin}");
-        self.apply(values, &mut r, &mut s)
-            .map_err(|e| ConfigError::Invalid {
-                file: origin.to_string(),
-                field: "robot_distribution.keys".into(),
-                msg: e.to_string(),
-            })?;
-        if self.keys.iter().any(|k| !k.starts_with(FRICTION_PREFIX)) {
-            let text = toml::to_string(&r).expect("a table serialises");
-            RobotParams::from_toml_str(&text, &what)?;
-        }
-        if self.keys.iter().any(|k| k.starts_with(FRICTION_PREFIX)) {
-            let text = toml::to_string(&s).expect("a table serialises");
-            Scenario::from_toml_str(&text, &what)?;
-        }
-        Ok(())
+        self.check_part(values, false, robot, scenario, origin)?;
+        self.check_part(values, true, robot, scenario, origin)
     }
 
-    /// Refuses a distribution whose draws mostly break the limits: fewer than
-    /// [`MIN_ACCEPTANCE`] of [`PROBE_DRAWS`] draws of a fixed stream valid. The one line names
-    /// the share and the first refusal (its key and allowed range).
-    pub fn check_acceptance(
+    /// The check of one side: the scenario's friction (`friction`) or the robot file. The
+    /// side's own checks, on its table alone (no text round trip: a Gibbs sweep checks each
+    /// key's draws).
+    fn check_part(
         &self,
+        values: &[f64],
+        friction: bool,
         robot: &toml::Table,
         scenario: &toml::Table,
         origin: &str,
     ) -> Result<(), ConfigError> {
+        let mine = |k: &String| k.starts_with(FRICTION_PREFIX) == friction;
+        if !self.keys.iter().any(mine) {
+            return Ok(());
+        }
+        let mut t = if friction {
+            let mut t = toml::Table::new();
+            if let Some(f) = scenario.get("friction") {
+                t.insert("friction".into(), f.clone());
+            }
+            t
+        } else {
+            robot.clone()
+        };
+        for (k, v) in self.keys.iter().zip(values).filter(|(k, _)| mine(k)) {
+            set_path(&mut t, k, *v).map_err(|e| ConfigError::Invalid {
+                file: origin.to_string(),
+                field: "robot_distribution.keys".into(),
+                msg: e.to_string(),
+            })?;
+        }
+        let what = format!("robot drawn from {origin}");
+        let parse = |e: toml::de::Error| ConfigError::Parse {
+            file: what.clone(),
+            msg: e.to_string(),
+        };
+        if friction {
+            let f = t
+                .remove("friction")
+                .unwrap_or(toml::Value::Table(toml::Table::new()));
+            let f: Friction = f.try_into().map_err(parse)?;
+            check_friction(&Checker::new(&what), &f)
+        } else {
+            let p: RobotParams = toml::Value::Table(t).try_into().map_err(parse)?;
+            p.validate(&what)
+        }
+    }
+
+    /// Finds the valid start of every sample's chain: the mean if it passes the checks, else
+    /// the first of [`PROBE_DRAWS`] draws of a fixed stream that does. Without one the report
+    /// is refused: its mean or covariance lies outside the limits, not near them; the one line
+    /// names the mean's first refused key and its allowed range.
+    pub fn prepare(
+        &mut self,
+        robot: &toml::Table,
+        scenario: &toml::Table,
+        origin: &str,
+    ) -> Result<(), ConfigError> {
+        let at_mean = self.check_draw(&self.mean, robot, scenario, origin);
+        let Err(e) = at_mean else {
+            self.start = Some(self.mean.clone());
+            return Ok(());
+        };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        let mut valid = 0;
-        let mut first = None;
         for _ in 0..PROBE_DRAWS {
-            match self.check_draw(&self.draw(&mut rng), robot, scenario, origin) {
-                Ok(()) => valid += 1,
-                Err(e) => {
-                    first.get_or_insert(e);
-                }
+            let x = self.draw(&mut rng);
+            if self.check_draw(&x, robot, scenario, origin).is_ok() {
+                self.start = Some(x);
+                return Ok(());
             }
         }
-        match first {
-            Some(e) if (valid as f64) < MIN_ACCEPTANCE * PROBE_DRAWS as f64 => {
-                Err(ConfigError::Invalid {
-                    file: origin.to_string(),
-                    field: "robot_distribution".into(),
-                    msg: format!(
-                        "gives a valid robot in {valid} of {PROBE_DRAWS} draws; at least {} must (the \
-                         mean or covariance lies outside the limits): {e}",
-                        (MIN_ACCEPTANCE * PROBE_DRAWS as f64).ceil()
-                    ),
-                })
-            }
-            _ => Ok(()),
-        }
+        Err(ConfigError::Invalid {
+            file: origin.to_string(),
+            field: "robot_distribution".into(),
+            msg: format!(
+                "gives a valid robot neither at its mean nor in {PROBE_DRAWS} draws (the mean or \
+                 covariance lies outside the limits): {e}"
+            ),
+        })
     }
 
     /// One draw from `rng`, in key order, untruncated.
@@ -255,6 +326,7 @@ impl RobotDistribution {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::run::scenario::Scenario;
 
     #[test]
     fn draws_have_the_report_mean_and_covariance() {
@@ -295,7 +367,8 @@ mod tests {
     fn draws_at_a_bound_are_all_valid_and_the_same_from_the_seed() {
         let d = RobotDistribution::parse(AT_ZERO, "r.json").unwrap();
         let (robot, scenario) = tables();
-        d.check_acceptance(&robot, &scenario, "r.json").unwrap();
+        let mut d = d;
+        d.prepare(&robot, &scenario, "r.json").unwrap();
         let draws = |seed: u64| -> Vec<Vec<f64>> {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             (0..300)
@@ -311,8 +384,13 @@ mod tests {
             xs.iter().all(|x| x[0] >= 0.0 && x[1] >= 0.0 && x[2] > 0.0),
             "a draw outside the limits"
         );
-        // Truncation, not clamping: no draw sits on the bound.
+        // Truncation, not clamping: no draw sits on the bound, and the frictions have the
+        // half-normal's mean, 2 sqrt(2 / pi) = 1.596 N and 3 sqrt(2 / pi) = 2.394 N s/m
+        // (standard errors 0.07 and 0.10 over 300 draws).
         assert!(xs.iter().all(|x| x[0] != 0.0 && x[1] != 0.0));
+        let mean = |i: usize| xs.iter().map(|x| x[i]).sum::<f64>() / xs.len() as f64;
+        assert!((mean(0) - 1.596).abs() < 0.3, "{}", mean(0));
+        assert!((mean(1) - 2.394).abs() < 0.45, "{}", mean(1));
         assert_eq!(xs, draws(11), "not deterministic from the seed");
         assert_ne!(xs, draws(12));
         // The untruncated draws do break the limits: the test could fail.
@@ -338,9 +416,9 @@ mod tests {
             ["0.0"; 8].join(", "),
             cov.join(", ")
         );
-        let d = RobotDistribution::parse(&text, "r.json").unwrap();
+        let mut d = RobotDistribution::parse(&text, "r.json").unwrap();
         let (robot, scenario) = tables();
-        d.check_acceptance(&robot, &scenario, "r.json").unwrap();
+        d.prepare(&robot, &scenario, "r.json").unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         for _ in 0..20 {
             let (x, ok) = d.draw_valid(&mut rng, &robot, &scenario, "r.json");
@@ -353,14 +431,14 @@ mod tests {
     fn a_distribution_mostly_outside_its_limits_is_refused_naming_the_key() {
         let text = r#"{"robot_distribution": {"keys": ["platform.mass"], "mean": [-5.0],
             "covariance": [[1.0]]}}"#;
-        let d = RobotDistribution::parse(text, "r.json").unwrap();
+        let mut d = RobotDistribution::parse(text, "r.json").unwrap();
         let (robot, scenario) = tables();
         let e = d
-            .check_acceptance(&robot, &scenario, "r.json")
+            .prepare(&robot, &scenario, "r.json")
             .unwrap_err()
             .to_string();
         assert!(
-            e.starts_with("r.json: field `robot_distribution` gives a valid robot in 0 of 4000")
+            e.starts_with("r.json: field `robot_distribution` gives a valid robot neither at its")
                 && e.contains("platform.mass"),
             "{e}"
         );

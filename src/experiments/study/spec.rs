@@ -210,9 +210,9 @@ impl Study {
         }
         let robot_dist = match (&file.robot_from, &resolved.robot_from) {
             (Some(name), Some(text)) => {
-                let d = RobotDistribution::parse(text, name)?;
+                let mut d = RobotDistribution::parse(text, name)?;
                 d.check_keys(&robot_table, &table, name)?;
-                d.check_acceptance(&robot_table, &table, name)?;
+                d.prepare(&robot_table, &table, name)?;
                 let both = d.keys.iter().find_map(|k| {
                     file.factors
                         .iter()
