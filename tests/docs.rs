@@ -250,7 +250,7 @@ const NOT_RUN: [(&str, &str); 10] = [
     ),
     (
         "identify --input excite.csv --validate validate.csv",
-        "the MuJoCo proof: its runs come from validation/sysid_mujoco.py, in the venv",
+        "the MuJoCo proof: validation/test_sysid_mujoco.py runs it on the runs of sysid_mujoco.py, in the venv",
     ),
 ];
 
