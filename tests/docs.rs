@@ -211,7 +211,7 @@ const RUN_BY_TESTS: [(&str, &str, &str); 2] = [
 
 /// Commands of the pages that the suite does not run, and why; each page names what the
 /// command regenerates, and the --help check keeps it valid.
-const NOT_RUN: [(&str, &str); 10] = [
+const NOT_RUN: [(&str, &str); 11] = [
     (
         "bench --json nN.json",
         "the benchmark beside MuJoCo: needs the venv; 30-80 s",
@@ -241,8 +241,12 @@ const NOT_RUN: [(&str, &str); 10] = [
         "a memory measurement of a 7 x 10^6-run study, killed after 8 s",
     ),
     (
-        "simulate --scenario models/scenarios/identify_excite.toml --out identify_excite.mcap",
-        "the timing of identify on a 20-s rapier run (a benchmark)",
+        "simulate --scenario models/scenarios/identify_excite.toml --plant analytic --out r20.mcap",
+        "the run of identify's memory measurement (peak RSS with /usr/bin/time -v)",
+    ),
+    (
+        "identify --input r20.mcap --out o.toml --json o.json",
+        "identify's memory measurement (peak RSS with /usr/bin/time -v)",
     ),
     (
         "excite --out t.toml",

@@ -99,13 +99,13 @@ fn ga_md_compares_its_two_plants_tables_as_they_are() {
     let worst = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
     // Columns: RMS e (2), max abs e after 1 s (3), std e (5), peak tau (6).
     assert!(worst(&change(2)) < 6.0, "{:?}", change(2));
-    assert_eq!(worst(&change(3)).round(), 108.0, "{:?}", change(3));
-    assert_eq!(worst(&change(5)).round(), 97.0, "{:?}", change(5));
+    assert_eq!(worst(&change(3)).round(), 109.0, "{:?}", change(3));
+    assert_eq!(worst(&change(5)).round(), 99.0, "{:?}", change(5));
     assert_eq!(change(6)[0].round(), -41.0);
     for quoted in [
         "the RMS errors agree within 6 %",
-        "up to 108 % higher (GA-CTC z: 1.373e-5 against 6.603e-6)",
-        "std e up to 97 % (CTC z)",
+        "up to 109 % higher (GA-CTC z: 1.377e-5 against 6.603e-6)",
+        "std e up to 99 % (CTC z)",
         "41 % lower (146.1 N against 247.1 N)",
     ] {
         assert!(
