@@ -21,8 +21,8 @@ pub struct ExciteArgs {
     #[arg(long, default_value_t = ExciteSettings::default().duration)]
     duration: f64,
     /// Seed of the optimiser (the design is the same for the same seed).
-    #[arg(long, default_value_t = ExciteSettings::default().seed)]
-    seed: u64,
+    #[arg(long, default_value_t = i128::from(ExciteSettings::default().seed), allow_negative_numbers = true)]
+    seed: i128,
     /// Harmonics H of the Fourier series of every axis.
     #[arg(long, default_value_t = ExciteSettings::default().harmonics)]
     harmonics: usize,
@@ -53,16 +53,17 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
         .check()?;
     // The seed is written into the scenario: checked against what the file holds, before the
     // optimisation, not after it.
-    if args.seed > MAX_SEED {
+    if !(0..=i128::from(MAX_SEED)).contains(&args.seed) {
         bail!(
             "--seed {}: allowed range [0, {MAX_SEED}] (the scenario's `seed`)",
             args.seed
         );
     }
+    let seed = args.seed as u64;
     let settings = ExciteSettings {
         duration: args.duration,
         harmonics: args.harmonics,
-        seed: args.seed,
+        seed,
         evaluations: args.evaluations,
         set: args.estimate,
         ..Default::default()
@@ -70,8 +71,8 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &ExciteArgs) ->
     let model = RobotModel::new(robot, Variant::Exact);
     let d = design(&model, &settings)?;
     let mut s = Scenario {
-        name: format!("excite-seed-{}", args.seed),
-        seed: args.seed,
+        name: format!("excite-seed-{seed}"),
+        seed,
         duration: args.duration,
         ..Default::default()
     };
