@@ -137,6 +137,25 @@ fn open_loop_rapier_follows_the_analytic_plant() {
         mbf.amax() < 1e-4,
         "multibody divergence with friction {mbf:?}"
     );
+    // docs/rapier.md's table quotes these figures.
+    let page =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/rapier.md")).unwrap();
+    let pos = |d: &Vector4<f64>| d[0].max(0.0);
+    let ang = |d: &Vector4<f64>| d[1].max(d[2]).max(d[3]);
+    for row in [
+        format!(
+            "| open loop, 0.5 s, same forces, frictionless: analytic vs rapier | within {:.1e} m and {:.1e} rad",
+            pos(&free),
+            ang(&free)
+        ),
+        format!(
+            "| open loop with friction | {:.1e} rad | {:.1e} rad |",
+            ang(&fr),
+            ang(&mbf)
+        ),
+    ] {
+        assert!(page.contains(&row), "docs/rapier.md should say {row:?}");
+    }
 }
 
 #[test]
