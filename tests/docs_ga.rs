@@ -334,3 +334,63 @@ fn ga_md_ablations_are_what_their_runs_give() {
         );
     }
 }
+
+/// The RMS period-2 component of each actuator's force over a run: half its second difference
+/// (a force alternating +-A every period has A).
+fn alternating(dir: &Path, controller: &str) -> [f64; 4] {
+    let (ok, out) = run_in(
+        dir,
+        &[
+            "simulate",
+            "--controller",
+            controller,
+            "--trace",
+            "t.csv",
+            "--out",
+            "t.mcap",
+        ],
+    );
+    assert!(ok, "{out}");
+    let text = std::fs::read_to_string(dir.join("t.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |i: usize| header.iter().position(|h| *h == format!("tau{i}")).unwrap();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    std::array::from_fn(|i| {
+        let tau: Vec<f64> = rows.iter().map(|r| r[col(i)]).collect();
+        let d2: Vec<f64> = tau
+            .windows(3)
+            .map(|w| 0.5 * (w[2] - 2.0 * w[1] + w[0]))
+            .collect();
+        (d2.iter().map(|x| x * x).sum::<f64>() / d2.len() as f64).sqrt()
+    })
+}
+
+#[test]
+fn ga_md_sampled_loop_figures_are_the_runs_alternating_forces() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ctc, ga) = (
+        alternating(dir.path(), "ctc"),
+        alternating(dir.path(), "ga-ctc"),
+    );
+    println!("alternating RMS: CTC {ctc:.2?} N, GA-CTC {ga:.2?} N");
+    let legs = |a: &[f64; 4]| a[1..].iter().sum::<f64>() / 3.0;
+    let quoted = format!(
+        "RMS alternating component of {:.0} N on the central limb and {:.0} N on each leg \
+         (GA-CTC: {:.1} N and {:.1} N)",
+        ctc[0],
+        legs(&ctc),
+        ga[0],
+        legs(&ga)
+    );
+    assert!(
+        prose("docs/ga.md").contains(&quoted),
+        "ga.md should say {quoted:?}"
+    );
+    // "each leg": the three within 2 N of their mean.
+    for a in [&ctc, &ga] {
+        assert!(a[1..].iter().all(|x| (x - legs(a)).abs() < 2.0), "{a:?}");
+    }
+}

@@ -191,6 +191,33 @@ def test_tf_is_the_urdf_tree_and_its_forward_kinematics(default_run, tmp_path):
     assert worst_fk < 1e-9, f"composed /tf vs yourdfpy forward kinematics: {worst_fk:.3e}"
 
 
+def _worst_joint_drift(d, every: int = 7) -> float:
+    """The largest entry of origin^-1 * transform - motion over every `every`-th /tf message."""
+    tree = u.urdf(d)
+    worst = 0.0
+    for k in range(0, len(d.messages["/tf"]), every):
+        for t in d.messages["/tf"][k].transforms:
+            _, residual = _joint_coordinate(tree.joints[t.child_frame_id], u.transform(t))
+            worst = max(worst, residual)
+    return worst
+
+
+def test_the_rapier_plants_joint_drift_is_what_viewing_md_says(default_run, tmp_path):
+    """docs/viewing.md quotes the rapier plant's /tf joint drift on the paper's run, against
+    rounding for the analytic plant."""
+    import re
+
+    rapier = u.simulate(tmp_path, '[plant]\nkind = "rapier"\n', name="rapier")
+    assert rapier.proc.returncode == 0, rapier.proc.stderr
+    drift = _worst_joint_drift(u.decode(rapier.mcap))
+    exact = _worst_joint_drift(default_run[1])
+    page = (u.ROOT / "docs" / "viewing.md").read_text().replace("\n", " ")
+    quoted = re.search(r"over the run is ([0-9.e+-]+) \(metres or radians\)", page)
+    assert quoted, "viewing.md no longer quotes the drift"
+    assert f"{drift:.1e}".replace("e-0", "e-") == quoted.group(1), (drift, quoted.group(1))
+    assert exact < 1e-14, exact
+
+
 def test_channels_agree_with_each_other_and_the_summary(default_run):
     run, d = default_run
     s = run.summary
