@@ -73,6 +73,25 @@ fn twin(args: &[&str]) {
     );
 }
 
+/// The run of `models/scenarios/<base>.toml` with `extra` over it, simulated and read in `dir`.
+fn measure_over(dir: &Path, base: &str, extra: &str) -> MeasuredRun {
+    let scenario = dir.join(format!("{base}-over.toml"));
+    std::fs::write(
+        &scenario,
+        format!("base = \"{SCENARIOS}/{base}.toml\"\n{extra}"),
+    )
+    .unwrap();
+    let mcap = dir.join(format!("{base}-over.mcap"));
+    twin(&[
+        "simulate",
+        "--scenario",
+        &scenario.display().to_string(),
+        "--out",
+        &mcap.display().to_string(),
+    ]);
+    MeasuredRun::read(&mcap, &ReadOptions::default()).unwrap()
+}
+
 /// Measure (two runs), identify, validate: once for every test of this file.
 fn identified() -> &'static Identified {
     static ONCE: OnceLock<Identified> = OnceLock::new();
@@ -285,21 +304,11 @@ fn replay_tells_the_unchanged_robot_from_a_heavier_payload() {
     assert!(same.explains, "{}", same.line);
 
     let dir = tempfile::tempdir().unwrap();
-    let scenario = dir.path().join("heavier.toml");
-    std::fs::write(
-        &scenario,
-        format!("base = \"{SCENARIOS}/identify_validate.toml\"\n[mismatch]\npayload_mass = 1.3\n"),
-    )
-    .unwrap();
-    let mcap = dir.path().join("heavier.mcap");
-    twin(&[
-        "simulate",
-        "--scenario",
-        &scenario.display().to_string(),
-        "--out",
-        &mcap.display().to_string(),
-    ]);
-    let heavier = verdict(&MeasuredRun::read(&mcap, &ReadOptions::default()).unwrap());
+    let heavier = verdict(&measure_over(
+        dir.path(),
+        "identify_validate",
+        "[mismatch]\npayload_mass = 1.3\n",
+    ));
     println!("0.5 kg more payload: {}", heavier.line);
     assert!(!heavier.explains, "{}", heavier.line);
     assert!(
@@ -398,4 +407,52 @@ fn a_study_of_200_robots_drawn_from_the_rapier_identification_reports_its_probab
         (centre + half).min(1.0)
     );
     assert_eq!(line, expected);
+}
+
+/// Without the Coulomb term (viscous friction alone) the same proof on the default preset meets
+/// every bound: what the ignored proof misses comes from the dry friction near rest
+/// (docs/identification.md, Limits).
+#[test]
+fn with_viscous_friction_alone_the_rapier_proof_meets_its_bounds() {
+    let t = truth();
+    let dir = tempfile::tempdir().unwrap();
+    let mut runs = Vec::new();
+    for run in ["identify_excite", "identify_validate"] {
+        runs.push(measure_over(
+            dir.path(),
+            run,
+            "[friction]\ncoulomb = 0.0\nviscous = 9.0\n",
+        ));
+    }
+    let opts = IdentifyOptions::default();
+    let estimate = identify(&runs[0], &RobotParams::default(), &opts).unwrap();
+    let residual = validate(&estimate, &runs[1], opts.variant).unwrap();
+    let r = estimate.report("viscous.mcap", Some(residual));
+    let com_err = (0..3)
+        .map(|i| (r.platform_com_m[i] - t.com[i]).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "viscous only: mass {:.4} kg, COM {:.3} mm off, viscous {:?}, validation {:.2} %",
+        r.platform_mass_kg,
+        1e3 * com_err,
+        r.limb_viscous_ns_per_m,
+        100.0 * residual
+    );
+    assert!((r.platform_mass_kg / t.mass - 1.0).abs() <= 0.01);
+    assert!(com_err <= 1e-3, "COM {:?}", r.platform_com_m);
+    for v in r.limb_viscous_ns_per_m {
+        assert!(
+            (v / t.viscous - 1.0).abs() <= 0.05,
+            "{:?}",
+            r.limb_viscous_ns_per_m
+        );
+    }
+    for c in r.limb_coulomb_n {
+        assert!(
+            c < 0.05,
+            "Coulomb {:?} where the plant has none",
+            r.limb_coulomb_n
+        );
+    }
+    assert!(residual <= 0.03);
 }
