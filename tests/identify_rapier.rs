@@ -16,6 +16,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
+#[path = "support/report_study.rs"]
+mod report_study;
+use report_study::study_from_report;
+
 use upsps_twin::control::ctc::FrictionCompensation;
 use upsps_twin::experiments::compare::{nominal_vs_identified, run_contenders};
 use upsps_twin::identify::measured::{MeasuredRun, ReadOptions};
@@ -331,21 +335,7 @@ fn a_study_of_200_robots_drawn_from_the_rapier_identification_reports_its_probab
         .estimate
         .report("identify_excite.mcap", Some(id.validation_residual));
     std::fs::write(p("report.json"), serde_json::to_string(&r).unwrap()).unwrap();
-    std::fs::write(
-        p("study.toml"),
-        "name = \"from-rapier\"\nseed = 5\nrobot_from = \"report.json\"\ncontrollers = [\"ctc\"]\n\
-         plants = [\"rapier\"]\nsamples = 200\n\n[scenario]\nduration = 2.0\n",
-    )
-    .unwrap();
-    twin(&[
-        "study",
-        "--config",
-        &p("study.toml"),
-        "--out",
-        &p("study"),
-        "--no-mcap",
-    ]);
-    let text = std::fs::read_to_string(dir.path().join("study/results.csv")).unwrap();
+    let text = study_from_report(dir.path(), "study", 5, "rapier", 200, 2.0);
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();

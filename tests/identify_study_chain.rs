@@ -4,6 +4,10 @@
 
 use std::process::Command;
 
+#[path = "support/report_study.rs"]
+mod report_study;
+use report_study::study_from_report;
+
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
 
 fn twin(args: &[&str]) -> String {
@@ -46,21 +50,7 @@ fn measure_identify_study_report_runs_and_reports_a_probability() {
         serde_json::from_str(&std::fs::read_to_string(p("report.json")).unwrap()).unwrap();
     let keys = report["robot_distribution"]["keys"].as_array().unwrap();
     assert!(!keys.is_empty(), "report.json has a robot distribution");
-    std::fs::write(
-        p("study.toml"),
-        "name = \"chain\"\nseed = 3\nrobot_from = \"report.json\"\ncontrollers = [\"ctc\"]\n\
-         plants = [\"analytic\"]\nsamples = 12\n\n[scenario]\nduration = 2.0\n",
-    )
-    .unwrap();
-    twin(&[
-        "study",
-        "--config",
-        &p("study.toml"),
-        "--out",
-        &p("study"),
-        "--no-mcap",
-    ]);
-    let rows = std::fs::read_to_string(dir.path().join("study/results.csv")).unwrap();
+    let rows = study_from_report(dir.path(), "study", 3, "analytic", 12, 2.0);
     assert_eq!(rows.lines().count(), 13, "12 runs and the header");
     twin(&["study", "report", &p("study"), "--bound", "1e-3"]);
     let md = std::fs::read_to_string(dir.path().join("study/report/report.md")).unwrap();
@@ -103,23 +93,7 @@ fn a_friction_estimated_at_zero_gives_no_invalid_rows() {
             "covariance": [[25.0, 0.0, 0.0], [0.0, 36.0, 0.0], [0.0, 0.0, 1.0]]}}"#,
     )
     .unwrap();
-    std::fs::write(
-        p("study.toml"),
-        "name = \"at-zero\"\nseed = 5\nrobot_from = \"report.json\"\ncontrollers = [\"ctc\"]\n\
-         plants = [\"analytic\"]\nsamples = 16\n\n[scenario]\nduration = 0.2\n",
-    )
-    .unwrap();
-    let table = |out: &str| {
-        twin(&[
-            "study",
-            "--config",
-            &p("study.toml"),
-            "--out",
-            &p(out),
-            "--no-mcap",
-        ]);
-        std::fs::read_to_string(dir.path().join(out).join("results.csv")).unwrap()
-    };
+    let table = |out: &str| study_from_report(dir.path(), out, 5, "analytic", 16, 0.2);
     let rows = table("a");
     let header: Vec<&str> = rows.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
@@ -185,21 +159,7 @@ fn a_frictionless_run_identified_gives_a_study_without_invalid_rows() {
         .filter(|(k, m)| k.starts_with("friction.") && m.as_f64().unwrap() == 0.0)
         .count();
     assert!(at_zero >= 4, "the frictions are not at their bound: {d}");
-    std::fs::write(
-        p("study.toml"),
-        "name = \"frictionless\"\nseed = 9\nrobot_from = \"report.json\"\ncontrollers = \
-         [\"ctc\"]\nplants = [\"analytic\"]\nsamples = 8\n\n[scenario]\nduration = 0.2\n",
-    )
-    .unwrap();
-    twin(&[
-        "study",
-        "--config",
-        &p("study.toml"),
-        "--out",
-        &p("study"),
-        "--no-mcap",
-    ]);
-    let rows = std::fs::read_to_string(dir.path().join("study/results.csv")).unwrap();
+    let rows = study_from_report(dir.path(), "study", 9, "analytic", 8, 0.2);
     let header: Vec<&str> = rows.lines().next().unwrap().split(',').collect();
     let failure = header.iter().position(|h| *h == "failure").unwrap();
     assert_eq!(rows.lines().count(), 9, "8 runs and the header");

@@ -1,0 +1,41 @@
+//! A study whose robots are drawn from `report.json` (`robot_from`), run through the CLI.
+
+use std::path::Path;
+use std::process::Command;
+
+/// The study of one controller (CTC) on `plant`, `samples` robots drawn from `dir/report.json`,
+/// `duration` seconds each, written as `dir/study.toml` and run into `dir/<out>`; its
+/// results.csv.
+pub fn study_from_report(
+    dir: &Path,
+    out: &str,
+    seed: u64,
+    plant: &str,
+    samples: usize,
+    duration: f64,
+) -> String {
+    let config = dir.join("study.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "name = \"from-report\"\nseed = {seed}\nrobot_from = \"report.json\"\n\
+             controllers = [\"ctc\"]\nplants = [\"{plant}\"]\nsamples = {samples}\n\n\
+             [scenario]\nduration = {duration:?}\n"
+        ),
+    )
+    .unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
+        .args(["study", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(dir.join(out))
+        .arg("--no-mcap")
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "study: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    std::fs::read_to_string(dir.join(out).join("results.csv")).unwrap()
+}
