@@ -129,39 +129,15 @@ struct Rows<'a> {
 }
 
 impl<'a> Rows<'a> {
-    /// When the samples were low-passed, the Coulomb columns come from the sharper rates and are
-    /// low-passed like the forces: the forces were filtered after the friction's near-step at each
-    /// reversal, so the column must be too, with the step at the true reversal. The sharper rate
-    /// carries noise comparable to the tanh's smoothing velocity, and a column of noisy rates
-    /// biases the friction (errors in variables): each value is tanh's expectation over that
-    /// noise (5-point Gauss-Hermite), sigma from the limb-length noise and the filter's gain.
+    /// The Coulomb columns of [`coulomb_columns`]: the forces were filtered after the friction's
+    /// near-step at each reversal, so the column must be too, with the step at the true reversal.
     fn new(input: &'a FitInput<'a>, samples: &'a Samples) -> Self {
-        let fs = 1.0 / samples.dt;
-        let coulomb = samples.cutoff_hz.map(|fc| {
-            let sharp = (SHARP_CUTOFF_FACTOR * fc).min(0.25 * fs);
-            let gain = difference_gain(Some(sharp), fs, false);
-            let n = samples.len();
-            let mut cols = vec![Vector4::zeros(); n];
-            for i in 0..4 {
-                let sigma = input.limb_length_noise[i] * gain.sqrt();
-                let vc = input.coulomb_velocity;
-                let col: Vec<f64> = (0..n)
-                    .map(|k| {
-                        let qd = limb_lengths_and_rates(
-                            input.model,
-                            &samples.x[k],
-                            &samples.xd_sharp[k],
-                        )
-                        .1;
-                        expected_tanh(qd[i], sigma, vc)
-                    })
-                    .collect();
-                for (k, v) in filtfilt(&col, fc, fs).into_iter().enumerate() {
-                    cols[k][i] = v;
-                }
-            }
-            cols
-        });
+        let coulomb = coulomb_columns(
+            input.model,
+            samples,
+            input.coulomb_velocity,
+            &input.limb_length_noise,
+        );
         Self {
             input,
             samples,
@@ -190,6 +166,38 @@ impl<'a> Rows<'a> {
         }
         Ok(&self.y)
     }
+}
+
+/// The Coulomb columns tanh(q_dot / v_c) per sample as the low-passed forces saw them, when the
+/// samples were low-passed (else `None`: the plain column at the samples' rates). The sharper
+/// rates carry noise comparable to v_c (errors in variables): each value is tanh's expectation
+/// over it, sigma from the limb-length noise and the filter's gain (zero noise: tanh itself).
+pub fn coulomb_columns(
+    model: &RobotModel,
+    samples: &Samples,
+    coulomb_velocity: f64,
+    limb_length_noise: &[f64; 4],
+) -> Option<Vec<Vector4<f64>>> {
+    let fs = 1.0 / samples.dt;
+    samples.cutoff_hz.map(|fc| {
+        let sharp = (SHARP_CUTOFF_FACTOR * fc).min(0.25 * fs);
+        let gain = difference_gain(Some(sharp), fs, false);
+        let rates: Vec<Vector4<f64>> = (0..samples.len())
+            .map(|k| limb_lengths_and_rates(model, &samples.x[k], &samples.xd_sharp[k]).1)
+            .collect();
+        let mut cols = vec![Vector4::zeros(); rates.len()];
+        for i in 0..4 {
+            let sigma = limb_length_noise[i] * gain.sqrt();
+            let col: Vec<f64> = rates
+                .iter()
+                .map(|qd| expected_tanh(qd[i], sigma, coulomb_velocity))
+                .collect();
+            for (k, v) in filtfilt(&col, fc, fs).into_iter().enumerate() {
+                cols[k][i] = v;
+            }
+        }
+        cols
+    })
 }
 
 /// E[tanh((v + n) / vc)] for n ~ N(0, sigma^2), by 5-point Gauss-Hermite quadrature.

@@ -6,9 +6,8 @@
 use nalgebra::Vector4;
 use serde::Serialize;
 
-use super::estimate::predict;
+use super::estimate::coulomb_columns;
 use super::measured::Samples;
-use super::regressor::{Theta, COULOMB, VISCOUS};
 use crate::plant::imperfections::Friction;
 use crate::robot::dynamics::{evaluate, inverse_dynamics};
 use crate::robot::names::{AXIS_NAMES, LIMB_NAMES};
@@ -168,20 +167,14 @@ pub fn replay(
     // (its Coulomb term from the sharp rates, low-passed like the forces), so that a replay of
     // an identified robot reproduces the residual its report states.
     if let Some(f) = friction {
-        // Y is linear in theta: the friction's entries alone give the friction's forces.
-        let mut theta = Theta::zeros();
-        for i in 0..4 {
-            theta[COULOMB + i] = f.coulomb[i];
-            theta[VISCOUS + i] = f.viscous[i];
-        }
-        let fric =
-            predict(model, samples, &theta, f.coulomb_velocity).map_err(|e| ReplayError {
-                input: input.to_string(),
-                t: samples.t.first().copied().unwrap_or(0.0),
-                msg: e.to_string(),
-            })?;
+        let vc = f.coulomb_velocity;
+        let coulomb = coulomb_columns(model, samples, vc, &[0.0; 4]);
         for k in 0..n {
-            s.predicted[k] += fric[k];
+            let qd = s.qd[k];
+            s.predicted[k] += Vector4::from_fn(|i, _| {
+                let col = coulomb.as_ref().map_or((qd[i] / vc).tanh(), |c| c[k][i]);
+                f.coulomb[i] * col + f.viscous[i] * qd[i]
+            });
         }
     }
     Ok(s)
