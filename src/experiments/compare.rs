@@ -100,9 +100,6 @@ pub enum CompareError {
     Record(#[from] RecordError),
 }
 
-/// An identification report whose limb friction cannot be read; names the file and the key.
-pub type FrictionReportError = ReportFileError;
-
 /// The per-run MCAP recorder (`<out>/<plant>-<controller>.mcap`).
 pub fn mcap_recorder(
     path: &Path,
@@ -174,12 +171,11 @@ pub fn nominal_vs_identified(
 pub fn friction_of_report(
     text: &str,
     origin: &str,
-) -> Result<FrictionCompensation, FrictionReportError> {
+) -> Result<FrictionCompensation, ReportFileError> {
     let report = ReportFile::parse(text, origin)?;
-    let four = |key| report.four(key);
     Ok(FrictionCompensation {
-        coulomb: four("limb_coulomb_n")?,
-        viscous: four("limb_viscous_ns_per_m")?,
+        coulomb: report.four("limb_coulomb_n")?,
+        viscous: report.four("limb_viscous_ns_per_m")?,
         ..Default::default()
     })
 }

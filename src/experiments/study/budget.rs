@@ -99,7 +99,7 @@ pub fn free_disk_bytes(path: &Path) -> Option<u64> {
     (rc == 0).then(|| s.f_bavail as u64 * s.f_frsize as u64)
 }
 
-pub use crate::config::memory::available_memory_bytes;
+use crate::config::memory::available_memory_bytes;
 
 /// Refuses a report of `rows` rows that cannot be held in the memory available.
 pub fn check_report_memory(rows: u64) -> Result<(), StudyError> {

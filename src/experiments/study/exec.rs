@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 
-use super::budget::{available_memory_bytes, free_disk_bytes, Budget};
+use super::budget::{free_disk_bytes, Budget};
 use super::expand::{run_id, RunSetup, RunSpec};
 use super::files::{io_err, write_atomic, ShardError, StudyError};
 use super::lock::StudyLock;
@@ -21,6 +21,7 @@ use super::progress::Progress;
 use super::resolved::{refuse_foreign, DirMeta, Fingerprint};
 use super::spec::Study;
 use super::table::{read_row, RunRow, TableWriter};
+use crate::config::memory::available_memory_bytes;
 use crate::run::build::run_scenario_with;
 
 /// Most worker threads (`--jobs`).
