@@ -6,6 +6,7 @@
 use nalgebra::{Isometry3, Vector3, Vector4};
 
 use super::imperfections::{Disturbance, Friction};
+use super::payload::{advance, Scheduled};
 use super::{Plant, PlantError, Telemetry};
 use crate::robot::checks::{check_finite, check_strokes};
 use crate::robot::dynamics::{
@@ -17,7 +18,15 @@ use crate::robot::ModelError;
 use crate::robot::{ModelData, RobotModel, State};
 
 pub struct AnalyticPlant {
-    pub model: RobotModel,
+    /// The model of each stretch of the run: the plant's robot, then one per plant event
+    /// (built up front, [`Self::with_events`]); `active` indexes the one in force.
+    models: Vec<RobotModel>,
+    /// The step at which each event's model takes over (`models[i + 1]`).
+    switches: Vec<Scheduled<usize>>,
+    next_switch: usize,
+    active: usize,
+    /// Control steps taken.
+    steps: usize,
     data: ModelData,
     pub friction: Friction,
     pub disturbance: Disturbance,
@@ -53,7 +62,11 @@ impl AnalyticPlant {
         } = config;
         check_finite(&initial)?;
         let mut p = Self {
-            model,
+            models: vec![model],
+            switches: Vec::new(),
+            next_switch: 0,
+            active: 0,
+            steps: 0,
             data: ModelData::new(),
             friction,
             disturbance,
@@ -63,11 +76,30 @@ impl AnalyticPlant {
             substeps: substeps.max(1),
             telemetry: Telemetry::default(),
         };
-        update_kinematics(&p.model, &mut p.data, &initial.x, &initial.xd);
-        check_strokes(&p.model, &p.data.q)?;
+        update_kinematics(&p.models[0], &mut p.data, &initial.x, &initial.xd);
+        check_strokes(&p.models[0], &p.data.q)?;
         p.telemetry.q = p.data.q;
         p.telemetry.qd = p.data.qd;
         Ok(p)
+    }
+
+    /// The plant with timed events: each entry's model (the plant's robot with the event's
+    /// payload, `plant::payload::with_point_mass`) is in force from the start of its step on
+    /// (`plant::payload`, When). Built before the run, so a step only switches an index.
+    pub fn with_events(mut self, events: Vec<Scheduled<RobotModel>>) -> Self {
+        for e in events {
+            self.switches.push(Scheduled {
+                step: e.step,
+                value: self.models.len(),
+            });
+            self.models.push(e.value);
+        }
+        self
+    }
+
+    /// The model in force (the plant's robot, with the payload of the last event applied).
+    pub fn model(&self) -> &RobotModel {
+        &self.models[self.active]
     }
 
     /// Generalised forces of friction and passive-joint damping at the evaluated state in `data`
@@ -108,7 +140,7 @@ impl AnalyticPlant {
         tau: &Vector4<f64>,
         limb_friction: &mut Vector4<f64>,
     ) -> Result<Vector4<f64>, ModelError> {
-        evaluate(&self.model, &mut self.data, x, xd);
+        evaluate(&self.models[self.active], &mut self.data, x, xd);
         let q_ext = wrench_to_generalised(&self.data, wrench) + self.friction_forces(limb_friction);
         forward_dynamics(&self.data, tau, &q_ext)
     }
@@ -141,6 +173,10 @@ impl Plant for AnalyticPlant {
 
     fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
         crate::plant::interface::check_forces(tau, self.t)?;
+        if let Some(i) = advance(&self.switches, &mut self.next_switch, self.steps) {
+            self.active = self.switches[i].value;
+        }
+        self.steps += 1;
         let h = self.dt / self.substeps as f64;
         let mut fr = Vector4::zeros();
         let mut fr_first = Vector4::zeros();
@@ -173,12 +209,13 @@ impl Plant for AnalyticPlant {
         self.t += self.dt;
         self.diverged(self.t, &self.state.x, &self.state.xd)?;
         // Limb lengths and rates only (the full kinematics is redone by the next step).
-        let (q, qd) = limb_lengths_and_rates(&self.model, &self.state.x, &self.state.xd);
+        let model = &self.models[self.active];
+        let (q, qd) = limb_lengths_and_rates(model, &self.state.x, &self.state.xd);
         self.telemetry.q = q;
         self.telemetry.qd = qd;
         self.telemetry.tau = *tau;
         self.telemetry.friction = fr_first;
-        check_strokes(&self.model, &q)?;
+        check_strokes(&self.models[self.active], &q)?;
         Ok(())
     }
 
@@ -189,8 +226,8 @@ impl Plant for AnalyticPlant {
     fn link_poses(&self) -> [Isometry3<f64>; 10] {
         // A scratch workspace (stack, fixed size): `self.data` holds the last RK4 stage.
         let mut d = ModelData::new();
-        update_kinematics(&self.model, &mut d, &self.state.x, &self.state.xd);
-        link_poses(&self.model, &d)
+        update_kinematics(self.model(), &mut d, &self.state.x, &self.state.xd);
+        link_poses(self.model(), &d)
     }
 }
 

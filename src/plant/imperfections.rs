@@ -9,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use super::payload::{with_point_mass, Payload};
 use crate::robot::RobotParams;
 
 /// One value per limb (q0..q3). A scenario gives one number for all four or an array of four
@@ -301,22 +302,18 @@ impl Mismatch {
     pub fn apply(&self, nominal: &RobotParams) -> RobotParams {
         let mut p = nominal.clone();
         let pl = &mut p.platform;
-        let m0 = pl.mass * self.platform_mass_scale;
-        let c0 = Vector3::from(pl.com) + Vector3::from(self.platform_com_offset);
-        let mut inertia =
-            nalgebra::Matrix3::from_fn(|r, c| pl.inertia[r][c] * self.platform_inertia_scale);
-        // Combine with the payload (parallel-axis theorem about the new centre of mass).
-        let mp = self.payload_mass;
-        let cp = Vector3::from(self.payload_position);
-        let m = m0 + mp;
-        let com = (c0 * m0 + cp * mp) / m;
-        let shift = |mass: f64, d: Vector3<f64>| {
-            (nalgebra::Matrix3::identity() * d.dot(&d) - d * d.transpose()) * mass
+        pl.mass *= self.platform_mass_scale;
+        pl.com = (Vector3::from(pl.com) + Vector3::from(self.platform_com_offset)).into();
+        for row in &mut pl.inertia {
+            for v in row {
+                *v *= self.platform_inertia_scale;
+            }
+        }
+        let payload = Payload {
+            mass: self.payload_mass,
+            position: Vector3::from(self.payload_position),
         };
-        inertia += shift(m0, c0 - com) + shift(mp, cp - com);
-        pl.mass = m;
-        pl.com = com.into();
-        pl.inertia = std::array::from_fn(|r| std::array::from_fn(|c| inertia[(r, c)]));
+        let mut p = with_point_mass(&p, &payload);
 
         p.central.piston_mass *= self.central_piston_mass_scale;
         for body in [&mut p.leg_cylinder, &mut p.leg_piston] {

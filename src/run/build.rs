@@ -5,20 +5,21 @@
 
 use nalgebra::Vector4;
 
-use crate::config::ConfigError;
+use crate::config::{Checker, ConfigError};
 use crate::control::ctc::Ctc;
 use crate::control::feedforward::Feedforward;
 use crate::control::ga::GaCtc;
 use crate::control::Controller;
 use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
 use crate::plant::imperfections::Disturbance;
+use crate::plant::payload::{check_event_robots, schedule, with_point_mass, PayloadEvent};
 use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantBuildError, PlantError};
 use crate::robot::{RobotModel, RobotParams};
 use crate::run::bounds::mismatched_params;
 use crate::run::budget::{Budget, Outputs};
 use crate::run::closed_loop::{run, LoopConfig, LoopEnd};
-use crate::run::outcome::{FailureKind, Outcome, Summary};
+use crate::run::outcome::{EventRecord, FailureKind, Outcome, Summary};
 use crate::run::recorder::Recorder;
 use crate::run::reference_check::check_reference;
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
@@ -47,7 +48,8 @@ pub fn check_run(
 ) -> Result<Budget, ConfigError> {
     let budget = Budget::of(scenario, outputs);
     budget.check(scenario, origin, max_mcap_bytes)?;
-    mismatched_params(&scenario.mismatch, nominal, origin)?;
+    let plant_robot = mismatched_params(&scenario.mismatch, nominal, origin)?;
+    check_event_robots(&Checker::new(origin), &scenario.events, &plant_robot)?;
     let mut model = RobotModel::new(nominal, scenario.controller.variant);
     model.cond_limit = scenario.limits.max_jacobian_condition;
     let reference = scenario.trajectory();
@@ -117,32 +119,42 @@ pub fn build_plant(
 ) -> Result<Box<dyn Plant>, BuildError> {
     let params = scenario.mismatch.apply(nominal);
     let x0 = scenario.initial_state();
+    let dt = scenario.control_period;
     match scenario.plant.kind {
         PlantKind::Analytic => {
-            let mut model = RobotModel::new(&params, scenario.plant.variant);
-            model.cond_limit = f64::INFINITY; // the plant moves wherever physics takes it
-            Ok(Box::new(AnalyticPlant::new(AnalyticConfig {
-                model,
+            let model_of = |p: &RobotParams| {
+                let mut model = RobotModel::new(p, scenario.plant.variant);
+                model.cond_limit = f64::INFINITY; // the plant moves wherever physics takes it
+                model
+            };
+            let events = schedule(&scenario.events, dt, |e| {
+                model_of(&with_point_mass(&params, &e.payload()))
+            });
+            let plant = AnalyticPlant::new(AnalyticConfig {
+                model: model_of(&params),
                 friction: scenario.friction,
                 disturbance: build_disturbance(scenario),
                 initial: x0,
-                dt: scenario.control_period,
+                dt,
                 substeps: scenario.plant.substeps,
-            })?))
+            })?;
+            Ok(Box::new(plant.with_events(events)))
         }
         PlantKind::Rapier => {
             if scenario.rapier.urdf.is_some() && !scenario.mismatch.is_identity() {
                 return Err(BuildError::Plant(PlantBuildError::UrdfWithMismatch.into()));
             }
-            Ok(Box::new(RapierPlant::new(RapierConfig {
+            let plant = RapierPlant::new(RapierConfig {
                 params: &params,
                 settings: &scenario.rapier,
                 friction: scenario.friction,
                 disturbance: build_disturbance(scenario),
                 initial: x0,
-                dt: scenario.control_period,
+                dt,
                 closure_bound: scenario.limits.max_closure_error,
-            })?))
+            })?;
+            let events = schedule(&scenario.events, dt, PayloadEvent::payload);
+            Ok(Box::new(plant.with_events(&events)))
         }
     }
 }
@@ -176,8 +188,25 @@ pub fn summarize(
         max_abs_tau: m.max_abs_tau(),
         max_jacobian_condition: m.max_jacobian_condition(),
         max_loop_closure_error: m.max_loop_closure_error(),
+        events: applied_events(scenario, end.steps),
         outcome: end.outcome,
     }
+}
+
+/// The scenario's plant events with the time each took effect and whether the run got there
+/// (the step of the event ran).
+fn applied_events(scenario: &Scenario, steps: usize) -> Vec<EventRecord> {
+    let dt = scenario.control_period;
+    schedule(&scenario.events, dt, |e| *e)
+        .into_iter()
+        .map(|s| EventRecord {
+            time: s.value.time,
+            applied_at: s.step as f64 * dt,
+            applied: s.step < steps,
+            payload_mass: s.value.payload_mass,
+            payload_position: s.value.payload_position,
+        })
+        .collect()
 }
 
 /// Builds and runs the scenario; the recorder is finished with the summary, which says so when

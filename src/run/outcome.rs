@@ -135,6 +135,22 @@ pub struct Summary {
     pub max_abs_tau: f64,
     pub max_jacobian_condition: f64,
     pub max_loop_closure_error: f64,
+    /// The plant events of the scenario (`[[event]]`), in time order; absent when none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<EventRecord>,
+}
+
+/// A plant event as a run's summary lists it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EventRecord {
+    /// The scenario's `time` (s).
+    pub time: f64,
+    /// The start of the control step at which it took effect (s; `plant::payload`, When).
+    pub applied_at: f64,
+    /// False when the run stopped before that step.
+    pub applied: bool,
+    pub payload_mass: f64,
+    pub payload_position: [f64; 3],
 }
 
 impl Summary {
@@ -190,6 +206,15 @@ pub fn format_table(s: &Summary) -> String {
         );
     }
     out += "\n";
+    for e in &s.events {
+        let [x, y, z] = e.payload_position;
+        out += &format!(
+            "event at t = {:.3} s: payload {:.3} kg at [{x:.3}, {y:.3}, {z:.3}] m{}\n",
+            e.applied_at,
+            e.payload_mass,
+            if e.applied { "" } else { " (not reached)" }
+        );
+    }
     out
 }
 

@@ -12,6 +12,7 @@ use crate::control::ctc::{FrictionCompensation, Gains};
 use crate::control::ga::settings::MAX_GAIN;
 use crate::control::ga::GaSettings;
 use crate::plant::imperfections::{DisturbanceConfig, Friction, Mismatch};
+use crate::plant::payload::{check_events, PayloadEvent};
 use crate::plant::rapier::RapierSettings;
 use crate::robot::model::DEFAULT_COND_LIMIT;
 use crate::robot::{State, Variant};
@@ -56,6 +57,10 @@ pub struct Scenario {
     pub record: RecordConfig,
     pub sensor: SensorConfig,
     pub rapier: RapierSettings,
+    /// Timed plant events, `[[event]]` (`plant::payload`): the payload the platform carries from
+    /// each event's time on. Written last (TOML puts arrays of tables after the sections).
+    #[serde(rename = "event", skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<PayloadEvent>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -229,6 +234,7 @@ impl Scenario {
             record: RecordConfig::default(),
             sensor: SensorConfig::default(),
             rapier: RapierSettings::default(),
+            events: Vec::new(),
         }
     }
 
@@ -299,6 +305,7 @@ impl Scenario {
         c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
         self.controller.ga.validate(origin)?;
         self.rapier.validate(origin)?;
+        check_events(&c, &self.events, self.steps(), self.control_period)?;
         let init = &self.initial;
         let limit = self.controller.force_limit.as_ref();
         bounds::check_initial(&c, &init.error, &init.velocity, limit)?;
@@ -494,6 +501,22 @@ mod tests {
         assert_eq!(bare.limits.max_jacobian_condition, DEFAULT_COND_LIMIT);
         // A file with no key at all is the bare scenario.
         assert_eq!(Scenario::from_toml_str("", "empty.toml").unwrap(), bare);
+    }
+
+    #[test]
+    fn events_round_trip_and_are_checked_in_order() {
+        let text = "duration = 2.0\n[[event]]\ntime = 0.5\npayload_mass = 1.0\npayload_position = [0.03, -0.02, 0.01]\n[[event]]\ntime = 1.5\npayload_mass = 0.0\n";
+        let s = Scenario::from_toml_str(text, "e.toml").unwrap();
+        assert_eq!(s.events.len(), 2);
+        assert_eq!(s.events[1].payload_position, [0.0; 3]);
+        assert_eq!(Scenario::from_toml_str(&s.to_toml(), "again").unwrap(), s);
+        let e = Scenario::from_toml_str(&text.replace("1.5", "0.4"), "e.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`event[1].time` is 0.4; allowed range (0.5, 1.999]"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -6,6 +6,7 @@ use super::settings::RapierSettings;
 use crate::export::urdf::{joint_positions, urdf};
 use crate::export::urdf_model::{JointKind, UrdfModel};
 use crate::plant::imperfections::{Disturbance, Friction};
+use crate::plant::payload::{advance, Payload, Scheduled};
 use crate::plant::{Plant, PlantBuildError, PlantError, Telemetry, UnfitUrdf};
 use crate::robot::checks::{check_finite, check_strokes};
 use crate::robot::kinematics::{euler_rate_map, update_kinematics};
@@ -14,7 +15,8 @@ use crate::robot::names::LINK_NAMES;
 use crate::robot::ModelError;
 use crate::robot::{ModelData, RobotModel, RobotParams, State, Variant};
 use nalgebra::{Isometry3, Vector3, Vector4};
-use rapier3d_f64::prelude::{PhysicsWorld, RigidBodyHandle};
+use rapier3d_f64::dynamics::RigidBodyAdditionalMassProps;
+use rapier3d_f64::prelude::{MassProperties, PhysicsWorld, RigidBodyHandle, Vector};
 
 /// An actuated prismatic joint: the limb length is the child link origin's coordinate along
 /// the joint axis in the parent link frame (for the generated URDF: |A_i - B_i|, and z).
@@ -78,6 +80,12 @@ pub struct RapierPlant {
     dt: f64,
     substeps: usize,
     telemetry: Telemetry,
+    /// The platform body's mass properties from each plant event's step on (built up front,
+    /// [`Self::with_events`]), and the next one due.
+    payloads: Vec<Scheduled<MassProperties>>,
+    next_payload: usize,
+    /// Control steps taken.
+    steps: usize,
 }
 
 impl RapierPlant {
@@ -166,6 +174,9 @@ impl RapierPlant {
             dt: cfg.dt,
             substeps: s.substeps,
             telemetry: Telemetry::default(),
+            payloads: Vec::new(),
+            next_payload: 0,
+            steps: 0,
         };
         plant.measure()?;
         if plant.telemetry.closure_error > 1e-9 {
@@ -175,6 +186,41 @@ impl RapierPlant {
         }
         plant.check()?;
         Ok(plant)
+    }
+
+    /// The plant with timed events: from the start of each entry's step on (`plant::payload`,
+    /// When) the platform body carries its own inertia plus the entry's point mass, at its
+    /// position in the platform frame (the body's frame). The mass properties are combined
+    /// here, before the run; a step only hands them to rapier, which boxes them (one small
+    /// allocation per event, none between events).
+    pub fn with_events(mut self, events: &[Scheduled<Payload>]) -> Self {
+        let mprops = self.world.bodies[self.platform].mass_properties();
+        let own = match mprops.additional_local_mprops.as_deref() {
+            Some(RigidBodyAdditionalMassProps::MassProps(p)) => *p,
+            _ => mprops.local_mprops,
+        };
+        for e in events {
+            let p = &e.value;
+            let value = if p.mass == 0.0 {
+                own
+            } else {
+                own + MassProperties::new(to_vec(&p.position), p.mass, Vector::ZERO)
+            };
+            self.payloads.push(Scheduled {
+                step: e.step,
+                value,
+            });
+        }
+        self
+    }
+
+    /// Hands the platform the payload of an event due at this step, if any.
+    fn apply_events(&mut self) {
+        if let Some(i) = advance(&self.payloads, &mut self.next_payload, self.steps) {
+            let props = self.payloads[i].value;
+            self.world.bodies[self.platform].set_additional_mass_properties(props, true);
+        }
+        self.steps += 1;
     }
 
     /// Limb length and rate of a slider.
@@ -419,6 +465,7 @@ impl Plant for RapierPlant {
 
     fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
         crate::plant::interface::check_forces(tau, self.t)?;
+        self.apply_events();
         let h = self.dt / self.substeps as f64;
         let mut fr = Vector4::zeros();
         self.telemetry.disturbance = self.disturbance.wrench(self.t);
