@@ -68,7 +68,11 @@ fn round_trip_counts_summary_metadata_attachments() {
 
     let n = summary.steps as u64 + 1; // every period and the final state
     let c = counts(&bytes);
-    assert_eq!(c.len(), 14, "{c:?}");
+    assert_eq!(c.len(), 15, "{c:?}");
+    assert_eq!(
+        c["/events"], 0,
+        "a run without plant events has no /events message"
+    );
     for topic in ["/tf", "/joint_states", "/state/actual", "/control/error"] {
         assert_eq!(c[topic], n, "{topic}");
     }

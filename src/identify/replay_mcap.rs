@@ -198,6 +198,7 @@ fn replay_sample(
 fn is_due(cadence: Cadence, k: usize, stamp: u64, next: &mut u64) -> bool {
     match cadence {
         Cadence::Once => k == 0,
+        Cadence::Event => false,
         Cadence::Every(p) | Cadence::ControlEvery(p) => {
             let due = stamp >= *next;
             if due {

@@ -25,6 +25,7 @@
 //! | `/plant/friction` | `upsps.LimbForces` | `protobuf` | friction along `central, leg1, leg2, leg3` (N) over the period that ended |
 //! | `/plots/tracking_error` | `sensor_msgs/msg/JointState` | `cdr` | for Rerun's plots: e, e_dot, Kp e + Kd e_dot per axis, every 5 ms |
 //! | `/plots/gains` | `sensor_msgs/msg/JointState` | `cdr` | for Rerun's plots: Kp, Kd, Kd / (2 sqrt Kp) per axis, every 5 ms |
+//! | `/events` | `upsps.PayloadEvent` | `protobuf` | one per plant event (`[[event]]`), stamped at the step it took effect: `time` (the scenario's, s), `payload_mass` (kg), `payload_x, payload_y, payload_z` (m, platform frame); none in a run without events |
 //!
 //! The `/control/*`, `/diagnostics` and `/plots/*` channels have no message for the final sample (the loop
 //! measures the final state but does not act on it), so they hold one message fewer. Within a

@@ -119,6 +119,23 @@ pub const DIAGNOSTICS: FlatMessage = FlatMessage {
     )],
 };
 
+/// A plant event (`[[event]]`): the scenario's time (s) and the payload from then on (kg; m,
+/// platform frame). The message's timestamp is when it took effect.
+pub const PAYLOAD_EVENT: FlatMessage = FlatMessage {
+    name: "PayloadEvent",
+    fields: &[doubles(
+        "",
+        &[
+            "time",
+            "payload_mass",
+            "payload_x",
+            "payload_y",
+            "payload_z",
+        ],
+        "",
+    )],
+};
+
 const TIMESTAMP_FILE: &str = "google/protobuf/timestamp.proto";
 
 fn field(name: &str, number: i32, ty: Type, type_name: Option<&str>) -> FieldDescriptorProto {

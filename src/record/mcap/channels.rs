@@ -88,6 +88,9 @@ pub enum Cadence {
     Control,
     /// As [`Cadence::Control`], at most every this many ns.
     ControlEvery(u64),
+    /// Once per plant event the run reaches, at the start of the step it took effect
+    /// (`plant::payload`, When), whatever the decimation.
+    Event,
 }
 
 /// Position, velocity and effort of a `sensor_msgs/JointState` from a sample.
@@ -111,6 +114,8 @@ pub enum Content {
     },
     /// The channel's [`Schema::Flat`] message.
     Flat(FlatFill),
+    /// A plant event of the scenario ([`proto::PAYLOAD_EVENT`]), not a sample.
+    Event,
 }
 
 /// One channel of the file.
@@ -158,7 +163,7 @@ const fn flat(
 }
 
 /// Every channel of a run, in the order they are registered and written within a period.
-pub const CHANNELS: [Channel; 14] = [
+pub const CHANNELS: [Channel; 15] = [
     Channel {
         topic: "/robot_description",
         schema: STRING,
@@ -314,6 +319,16 @@ pub const CHANNELS: [Channel; 14] = [
         description: "for Rerun's automatic plots, per axis: position = Kp, velocity = Kd, \
                       effort = the damping ratio Kd / (2 sqrt Kp) of Eq. 44; decimated",
     },
+    Channel {
+        topic: "/events",
+        schema: Schema::Flat(proto::PAYLOAD_EVENT),
+        encoding: "protobuf",
+        cadence: Cadence::Event,
+        content: Content::Event,
+        description:
+            "each plant event ([[event]]) at the step it took effect: the scenario's \
+                      time (s), the payload mass (kg) and position (m, platform frame) from then on",
+    },
 ];
 
 #[cfg(test)]
@@ -366,7 +381,7 @@ mod tests {
             assert!(!c.description.is_empty() && !c.schema.data().is_empty());
             let fits = matches!(
                 (c.schema, c.content),
-                (Schema::Flat(_), Content::Flat(_))
+                (Schema::Flat(_), Content::Flat(_) | Content::Event)
                     | (
                         Schema::Ros2 { .. },
                         Content::Urdf | Content::JointState { .. }

@@ -89,8 +89,24 @@ impl Encoder {
                 fill(s, &mut self.values);
                 msg.encode(stamp, &self.values, buf);
             }
-            (_, None) => return Ok(false),
+            (Content::Event, _) | (_, None) => return Ok(false),
         }
         Ok(true)
+    }
+
+    /// Writes the [`Content::Event`] message of `ch` with `values` (its fields) into `buf`.
+    pub fn encode_event(
+        &mut self,
+        ch: &Channel,
+        stamp: u64,
+        values: &[f64],
+        buf: &mut Vec<u8>,
+    ) -> Result<(), EncodeError> {
+        buf.clear();
+        let Schema::Flat(msg) = ch.schema else {
+            return Err(EncodeError::NotFlat { topic: ch.topic });
+        };
+        msg.encode(stamp, values, buf);
+        Ok(())
     }
 }

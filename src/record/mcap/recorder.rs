@@ -28,6 +28,7 @@ use super::encoder::Encoder;
 use super::metadata::{described, status_record, summary_records, write_opening, Status};
 use super::run_info::RunInfo;
 use super::writer::{discard_if_empty, mcap_msg, werr, Guarded, WriterThread};
+use crate::plant::payload::schedule;
 use crate::run::outcome::Summary;
 use crate::run::recorder::{RecordError, Recorder, StepSample};
 
@@ -49,6 +50,10 @@ pub struct McapRecorder {
     start_ns: u64,
     last_ns: u64,
     recorded: u64,
+    /// The scenario's plant events: log time of the step each takes effect, and the fields of
+    /// its `/events` message; `next_event` is the first not yet written.
+    events: Vec<(u64, [f64; 5])>,
+    next_event: usize,
 }
 
 impl McapRecorder {
@@ -96,6 +101,8 @@ impl McapRecorder {
             start_ns: start,
             last_ns: start,
             recorded: 0,
+            events: event_messages(&info),
+            next_event: 0,
         };
         for (k, ch) in CHANNELS.iter().enumerate() {
             if ch.cadence == Cadence::Once {
@@ -113,6 +120,25 @@ impl McapRecorder {
             .map_err(|e| werr(self.out.file(), e))?;
         if written {
             self.out.write(self.ids[k], stamp, &self.buf)?;
+        }
+        Ok(())
+    }
+
+    /// Writes the `/events` message of every event that took effect by `stamp` (before the
+    /// sample's messages, so the file stays in time order).
+    fn emit_events(&mut self, stamp: u64) -> Result<(), RecordError> {
+        let Some(k) = CHANNELS.iter().position(|c| c.cadence == Cadence::Event) else {
+            return Ok(());
+        };
+        while let Some(&(at, values)) = self.events.get(self.next_event) {
+            if at > stamp {
+                break;
+            }
+            self.enc
+                .encode_event(&CHANNELS[k], at, &values, &mut self.buf)
+                .map_err(|e| werr(self.out.file(), e))?;
+            self.out.write(self.ids[k], at, &self.buf)?;
+            self.next_event += 1;
         }
         Ok(())
     }
@@ -160,10 +186,11 @@ impl Recorder for McapRecorder {
     fn record(&mut self, s: &StepSample) -> Result<(), RecordError> {
         let stamp = self.start_ns + (s.t * 1e9).round() as u64;
         self.last_ns = self.last_ns.max(stamp);
+        self.emit_events(stamp)?;
         let control = acted(&s.control);
         for (k, ch) in CHANNELS.iter().enumerate() {
             let due = match ch.cadence {
-                Cadence::Once => false,
+                Cadence::Once | Cadence::Event => false,
                 Cadence::Period => true,
                 Cadence::Control => control,
                 Cadence::Every(period) | Cadence::ControlEvery(period) => {
@@ -191,6 +218,20 @@ impl Recorder for McapRecorder {
         };
         self.close(status, summary.error(), Some(summary))
     }
+}
+
+/// The `/events` messages of the run `info`: log time of each event's step and its fields.
+fn event_messages(info: &RunInfo) -> Vec<(u64, [f64; 5])> {
+    let s = &info.scenario;
+    let dt = s.control_period;
+    schedule(&s.events, dt, |e| *e)
+        .into_iter()
+        .map(|ev| {
+            let at = info.start_ns + (ev.step as f64 * dt * 1e9).round() as u64;
+            let [x, y, z] = ev.value.payload_position;
+            (at, [ev.value.time, ev.value.payload_mass, x, y, z])
+        })
+        .collect()
 }
 
 impl Drop for McapRecorder {

@@ -5,7 +5,7 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector4};
 
-use super::channels::{Cadence, CHANNELS};
+use super::channels::{Cadence, Content, CHANNELS};
 use super::encoder::{EncodeError, Encoder};
 use super::run_info::RunInfo;
 use crate::control::ControlOutput;
@@ -61,9 +61,15 @@ pub fn estimate_mcap_bytes(info: &RunInfo, scenario: &Scenario) -> Result<f64, E
             Cadence::Control => control,
             Cadence::Every(ns) => every(ns).min(periods),
             Cadence::ControlEvery(ns) => every(ns).min(control),
+            Cadence::Event => scenario.events.len() as f64,
         };
         let stamp = info.start_ns + 1_000_000_000;
-        enc.encode(ch, Some(&sample), stamp, &mut buf)?;
+        match ch.content {
+            Content::Event => enc.encode_event(ch, stamp, &[1.0; 5], &mut buf)?,
+            _ => {
+                enc.encode(ch, Some(&sample), stamp, &mut buf)?;
+            }
+        }
         total += count * (buf.len() as f64 + MESSAGE_OVERHEAD) + ch.schema.data().len() as f64;
     }
     Ok(total)
