@@ -23,7 +23,7 @@ pub enum KeyError {
     MalformedIndex { key: String, index: String },
     #[error("`{key}`: empty key segment")]
     EmptySegment { key: String },
-    #[error("unknown key `{key}`: not a numeric key (e.g. mismatch.platform_mass_scale, friction.coulomb, disturbance.force_amplitude, controller.kp[0])")]
+    #[error("unknown key `{key}`: not a numeric key (e.g. mismatch.platform_mass_scale, friction.coulomb, disturbance.force_amplitude, controller.kp[0], event[0].payload_mass)")]
     Unknown { key: String },
     #[error("`{key}`: index {index} out of range [0, {len})")]
     IndexRange {

@@ -150,6 +150,8 @@ impl Study {
             merge(&mut table, over, "scenario").map_err(|m| bad(&m.0, m.1))?;
         }
         let base = scenario_from_table(&table, origin, "scenario")?;
+        // Complete again: an event the overrides add gets its default keys (payload_position).
+        let table: toml::Table = toml::from_str(&base.to_toml()).expect("a scenario round-trips");
         let robot = RobotParams::from_toml_str(&resolved.robot, "robot file")?;
         let robot_table: toml::Table =
             toml::from_str(&toml::to_string(&robot).expect("robot serialises"))
@@ -435,7 +437,8 @@ fn merge(base: &mut toml::Table, over: &toml::Table, at: &str) -> Result<(), (St
         match (base.get_mut(k), v) {
             (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o, &path)?,
             (Some(slot), _) => *slot = v.clone(),
-            (None, _) if at == "scenario" && matches!(k.as_str(), "name") => {
+            // Keys a complete scenario may leave out: its name, and plant events when it has none.
+            (None, _) if at == "scenario" && matches!(k.as_str(), "name" | "event") => {
                 base.insert(k.clone(), v.clone());
             }
             (None, _) => return Err((path, "is not a scenario key".into())),
