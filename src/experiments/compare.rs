@@ -10,13 +10,13 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::control::ctc::FrictionCompensation;
-use crate::experiments::plot::{axis_figure, Curve, PlotError, CTC_COLOR, GA_COLOR};
+use crate::experiments::plot::{axis_figure, Curve, PlotError, CTC_COLOR, GA_COLOR, ORACLE_COLOR};
 use crate::plant::{PlantBuildError, PlantError};
 use crate::record::series::{SeriesRecorder, SeriesSample};
 use crate::record::{McapRecorder, RunInfo};
 use crate::robot::names::AXIS_NAMES;
 use crate::robot::RobotParams;
-use crate::run::build::{run_scenario, BuildError};
+use crate::run::build::{build_controller, build_oracle, run_scenario_controlled, BuildError};
 use crate::run::metrics::{CONVERGED_AFTER, SETTLE_BOUND};
 use crate::run::outcome::Summary;
 use crate::run::recorder::Tee;
@@ -45,7 +45,7 @@ impl PlantChoice {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CompareRow {
     pub plant: String,
-    /// The contender: `ctc` or `ga-ctc`, or `ctc-nominal` and `ctc-identified`.
+    /// The contender: `ctc` or `ga-ctc`, or `ctc-nominal` and `ctc-identified`; `oracle`.
     pub controller: String,
     pub axis: String,
     /// RMS of e over the whole run (m or rad).
@@ -121,6 +121,34 @@ pub const CONTROLLERS: [ControllerKind; 2] = [ControllerKind::Ctc, ControllerKin
 pub struct Contender {
     pub label: String,
     pub scenario: Scenario,
+    /// Where its controller comes from.
+    pub controller: ControllerSource,
+}
+
+/// How a contender's controller is built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerSource {
+    /// The scenario's `[controller]` (`run::build::build_controller`).
+    Scenario,
+    /// CTC on the plant's true model, switching with its events (`run::build::build_oracle`).
+    Oracle,
+    // The online estimator's contender goes here (its controller built from the scenario's
+    // `[controller] model = "online"`).
+}
+
+/// The oracle contender (`oracle`): CTC with the scenario's gains on the plant's true
+/// parameters (mismatch applied, each event's payload from its step on, the limb friction
+/// compensated). Appended to the others by `compare --oracle`.
+pub fn oracle(scenario: &Scenario) -> Contender {
+    let mut s = scenario.clone();
+    s.controller.kind = ControllerKind::Ctc;
+    s.controller.robot = None;
+    s.controller.friction_compensation = None;
+    Contender {
+        label: "oracle".into(),
+        scenario: s,
+        controller: ControllerSource::Oracle,
+    }
 }
 
 /// The paper's comparison: CTC and GA-CTC on the scenario.
@@ -133,6 +161,7 @@ pub fn ctc_vs_ga(scenario: &Scenario) -> Vec<Contender> {
             Contender {
                 label: c.as_str().into(),
                 scenario: s,
+                controller: ControllerSource::Scenario,
             }
         })
         .collect()
@@ -157,10 +186,12 @@ pub fn nominal_vs_identified(
         Contender {
             label: "ctc-nominal".into(),
             scenario: nominal,
+            controller: ControllerSource::Scenario,
         },
         Contender {
             label: "ctc-identified".into(),
             scenario: ident,
+            controller: ControllerSource::Scenario,
         },
     ]
 }
@@ -208,7 +239,12 @@ pub fn run_contenders(
             let mut writer = mcap_recorder(&mcap, &s, robot)?;
             let mut trace = SeriesRecorder::with_capacity(s.steps() / s.record.decimation + 2);
             let mut tee = Tee(&mut trace, writer.as_mut());
-            let result = match run_scenario(&s, robot, &mut tee) {
+            let built = match contender.controller {
+                ControllerSource::Scenario => build_controller(&s, robot),
+                ControllerSource::Oracle => Ok(build_oracle(&s, robot)),
+            };
+            let ran = built.and_then(|c| run_scenario_controlled(&s, robot, c, &mut tee));
+            let result = match ran {
                 Ok(r) => r,
                 Err(BuildError::Plant(PlantError::Build(error))) => {
                     if plants.len() == 1 {
@@ -359,7 +395,8 @@ pub fn json(report: &CompareReport) -> String {
 }
 
 /// Writes the per-axis figures of every plant that ran (`<plant>_<axis>.png/.svg`), the
-/// contenders' curves in their order (the first in the CTC colour, the second in the GA's).
+/// contenders' curves in their order (the first in the CTC colour, the second in the GA's, the
+/// third in the oracle's).
 pub fn write_plots(report: &CompareReport, out_dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let mut written = Vec::new();
     let mut plants: Vec<PlantKind> = report.runs.iter().map(|r| r.plant).collect();
@@ -368,7 +405,7 @@ pub fn write_plots(report: &CompareReport, out_dir: &Path) -> Result<Vec<PathBuf
         let runs: Vec<&CompareRun> = report.runs.iter().filter(|r| r.plant == plant).collect();
         let curves: Vec<Curve> = runs
             .iter()
-            .zip([CTC_COLOR, GA_COLOR].into_iter().cycle())
+            .zip([CTC_COLOR, GA_COLOR, ORACLE_COLOR].into_iter().cycle())
             .map(|(r, color)| Curve {
                 label: display_label(&r.label),
                 color,
@@ -392,6 +429,7 @@ fn display_label(label: &str) -> &str {
         "ga-ctc" => "GA-CTC",
         "ctc-nominal" => "CTC, nominal model",
         "ctc-identified" => "CTC, identified model",
+        "oracle" => "CTC, true model (oracle)",
         other => other,
     }
 }

@@ -46,6 +46,7 @@ pub struct Curve<'a> {
 
 pub const CTC_COLOR: RGBColor = RGBColor(31, 119, 180);
 pub const GA_COLOR: RGBColor = RGBColor(214, 39, 40);
+pub const ORACLE_COLOR: RGBColor = RGBColor(44, 160, 44);
 
 /// Points per curve after decimation (the min and max of each bucket, in time order, so that
 /// spikes survive).

@@ -6,9 +6,10 @@
 use nalgebra::Vector4;
 
 use crate::config::{Checker, ConfigError};
-use crate::control::ctc::Ctc;
+use crate::control::ctc::{Ctc, CtcLaw, FrictionCompensation, RateSource};
 use crate::control::feedforward::Feedforward;
 use crate::control::ga::GaCtc;
+use crate::control::oracle::Oracle;
 use crate::control::Controller;
 use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
 use crate::plant::imperfections::Disturbance;
@@ -100,6 +101,38 @@ pub fn build_controller(
         }
         ControllerKind::Feedforward => Ok(Box::new(Feedforward::new(model))),
     }
+}
+
+/// The oracle ([`Oracle`]): CTC with the scenario's gains and force limit on the plant's true
+/// model, `plant_robot` with `[mismatch]` applied in the plant's variant, each event's payload
+/// from the event's step on, and the plant's limb friction compensated at the measured rates
+/// (the passive-joint damping and the disturbance stay unknown to it).
+pub fn build_oracle(scenario: &Scenario, plant_robot: &RobotParams) -> Box<dyn Controller> {
+    let truth = scenario.mismatch.apply(plant_robot);
+    let limit = scenario.controller.force_limit.map(Vector4::from);
+    let f = &scenario.friction;
+    let friction = f.enabled.then_some(FrictionCompensation {
+        coulomb: f.coulomb.0,
+        viscous: f.viscous.0,
+        coulomb_velocity: f.coulomb_velocity,
+        rates: RateSource::Measured,
+    });
+    let law = |p: &RobotParams| {
+        let mut model = RobotModel::new(p, scenario.plant.variant);
+        model.cond_limit = scenario.limits.max_jacobian_condition;
+        let mut law = CtcLaw::new(model, limit);
+        law.friction = friction;
+        law
+    };
+    let events = schedule(&scenario.events, scenario.control_period, |e| {
+        law(&with_point_mass(&truth, &e.payload()))
+    });
+    Box::new(Oracle::new(
+        law(&truth),
+        events,
+        scenario.gains(),
+        scenario.control_period,
+    ))
 }
 
 /// The disturbance signal of the scenario (seeded), shared by every plant.
@@ -227,7 +260,17 @@ pub fn run_scenario_with(
     plant_robot: &RobotParams,
     recorder: &mut dyn Recorder,
 ) -> Result<Summary, BuildError> {
-    let mut controller = build_controller(scenario, nominal)?;
+    let controller = build_controller(scenario, nominal)?;
+    run_scenario_controlled(scenario, plant_robot, controller, recorder)
+}
+
+/// [`run_scenario_with`] with a controller built by the caller (the oracle, [`build_oracle`]).
+pub fn run_scenario_controlled(
+    scenario: &Scenario,
+    plant_robot: &RobotParams,
+    mut controller: Box<dyn Controller>,
+    recorder: &mut dyn Recorder,
+) -> Result<Summary, BuildError> {
     let mut plant = build_plant(scenario, plant_robot)?;
     let mut sensor = Sensor::new(&scenario.sensor, scenario.seed);
     let end = run(

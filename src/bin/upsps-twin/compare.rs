@@ -50,6 +50,10 @@ pub struct CompareArgs {
     /// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each).
     #[arg(long, value_name = "REPORT_JSON")]
     friction: Option<PathBuf>,
+    /// Also run the oracle: CTC on the plant's true parameters (the mismatch applied, each plant
+    /// event's payload from its time on, the plant's limb friction compensated).
+    #[arg(long)]
+    oracle: bool,
 }
 
 /// The limb friction of an identification report, as a feedforward.
@@ -83,7 +87,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &CompareArgs) -
         Some(p) => Scenario::load(p)?,
         None => Scenario::default(),
     };
-    let contenders = match &args.identified {
+    let mut contenders = match &args.identified {
         Some(robot_file) => {
             // Read before anything is written: a bad file leaves no output behind.
             let friction = args.friction.as_ref().map(friction_of_report).transpose()?;
@@ -95,6 +99,9 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &CompareArgs) -
         }
         None => ctc_vs_ga(&scenario),
     };
+    if args.oracle {
+        contenders.push(compare::oracle(&scenario));
+    }
     Files::new()
         .input("--scenario", args.scenario.as_deref())
         .input("--robot", robot_path)

@@ -1,0 +1,85 @@
+//! The oracle: CTC (Eq. 43) on the plant's true model, a yardstick for controllers that must
+//! learn it. Its model switches with the plant's events (`plant::payload`): one [`CtcLaw`] per
+//! stretch of the run, built before it, so a period only picks one. What it is given is the
+//! caller's to say (`run::build::build_oracle`: the mismatched robot, each event's payload,
+//! the plant's limb friction).
+
+use nalgebra::Vector4;
+
+use super::ctc::{CtcLaw, Gains};
+use super::{ControlOutput, Controller};
+use crate::plant::payload::{advance, Scheduled};
+use crate::robot::{ModelError, State};
+use crate::trajectory::Reference;
+
+pub struct Oracle {
+    /// The law of each stretch: before the first event, then one per event.
+    laws: Vec<CtcLaw>,
+    /// The step at which each event's law takes over (`laws[i + 1]`).
+    switches: Vec<Scheduled<usize>>,
+    next_switch: usize,
+    active: usize,
+    /// Control period (s): `compute`'s time gives the step.
+    dt: f64,
+    kp: Vector4<f64>,
+    kd: Vector4<f64>,
+}
+
+impl Oracle {
+    /// The oracle with `first` in force from the start and each entry of `events` from its
+    /// step on.
+    pub fn new(first: CtcLaw, events: Vec<Scheduled<CtcLaw>>, gains: Gains, dt: f64) -> Self {
+        let mut laws = vec![first];
+        let mut switches = Vec::with_capacity(events.len());
+        for e in events {
+            switches.push(Scheduled {
+                step: e.step,
+                value: laws.len(),
+            });
+            laws.push(e.value);
+        }
+        Self {
+            laws,
+            switches,
+            next_switch: 0,
+            active: 0,
+            dt,
+            kp: Vector4::from(gains.kp),
+            kd: Vector4::from(gains.kd),
+        }
+    }
+
+    /// The law in force.
+    pub fn law(&self) -> &CtcLaw {
+        &self.laws[self.active]
+    }
+}
+
+impl Controller for Oracle {
+    fn name(&self) -> &'static str {
+        "oracle"
+    }
+
+    fn compute(
+        &mut self,
+        t: f64,
+        reference: &Reference,
+        measured: &State,
+    ) -> Result<ControlOutput, ModelError> {
+        // The loop calls at t = k dt: the step the plant is about to take.
+        let step = (t / self.dt).round().max(0.0) as usize;
+        if let Some(i) = advance(&self.switches, &mut self.next_switch, step) {
+            self.active = self.switches[i].value;
+        }
+        let law = &mut self.laws[self.active];
+        let cond = law.prepare(measured)?;
+        let (tau, saturated) = law.forces(reference, measured, &self.kp, &self.kd)?;
+        Ok(ControlOutput {
+            tau,
+            kp: self.kp,
+            kd: self.kd,
+            jacobian_condition: cond,
+            saturated,
+        })
+    }
+}
