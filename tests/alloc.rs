@@ -33,3 +33,27 @@ fn ctc_and_analytic_plant_steps_do_not_allocate() {
     let n = allocations() - before;
     assert_eq!(n, 0, "{n} heap allocations in 2000 control periods");
 }
+
+#[test]
+fn the_oracle_and_the_analytic_plant_switch_models_at_events_without_allocating() {
+    let text =
+        "[[event]]\ntime = 0.5\npayload_mass = 1.0\npayload_position = [0.03, -0.02, 0.01]\n\
+                [[event]]\ntime = 1.2\npayload_mass = 0.0\n";
+    let scenario = Scenario::from_toml_str(text, "events.toml").unwrap();
+    let params = RobotParams::default();
+    let mut plant = build_plant(&scenario, &params).unwrap();
+    let mut oracle = upsps_twin::run::build::build_oracle(&scenario, &params);
+    let traj = scenario.septic();
+    let before = allocations();
+    for k in 0..2000 {
+        let t = k as f64 * 1e-3;
+        let out = oracle.compute(t, &traj.eval(t), &plant.state()).unwrap();
+        plant.step(&out.tau).unwrap();
+        std::hint::black_box(plant.telemetry());
+    }
+    let n = allocations() - before;
+    assert_eq!(
+        n, 0,
+        "{n} heap allocations in 2000 control periods across two events"
+    );
+}

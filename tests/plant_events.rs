@@ -6,6 +6,7 @@
 use nalgebra::Vector4;
 use upsps_twin::experiments::study::Study;
 use upsps_twin::plant::payload::{with_point_mass, Payload};
+use upsps_twin::plant::rapier::RapierSettings;
 use upsps_twin::record::inspect::read_run;
 use upsps_twin::record::mcap::RUN_EPOCH_NS;
 use upsps_twin::record::{McapRecorder, RunInfo};
@@ -145,9 +146,15 @@ fn pick_and_place_on_both_plants_restores_the_unloaded_robot() {
     let (tau, _) = holding(&p, &x0);
     let heavy = with_point_mass(&p, &s.events[0].payload());
     let (tau2, _) = holding(&heavy, &x0);
-    for kind in [PlantKind::Analytic, PlantKind::Rapier] {
+    let plants = [
+        (PlantKind::Analytic, RapierSettings::default()),
+        (PlantKind::Rapier, RapierSettings::default()),
+        (PlantKind::Rapier, RapierSettings::multibody()),
+    ];
+    for (kind, rapier) in plants {
         let mut s = s.clone();
         s.plant.kind = kind;
+        s.rapier = rapier;
         let mut plant = build_plant(&s, &p).unwrap();
         let mut worst = 0.0f64;
         for k in 0..450 {
@@ -155,14 +162,15 @@ fn pick_and_place_on_both_plants_restores_the_unloaded_robot() {
             plant.step(&f).unwrap();
             worst = worst.max((plant.state().x - x0).amax());
         }
-        eprintln!("{}: pick and place held within {worst:.2e}", kind.as_str());
+        let what = format!("{} {:?}", kind.as_str(), s.rapier.articulation);
+        eprintln!("{what}: pick and place held within {worst:.2e}");
         // Rapier's constraint solver holds a static pose to its own small error.
         let bound = if kind == PlantKind::Analytic {
             1e-10
         } else {
             1e-5
         };
-        assert!(worst < bound, "{}: {worst:e}", kind.as_str());
+        assert!(worst < bound, "{what}: {worst:e}");
     }
 }
 
