@@ -464,3 +464,21 @@ def test_foxglove_layout_plots_fields_that_exist(default_run):
             assert hasattr(d.messages[topic][0], fld), p["value"]
             n_paths += 1
     assert n_paths >= 20
+
+
+def test_plant_events_are_decoded_at_the_steps_they_took_effect(tmp_path):
+    # Decimated by 7: the events still come at their own steps (0.101 s, 0.3 s).
+    events = ("[[event]]\ntime = 0.1004\npayload_mass = 1.0\n"
+              "payload_position = [0.03, -0.02, 0.01]\n"
+              "[[event]]\ntime = 0.3\npayload_mass = 0.0\n")
+    run = u.simulate(tmp_path, u.short_scenario(0.5, decimation=7) + events)
+    assert run.proc.returncode == 0, run.proc.stderr
+    d = u.decode(run.mcap)
+    (topic,) = u.EVENTS
+    msgs = d.messages[topic]
+    want = [RUN_EPOCH_NS + 101_000_000, RUN_EPOCH_NS + 300_000_000]
+    assert [u.stamp_ns(m.timestamp) for m in msgs] == want
+    assert d.log_times[topic] == [u.stamp_ns(m.timestamp) for m in msgs]
+    got = u.fields(msgs, ["time", "payload_mass", "payload_x", "payload_y", "payload_z"])
+    assert got.tolist() == [[0.1004, 1.0, 0.03, -0.02, 0.01], [0.3, 0.0, 0.0, 0.0, 0.0]]
+    assert [e["applied_at"] for e in run.summary["events"]] == [0.101, 0.3]

@@ -16,6 +16,8 @@
 //!   docs/model.md, Friction (the analytic plant's smoothed law, applied implicitly by default, see
 //!   [`RapierSettings::friction_theta`]); viscous torques -b omega_rel across every U and S
 //!   joint; the disturbance wrench of Eq. (34) at A0; gravity from the parameters.
+//! - **Events.** A plant event (`crate::plant::payload`) gives the platform body its own inertia
+//!   plus the event's point mass from the start of its control step ([`RapierPlant::with_events`]).
 //! - **Measurement.** x from the platform body (z of A0, ZYX Euler angles of its rotation, Eq. 1);
 //!   x_dot from the velocity of A0 and phi_dot = E^-1 omega (docs/model.md, Variants).
 //! - **Integrity.** Every period the loop-closure error (piston tip to platform point) and the
