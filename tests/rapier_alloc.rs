@@ -73,3 +73,34 @@ fn the_multibody_preset_allocates_what_its_docs_say() {
         "{per_step}: the multibody no longer allocates more than the impulse joints; update RapierSettings::multibody's docs"
     );
 }
+
+#[test]
+fn a_plant_event_costs_rapier_one_allocation_in_its_step() {
+    // The platform's new mass properties are combined before the run; rapier boxes them.
+    let text = "[plant]\nkind = \"rapier\"\n[[event]]\ntime = 0.03\npayload_mass = 1.0\n\
+                payload_position = [0.03, -0.02, 0.01]\n";
+    let s = Scenario::from_toml_str(text, "events.toml").unwrap();
+    let params = RobotParams::default();
+    let mut plant = build_plant(&s, &params).unwrap();
+    let mut ctc = build_controller(&s, &params).unwrap();
+    let tr = s.septic();
+    let per_step: Vec<usize> = (0..60)
+        .map(|k| {
+            let t = k as f64 * s.control_period;
+            let out = ctc.compute(t, &tr.eval(t), &plant.state()).unwrap();
+            let before = allocations();
+            plant.step(&out.tau).unwrap();
+            allocations() - before
+        })
+        .collect();
+    let usual = per_step[40];
+    eprintln!(
+        "allocations per rapier step around the event (step 30): {:?}",
+        &per_step[25..35]
+    );
+    assert!(per_step[20..60]
+        .iter()
+        .enumerate()
+        .all(|(i, &n)| i == 10 || n == usual));
+    assert_eq!(per_step[30], usual + 1, "{per_step:?}");
+}

@@ -29,7 +29,7 @@
 //!
 //! The `/control/*`, `/diagnostics` and `/plots/*` channels have no message for the final sample (the loop
 //! measures the final state but does not act on it), so they hold one message fewer. Within a
-//! period, messages are written in table order.
+//! period, messages are written in table order, after any `/events` message due by then.
 //!
 //! Metadata records: `run` (plant, controller, variants, seed, timing), `scenario` (source and
 //! resolved TOML), `robot` (robot.toml), and at the end `summary` (`json`, the `--summary`
