@@ -5,20 +5,22 @@
 
 use nalgebra::Vector4;
 
-use crate::config::ConfigError;
-use crate::control::ctc::Ctc;
+use crate::config::{Checker, ConfigError};
+use crate::control::ctc::{Ctc, CtcLaw, FrictionCompensation, RateSource};
 use crate::control::feedforward::Feedforward;
 use crate::control::ga::GaCtc;
+use crate::control::oracle::Oracle;
 use crate::control::Controller;
 use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
 use crate::plant::imperfections::Disturbance;
+use crate::plant::payload::{check_event_robots, schedule, with_point_mass, PayloadEvent};
 use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantBuildError, PlantError};
 use crate::robot::{RobotModel, RobotParams};
 use crate::run::bounds::mismatched_params;
 use crate::run::budget::{Budget, Outputs};
 use crate::run::closed_loop::{run, LoopConfig, LoopEnd};
-use crate::run::outcome::{FailureKind, Outcome, Summary};
+use crate::run::outcome::{EventRecord, FailureKind, Outcome, Summary};
 use crate::run::recorder::Recorder;
 use crate::run::reference_check::check_reference;
 use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
@@ -47,7 +49,8 @@ pub fn check_run(
 ) -> Result<Budget, ConfigError> {
     let budget = Budget::of(scenario, outputs);
     budget.check(scenario, origin, max_mcap_bytes)?;
-    mismatched_params(&scenario.mismatch, nominal, origin)?;
+    let plant_robot = mismatched_params(&scenario.mismatch, nominal, origin)?;
+    check_event_robots(&Checker::new(origin), &scenario.events, &plant_robot)?;
     let mut model = RobotModel::new(nominal, scenario.controller.variant);
     model.cond_limit = scenario.limits.max_jacobian_condition;
     let reference = scenario.trajectory();
@@ -100,6 +103,38 @@ pub fn build_controller(
     }
 }
 
+/// The oracle ([`Oracle`]): CTC with the scenario's gains and force limit on the plant's true
+/// model, `plant_robot` with `[mismatch]` applied in the plant's variant, each event's payload
+/// from the event's step on, and the plant's limb friction compensated at the measured rates
+/// (the passive-joint damping and the disturbance stay unknown to it).
+pub fn build_oracle(scenario: &Scenario, plant_robot: &RobotParams) -> Box<dyn Controller> {
+    let truth = scenario.mismatch.apply(plant_robot);
+    let limit = scenario.controller.force_limit.map(Vector4::from);
+    let f = &scenario.friction;
+    let friction = f.enabled.then_some(FrictionCompensation {
+        coulomb: f.coulomb.0,
+        viscous: f.viscous.0,
+        coulomb_velocity: f.coulomb_velocity,
+        rates: RateSource::Measured,
+    });
+    let law = |p: &RobotParams| {
+        let mut model = RobotModel::new(p, scenario.plant.variant);
+        model.cond_limit = scenario.limits.max_jacobian_condition;
+        let mut law = CtcLaw::new(model, limit);
+        law.friction = friction;
+        law
+    };
+    let events = schedule(&scenario.events, scenario.control_period, |e| {
+        law(&with_point_mass(&truth, &e.payload()))
+    });
+    Box::new(Oracle::new(
+        law(&truth),
+        events,
+        scenario.gains(),
+        scenario.control_period,
+    ))
+}
+
 /// The disturbance signal of the scenario (seeded), shared by every plant.
 pub fn build_disturbance(scenario: &Scenario) -> Disturbance {
     Disturbance::new(
@@ -117,32 +152,42 @@ pub fn build_plant(
 ) -> Result<Box<dyn Plant>, BuildError> {
     let params = scenario.mismatch.apply(nominal);
     let x0 = scenario.initial_state();
+    let dt = scenario.control_period;
     match scenario.plant.kind {
         PlantKind::Analytic => {
-            let mut model = RobotModel::new(&params, scenario.plant.variant);
-            model.cond_limit = f64::INFINITY; // the plant moves wherever physics takes it
-            Ok(Box::new(AnalyticPlant::new(AnalyticConfig {
-                model,
+            let model_of = |p: &RobotParams| {
+                let mut model = RobotModel::new(p, scenario.plant.variant);
+                model.cond_limit = f64::INFINITY; // the plant moves wherever physics takes it
+                model
+            };
+            let events = schedule(&scenario.events, dt, |e| {
+                model_of(&with_point_mass(&params, &e.payload()))
+            });
+            let plant = AnalyticPlant::new(AnalyticConfig {
+                model: model_of(&params),
                 friction: scenario.friction,
                 disturbance: build_disturbance(scenario),
                 initial: x0,
-                dt: scenario.control_period,
+                dt,
                 substeps: scenario.plant.substeps,
-            })?))
+            })?;
+            Ok(Box::new(plant.with_events(events)))
         }
         PlantKind::Rapier => {
             if scenario.rapier.urdf.is_some() && !scenario.mismatch.is_identity() {
                 return Err(BuildError::Plant(PlantBuildError::UrdfWithMismatch.into()));
             }
-            Ok(Box::new(RapierPlant::new(RapierConfig {
+            let plant = RapierPlant::new(RapierConfig {
                 params: &params,
                 settings: &scenario.rapier,
                 friction: scenario.friction,
                 disturbance: build_disturbance(scenario),
                 initial: x0,
-                dt: scenario.control_period,
+                dt,
                 closure_bound: scenario.limits.max_closure_error,
-            })?))
+            })?;
+            let events = schedule(&scenario.events, dt, PayloadEvent::payload);
+            Ok(Box::new(plant.with_events(&events)))
         }
     }
 }
@@ -176,8 +221,25 @@ pub fn summarize(
         max_abs_tau: m.max_abs_tau(),
         max_jacobian_condition: m.max_jacobian_condition(),
         max_loop_closure_error: m.max_loop_closure_error(),
+        events: applied_events(scenario, end.steps),
         outcome: end.outcome,
     }
+}
+
+/// The scenario's plant events with the time each took effect and whether the run got there
+/// (the step of the event ran).
+fn applied_events(scenario: &Scenario, steps: usize) -> Vec<EventRecord> {
+    let dt = scenario.control_period;
+    schedule(&scenario.events, dt, |e| *e)
+        .into_iter()
+        .map(|s| EventRecord {
+            time: s.value.time,
+            applied_at: s.step as f64 * dt,
+            applied: s.step < steps,
+            payload_mass: s.value.payload_mass,
+            payload_position: s.value.payload_position,
+        })
+        .collect()
 }
 
 /// Builds and runs the scenario; the recorder is finished with the summary, which says so when
@@ -198,7 +260,17 @@ pub fn run_scenario_with(
     plant_robot: &RobotParams,
     recorder: &mut dyn Recorder,
 ) -> Result<Summary, BuildError> {
-    let mut controller = build_controller(scenario, nominal)?;
+    let controller = build_controller(scenario, nominal)?;
+    run_scenario_controlled(scenario, plant_robot, controller, recorder)
+}
+
+/// [`run_scenario_with`] with a controller built by the caller (the oracle, [`build_oracle`]).
+pub fn run_scenario_controlled(
+    scenario: &Scenario,
+    plant_robot: &RobotParams,
+    mut controller: Box<dyn Controller>,
+    recorder: &mut dyn Recorder,
+) -> Result<Summary, BuildError> {
     let mut plant = build_plant(scenario, plant_robot)?;
     let mut sensor = Sensor::new(&scenario.sensor, scenario.seed);
     let end = run(
