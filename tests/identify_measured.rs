@@ -5,9 +5,9 @@ use std::path::Path;
 
 use nalgebra::Vector4;
 use upsps_twin::identify::measured::{write_csv, MeasuredRun, ReadOptions};
-use upsps_twin::identify::regressor::{regressor, theta_from_params, LimbFriction, RegressorBlock};
 use upsps_twin::record::series::SeriesRecorder;
 use upsps_twin::record::{McapRecorder, RunInfo};
+use upsps_twin::robot::regressor::{regressor, theta_from_params, LimbFriction, RegressorBlock};
 use upsps_twin::robot::{ModelData, RobotModel, RobotParams, Variant};
 use upsps_twin::run::build::run_scenario;
 use upsps_twin::run::scenario::Scenario;

@@ -14,9 +14,11 @@ use nalgebra::{DMatrix, DVector, Vector4};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::regressor::{random_state, regressor, RegressorBlock, Theta, N_PARAMS, PARAM_NAMES};
-use super::set::EstimateSet;
 use crate::plant::imperfections::Friction;
+use crate::robot::parameter_groups::EstimateSet;
+use crate::robot::regressor::{
+    random_state, regressor, RegressorBlock, Theta, N_PARAMS, PARAM_NAMES,
+};
 use crate::robot::{ModelData, ModelError, RobotModel};
 
 /// Relative tolerance on the pivots |R_kk| / |R_00| of the unit-column regressor: structurally
@@ -309,7 +311,7 @@ impl BaseParameters {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::identify::regressor::{theta_from_params, LimbFriction};
+    use crate::robot::regressor::{theta_from_params, LimbFriction};
     use crate::robot::{RobotParams, Variant};
     use rand::Rng;
 
@@ -358,7 +360,7 @@ mod tests {
         let mut data = ModelData::new();
         let mut y = RegressorBlock::zeros();
         for s in 0..100 {
-            let [x, xd, xdd] = crate::identify::regressor::tests::random_state(&mut rng);
+            let [x, xd, xdd] = crate::robot::regressor::tests::random_state(&mut rng);
             regressor(&model, &mut data, &x, &xd, &xdd, 1e-3, &mut y).unwrap();
             w.view_mut((4 * s, 0), (4, N_PARAMS)).copy_from(&y);
         }
@@ -378,7 +380,7 @@ mod tests {
         let beta = base.beta(&theta);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         for _ in 0..20 {
-            let [x, xd, xdd] = crate::identify::regressor::tests::random_state(&mut rng);
+            let [x, xd, xdd] = crate::robot::regressor::tests::random_state(&mut rng);
             regressor(&model, &mut data, &x, &xd, &xdd, 1e-3, &mut y).unwrap();
             let tau = y * theta;
             for i in 0..4 {
@@ -399,7 +401,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let rich: Vec<_> = (0..100)
             .map(|_| {
-                let [x, xd, xdd] = crate::identify::regressor::tests::random_state(&mut rng);
+                let [x, xd, xdd] = crate::robot::regressor::tests::random_state(&mut rng);
                 (x, xd, xdd)
             })
             .collect();

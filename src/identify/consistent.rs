@@ -15,10 +15,9 @@
 
 use nalgebra::{DMatrix, DVector, Matrix4};
 
-use super::physical::{pseudo_inertia, set_pseudo_inertia};
-use super::regressor::{Theta, COULOMB, OFFSET};
-use super::set::{EstimateSet, Group};
+use crate::robot::parameter_groups::{EstimateSet, Group};
 use crate::robot::params::COM_BODY_MULTIPLE;
+use crate::robot::regressor::{pseudo_inertia, set_pseudo_inertia, Theta, COULOMB, OFFSET};
 use crate::robot::RobotParams;
 
 /// Coordinates are clamped to this magnitude: exp(+-40) spans every physical scale here.

@@ -2,8 +2,8 @@
 //! (`robot_distribution` of the report; docs/identification.md, Uncertainty).
 
 use super::estimate::Fit;
-use super::regressor::{COULOMB, VISCOUS};
-use super::set::Group;
+use crate::robot::parameter_groups::Group;
+use crate::robot::regressor::{COULOMB, VISCOUS};
 
 /// Mean and covariance of physical parameters, keyed by their paths in the robot file or the
 /// scenario's `[friction]`.

@@ -14,11 +14,11 @@ use super::covariance::sandwich;
 use super::measured::SHARP_CUTOFF_FACTOR;
 use super::measured::{MeasuredError, Samples};
 use super::physical::make_consistent;
-use super::regressor::{regressor, RegressorBlock, Theta, COULOMB, N_PARAMS};
-use super::set::EstimateSet;
 use super::signal::filtfilt;
 use super::weights::{difference_gain, NoiseModel};
 use crate::robot::kinematics::limb_lengths_and_rates;
+use crate::robot::parameter_groups::EstimateSet;
+use crate::robot::regressor::{regressor, RegressorBlock, Theta, COULOMB, N_PARAMS};
 use crate::robot::{ModelData, RobotModel, RobotParams};
 
 /// Samples per cutoff period kept after filtering: the low-passed run is oversampled, and

@@ -8,7 +8,7 @@
 use nalgebra::Vector4;
 
 use super::base::BaseParameters;
-use super::set::EstimateSet;
+use crate::robot::parameter_groups::EstimateSet;
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};

@@ -3,7 +3,6 @@
 //!
 //! | file | holds |
 //! |---|---|
-//! | [`regressor`](mod@regressor) | tau = Y(x, x_dot, x_dd) theta: the columns, their names, theta of a robot file |
 //! | [`base`] | the base parameters (pivoted QR) and the condition number of the base regressor |
 //! | [`excite`] | excitation trajectories: Fourier coefficients minimising that condition number |
 //! | [`excite_export`] | a scenario's motion as limb lengths and rates at the control rate (CSV) |
@@ -16,7 +15,6 @@
 //! | [`replay`] | the model's forces along a measured run, residuals per limb and their report |
 //! | [`report_file`] | the figures an identification report hands on (friction, noise), read back |
 //! | [`replay_mcap`] | the replay's MCAP: the robot moving, forces measured, predicted, residual |
-//! | [`set`] | what is estimated: the parameter groups (payload, legs, friction, offsets) and their columns |
 //! | [`signal`] | resampling, zero-phase filtering, central differences |
 //! | [`estimate`] | the streamed, weighted maximum a posteriori fit of the estimated set |
 //! | [`prior`] | the prior: the robot file's values, a standard deviation per group |
@@ -24,9 +22,12 @@
 //! | [`covariance`] | the sandwich covariance from the residual as it is (batch means) |
 //! | [`spectrum`] | the cutoff and the sensor noise from the run's spectra |
 //! | [`weights`] | the noise that reaches each sample's forces: the fit's weights |
-//! | [`physical`] | pseudo-inertia, nearest consistent set, the robot file of theta |
+//! | [`physical`] | nearest consistent set, the robot file of theta |
 //! | [`distribution`] | the distribution of the estimated physical parameters a study draws from |
 //! | [`pipeline`] | `upsps-twin identify` as a call: run in, identified robot and report out |
+//!
+//! The regressor (tau = Y theta) and the parameter groups live in [`crate::robot`] (`regressor`,
+//! `parameter_groups`), where the online estimator of a run reads them too.
 
 pub mod base;
 pub mod consistent;
@@ -43,12 +44,10 @@ pub mod model_samples;
 pub mod physical;
 pub mod pipeline;
 pub mod prior;
-pub mod regressor;
 pub mod replay;
 pub mod replay_mcap;
 pub mod report_file;
 pub mod run_memory;
-pub mod set;
 pub mod signal;
 pub mod spectrum;
 pub mod weights;
@@ -56,5 +55,3 @@ pub mod weights;
 pub use base::{base_regressor_condition, BaseParameters};
 pub use measured::{MeasuredError, MeasuredRun, ReadOptions, Samples};
 pub use pipeline::{identify, Identified, IdentifyOptions};
-pub use regressor::{regressor, theta_from_params, LimbFriction, PARAM_NAMES};
-pub use set::{EstimateSet, Group};

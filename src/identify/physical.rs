@@ -1,45 +1,15 @@
 //! From the fit back to a robot file (docs/identification.md, Physical parameters): the
-//! platform's pseudo-inertia, the nearest consistent set (the constrained fit's start where the
+//! nearest consistent set (the constrained fit's start where the
 //! unconstrained one is not physical), and the robot file of a parameter vector.
 
 use nalgebra::{Matrix3, Matrix4, Vector3};
 
-use super::regressor::{
-    inertia_from_vec, theta_from_params, LimbFriction, Theta, COULOMB, N_PARAMS, OFFSET, VISCOUS,
-};
 use crate::robot::params::COM_BODY_MULTIPLE;
+use crate::robot::regressor::{
+    inertia_from_vec, pseudo_inertia, set_pseudo_inertia, theta_from_params, LimbFriction, Theta,
+    COULOMB, N_PARAMS, OFFSET, PSEUDO_INERTIA_FLOOR, VISCOUS,
+};
 use crate::robot::RobotParams;
-
-/// Smallest eigenvalue kept in the platform's pseudo-inertia, relative to its trace: a
-/// consistent body with no degenerate direction (the robot file refuses a singular inertia).
-pub const PSEUDO_INERTIA_FLOOR: f64 = 1e-6;
-
-/// The platform's pseudo-inertia [[tr(I)/2 1 - I, h], [h^T, m]] (about A0): positive definite
-/// exactly when the mass is positive and the inertia about the COM a physical one.
-pub fn pseudo_inertia(th: &Theta) -> Matrix4<f64> {
-    let i = inertia_from_vec(&th.as_slice()[4..10]);
-    let sigma = Matrix3::identity() * (0.5 * i.trace()) - i;
-    let mut j = Matrix4::zeros();
-    j.fixed_view_mut::<3, 3>(0, 0).copy_from(&sigma);
-    for r in 0..3 {
-        j[(r, 3)] = th[1 + r];
-        j[(3, r)] = th[1 + r];
-    }
-    j[(3, 3)] = th[0];
-    j
-}
-
-/// Writes a pseudo-inertia back into theta's platform entries.
-pub fn set_pseudo_inertia(th: &mut Theta, j: &Matrix4<f64>) {
-    let sigma = j.fixed_view::<3, 3>(0, 0).into_owned();
-    let i = Matrix3::identity() * sigma.trace() - sigma;
-    th[0] = j[(3, 3)];
-    for r in 0..3 {
-        th[1 + r] = j[(r, 3)];
-    }
-    let v = super::regressor::inertia_to_vec(&i);
-    th.fixed_rows_mut::<6>(4).copy_from(&v);
-}
 
 /// The nearest consistent parameters (Frobenius norm, each body on its own): the platform's
 /// pseudo-inertia with its eigenvalues clipped at [`PSEUDO_INERTIA_FLOOR`] of its trace; each
@@ -108,7 +78,7 @@ pub fn clamp_friction(th: &mut Theta) -> Vec<String> {
         if th[j] < 0.0 {
             notes.push(format!(
                 "{}: {} set to 0",
-                super::regressor::PARAM_NAMES[j],
+                crate::robot::regressor::PARAM_NAMES[j],
                 th[j]
             ));
             th[j] = 0.0;

@@ -11,8 +11,8 @@ use super::estimate::{fit, predict, rms_rel_residual, Fit, FitInput};
 use super::measured::{MeasuredError, MeasuredRun, Samples};
 use super::physical::{friction_of, to_params};
 use super::prior::Prior;
-use super::regressor::{LimbFriction, Theta, OFFSET};
-use super::set::{EstimateSet, Group};
+use crate::robot::parameter_groups::{EstimateSet, Group};
+use crate::robot::regressor::{LimbFriction, Theta, OFFSET};
 use crate::robot::{RobotModel, RobotParams, Variant};
 
 /// What the identification needs besides the run.

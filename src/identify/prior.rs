@@ -7,9 +7,9 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::regressor::{theta_from_params, LimbFriction, Theta, N_PARAMS, VISCOUS};
-use super::set::Group;
 use crate::config::{read_config, Checker, ConfigError};
+use crate::robot::parameter_groups::Group;
+use crate::robot::regressor::{theta_from_params, LimbFriction, Theta, N_PARAMS, VISCOUS};
 use crate::robot::RobotParams;
 
 /// Standard deviations of the prior, one per group (the `[prior]` section of `--prior FILE`).

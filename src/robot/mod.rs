@@ -8,10 +8,12 @@
 //! | [`checks`] | strokes, U joints, cond(J) at a pose | returned cond(J) or [`ModelError`] |
 //! | [`forward_kinematics`] | the pose from limb lengths (Newton on Eq. 6) | returned x |
 //! | [`link_poses`] | world poses of every URDF link | returned poses |
+//! | [`regressor`](mod@regressor) | tau = Y(x, x_dot, x_dd) theta: the columns, their names, theta of a robot file | returned block |
 //! | [`states_csv`] | inverse dynamics of every row of a CSV of states | returned CSV text |
 //!
 //! [`params`] reads `models/robot.toml`; [`model`] holds the Model/Data pair; [`names`] the
-//! names of axes, limbs and links; [`error`] the failures.
+//! names of axes, limbs and links; [`parameter_groups`] the groups of the regressor's columns
+//! an estimation picks (payload, legs, friction, offsets); [`error`] the failures.
 
 pub mod checks;
 pub mod dynamics;
@@ -21,7 +23,9 @@ pub mod kinematics;
 pub mod link_poses;
 pub mod model;
 pub mod names;
+pub mod parameter_groups;
 pub mod params;
+pub mod regressor;
 pub mod states_csv;
 
 pub use error::ModelError;

@@ -11,7 +11,7 @@ use upsps_twin::config::outputs::{commit_all, AtomicFile, Files};
 
 use upsps_twin::identify::excite::{design, ExciteSettings, DEFAULT_CENTRE};
 use upsps_twin::identify::excite_export::limb_csv;
-use upsps_twin::identify::EstimateSet;
+use upsps_twin::robot::parameter_groups::EstimateSet;
 use upsps_twin::robot::{RobotModel, RobotParams, Variant};
 use upsps_twin::run::scenario::{FourierConfig, Scenario, TrajectoryKind};
 

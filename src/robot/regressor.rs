@@ -11,11 +11,11 @@
 //! pistons (axisymmetric about w_i, centre of mass on the axis, as the model has them). The
 //! three legs share one parameter set per body, so their columns add.
 
-use nalgebra::{Matrix3, Matrix3x4, SMatrix, SVector, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix3x4, Matrix4, SMatrix, SVector, Vector3, Vector4};
 
-use crate::robot::kinematics::update_kinematics;
-use crate::robot::model::skew;
-use crate::robot::{ModelData, ModelError, RobotModel, RobotParams};
+use super::kinematics::update_kinematics;
+use super::model::skew;
+use super::{ModelData, ModelError, RobotModel, RobotParams};
 
 /// Number of inertial parameters (platform 10, central piston 1, leg cylinder 4, leg piston 4).
 pub const N_INERTIAL: usize = 19;
@@ -123,6 +123,37 @@ pub fn inertia_to_vec(i: &Matrix3<f64>) -> SVector<f64, 6> {
 /// The symmetric matrix of [Ixx, Ixy, Ixz, Iyy, Iyz, Izz].
 pub fn inertia_from_vec(v: &[f64]) -> Matrix3<f64> {
     Matrix3::new(v[0], v[1], v[2], v[1], v[3], v[4], v[2], v[4], v[5])
+}
+
+/// Smallest eigenvalue kept in the platform's pseudo-inertia, relative to its trace: a
+/// consistent body with no degenerate direction (the robot file refuses a singular inertia).
+pub const PSEUDO_INERTIA_FLOOR: f64 = 1e-6;
+
+/// The platform's pseudo-inertia [[tr(I)/2 1 - I, h], [h^T, m]] (about A0): positive definite
+/// exactly when the mass is positive and the inertia about the COM a physical one.
+pub fn pseudo_inertia(th: &Theta) -> Matrix4<f64> {
+    let i = inertia_from_vec(&th.as_slice()[4..10]);
+    let sigma = Matrix3::identity() * (0.5 * i.trace()) - i;
+    let mut j = Matrix4::zeros();
+    j.fixed_view_mut::<3, 3>(0, 0).copy_from(&sigma);
+    for r in 0..3 {
+        j[(r, 3)] = th[1 + r];
+        j[(3, r)] = th[1 + r];
+    }
+    j[(3, 3)] = th[0];
+    j
+}
+
+/// Writes a pseudo-inertia back into theta's platform entries.
+pub fn set_pseudo_inertia(th: &mut Theta, j: &Matrix4<f64>) {
+    let sigma = j.fixed_view::<3, 3>(0, 0).into_owned();
+    let i = Matrix3::identity() * sigma.trace() - sigma;
+    th[0] = j[(3, 3)];
+    for r in 0..3 {
+        th[1 + r] = j[(r, 3)];
+    }
+    let v = inertia_to_vec(&i);
+    th.fixed_rows_mut::<6>(4).copy_from(&v);
 }
 
 /// L(v) with I v = L(v) [Ixx, Ixy, Ixz, Iyy, Iyz, Izz].
