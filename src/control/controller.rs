@@ -3,6 +3,7 @@
 
 use nalgebra::Vector4;
 
+use super::online_model::OnlineModel;
 use crate::robot::ModelError;
 use crate::robot::State;
 use crate::trajectory::Reference;
@@ -32,4 +33,7 @@ pub trait Controller {
         reference: &Reference,
         measured: &State,
     ) -> Result<ControlOutput, ModelError>;
+    /// Takes the model from an online estimate (`[controller] model = "online"`); controllers
+    /// without a model of their own to update ignore it.
+    fn adopt(&mut self, _model: &OnlineModel) {}
 }

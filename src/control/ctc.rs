@@ -172,6 +172,10 @@ impl Controller for Ctc {
         "ctc"
     }
 
+    fn adopt(&mut self, model: &crate::control::online_model::OnlineModel) {
+        self.law.adopt(model);
+    }
+
     fn compute(
         &mut self,
         _t: f64,

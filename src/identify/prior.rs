@@ -8,7 +8,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use crate::config::{read_config, Checker, ConfigError};
-use crate::robot::parameter_groups::Group;
+use crate::robot::parameter_groups::{Group, DEFAULT_COULOMB_STD, DEFAULT_VISCOUS_STD};
 use crate::robot::regressor::{theta_from_params, LimbFriction, Theta, N_PARAMS, VISCOUS};
 use crate::robot::RobotParams;
 
@@ -38,8 +38,8 @@ impl Default for Prior {
             payload_mass_std: None,
             payload_size: None,
             legs_relative_std: 0.1,
-            coulomb_std: 20.0,
-            viscous_std: 50.0,
+            coulomb_std: DEFAULT_COULOMB_STD,
+            viscous_std: DEFAULT_VISCOUS_STD,
             offset_std: 20.0,
         }
     }

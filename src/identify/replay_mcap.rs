@@ -185,6 +185,7 @@ fn replay_sample(
         control: Default::default(),
         telemetry: Default::default(),
         link_poses: Some(link_poses(model, data)),
+        estimate: None,
     };
     s.telemetry.q = series.q[k];
     s.telemetry.qd = series.qd[k];
@@ -206,5 +207,6 @@ fn is_due(cadence: Cadence, k: usize, stamp: u64, next: &mut u64) -> bool {
             due
         }
         Cadence::Period | Cadence::Control => true,
+        Cadence::Estimate => false, // a replay has no online estimator
     }
 }

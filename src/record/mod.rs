@@ -23,6 +23,8 @@
 //! | `/diagnostics` | `upsps.Diagnostics` | `protobuf` | `jacobian_condition`, `loop_closure_error` (m) |
 //! | `/plant/disturbance` | `upsps.Wrench` | `protobuf` | `f_z` (N), `n_x, n_y, n_z` (N m) at A0 over the period that ended |
 //! | `/plant/friction` | `upsps.LimbForces` | `protobuf` | friction along `central, leg1, leg2, leg3` (N) over the period that ended |
+//! | `/estimate/parameters` | `upsps.EstimateParameters` | `protobuf` | online estimate (`[estimator]` only): `mass`, `com_x..com_z`, `coulomb_*`, `viscous_*`, each `*_std`, `handed_on` |
+//! | `/estimate/residual` | `upsps.LimbForces` | `protobuf` | online estimator: filtered force minus the model's, per limb (N) |
 //! | `/plots/tracking_error` | `sensor_msgs/msg/JointState` | `cdr` | for Rerun's plots: e, e_dot, Kp e + Kd e_dot per axis, every 5 ms |
 //! | `/plots/gains` | `sensor_msgs/msg/JointState` | `cdr` | for Rerun's plots: Kp, Kd, Kd / (2 sqrt Kp) per axis, every 5 ms |
 //!

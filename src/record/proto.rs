@@ -109,6 +109,27 @@ pub const LIMB_FORCES: FlatMessage = FlatMessage {
     name: "LimbForces",
     fields: &[doubles("", &JOINT_NAMES, "")],
 };
+/// The online estimate (`[estimator]`): platform mass (kg), centre of mass (m, platform frame),
+/// per-limb Coulomb (N) and viscous (N s/m) friction, their standard deviations, and whether
+/// the controller runs on it.
+pub const ESTIMATE_PARAMETERS: FlatMessage = FlatMessage {
+    name: "EstimateParameters",
+    fields: &[
+        doubles("", &ESTIMATE_PLATFORM, ""),
+        doubles("coulomb_", &JOINT_NAMES, ""),
+        doubles("viscous_", &JOINT_NAMES, ""),
+        doubles("", &ESTIMATE_PLATFORM, "_std"),
+        doubles("coulomb_", &JOINT_NAMES, "_std"),
+        doubles("viscous_", &JOINT_NAMES, "_std"),
+        Fields {
+            prefix: "",
+            names: &["handed_on"],
+            suffix: "",
+            kind: Kind::Bool,
+        },
+    ],
+};
+const ESTIMATE_PLATFORM: [&str; 4] = ["mass", "com_x", "com_y", "com_z"];
 /// cond(J) and the plant's loop-closure error (m).
 pub const DIAGNOSTICS: FlatMessage = FlatMessage {
     name: "Diagnostics",

@@ -6,6 +6,7 @@
 use nalgebra::Vector4;
 
 use crate::robot::State;
+use crate::run::estimator::sample::EstimateSample;
 use crate::run::outcome::Summary;
 use crate::run::recorder::{RecordError, Recorder, StepSample};
 use crate::trajectory::Reference;
@@ -29,6 +30,8 @@ pub struct SeriesSample {
     pub kd: [f64; 4],
     /// Actuator forces (N).
     pub tau: [f64; 4],
+    /// The online estimate, in a run with an `[estimator]`.
+    pub estimate: Option<EstimateSample>,
 }
 
 impl SeriesSample {
@@ -90,6 +93,7 @@ impl Recorder for SeriesRecorder {
             kp: s.control.kp.into(),
             kd: s.control.kd.into(),
             tau: s.control.tau.into(),
+            estimate: s.estimate,
         });
         Ok(())
     }

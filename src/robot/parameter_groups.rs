@@ -7,6 +7,11 @@ use std::fmt;
 
 use super::regressor::{COULOMB, N_INERTIAL, N_PARAMS, OFFSET, VISCOUS};
 
+/// Prior standard deviation of each limb's Coulomb force (N) and viscous coefficient (N s/m),
+/// offline (`[prior]`) and online (`[estimator]`) alike: friction of a size the data decides.
+pub const DEFAULT_COULOMB_STD: f64 = 20.0;
+pub const DEFAULT_VISCOUS_STD: f64 = 50.0;
+
 /// One group of parameters, named as `--estimate` and `[estimator] estimate` spell it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Group {

@@ -18,10 +18,11 @@ use crate::robot::{RobotModel, RobotParams};
 use crate::run::bounds::mismatched_params;
 use crate::run::budget::{Budget, Outputs};
 use crate::run::closed_loop::{run, LoopConfig, LoopEnd};
+use crate::run::estimator::online::{EstimatorInput, OnlineEstimator};
 use crate::run::outcome::{FailureKind, Outcome, Summary};
 use crate::run::recorder::Recorder;
 use crate::run::reference_check::check_reference;
-use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::run::scenario::{ControllerKind, ModelSource, PlantKind, Scenario};
 use crate::run::sensor::Sensor;
 
 /// A run that cannot be assembled.
@@ -61,20 +62,47 @@ pub fn check_run(
     Ok(budget)
 }
 
+/// The controller's robot: `controller.robot`, or the nominal one.
+fn controller_robot(scenario: &Scenario, nominal: &RobotParams) -> Result<RobotParams, BuildError> {
+    match &scenario.controller.robot {
+        Some(path) => RobotParams::load(path).map_err(BuildError::ControllerRobot),
+        None => Ok(nominal.clone()),
+    }
+}
+
+/// The online estimator of the scenario's `[estimator]`, on the controller's robot (its prior)
+/// and friction compensation; none without the section.
+pub fn build_estimator(
+    scenario: &Scenario,
+    nominal: &RobotParams,
+) -> Result<Option<OnlineEstimator>, BuildError> {
+    let Some(config) = &scenario.estimator else {
+        return Ok(None);
+    };
+    let robot = controller_robot(scenario, nominal)?;
+    let mut model = RobotModel::new(&robot, scenario.controller.variant);
+    model.cond_limit = scenario.limits.max_jacobian_condition;
+    Ok(Some(OnlineEstimator::new(
+        config,
+        EstimatorInput {
+            robot: &robot,
+            model,
+            friction: scenario.controller.friction_compensation,
+            start_pose: scenario.trajectory().eval(0.0).x,
+            control_period: scenario.control_period,
+            hand_on: scenario.controller.model == ModelSource::Online,
+        },
+    )))
+}
+
 /// The controller the scenario asks for, on the nominal model or on `controller.robot`, with
 /// `controller.friction_compensation` (CTC and GA-CTC; the open loop has no friction term).
 pub fn build_controller(
     scenario: &Scenario,
     nominal: &RobotParams,
 ) -> Result<Box<dyn Controller>, BuildError> {
-    let own;
-    let params = match &scenario.controller.robot {
-        Some(path) => {
-            own = RobotParams::load(path).map_err(BuildError::ControllerRobot)?;
-            &own
-        }
-        None => nominal,
-    };
+    let own = controller_robot(scenario, nominal)?;
+    let params = &own;
     let mut model = RobotModel::new(params, scenario.controller.variant);
     model.cond_limit = scenario.limits.max_jacobian_condition;
     let limit = scenario.controller.force_limit.map(Vector4::from);
@@ -177,6 +205,7 @@ pub fn summarize(
         max_jacobian_condition: m.max_jacobian_condition(),
         max_loop_closure_error: m.max_loop_closure_error(),
         outcome: end.outcome,
+        estimate: end.estimate,
     }
 }
 
@@ -199,6 +228,7 @@ pub fn run_scenario_with(
     recorder: &mut dyn Recorder,
 ) -> Result<Summary, BuildError> {
     let mut controller = build_controller(scenario, nominal)?;
+    let mut estimator = build_estimator(scenario, nominal)?;
     let mut plant = build_plant(scenario, plant_robot)?;
     let mut sensor = Sensor::new(&scenario.sensor, scenario.seed);
     let end = run(
@@ -208,6 +238,7 @@ pub fn run_scenario_with(
         controller.as_mut(),
         &mut sensor,
         recorder,
+        estimator.as_mut(),
     );
     let mut summary = summarize(scenario, plant.as_ref(), controller.as_ref(), end);
     if let Err(err) = recorder.finish(&summary) {

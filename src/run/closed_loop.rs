@@ -13,6 +13,7 @@
 
 use crate::control::Controller;
 use crate::plant::{Plant, PlantError};
+use crate::run::estimator::online::OnlineEstimator;
 use crate::run::metrics::MetricsAccumulator;
 use crate::run::outcome::{FailureKind, Outcome};
 use crate::run::recorder::{Recorder, StepSample};
@@ -37,10 +38,14 @@ pub struct LoopEnd {
     pub steps: usize,
     pub outcome: Outcome,
     pub metrics: MetricsAccumulator,
+    /// The online estimator's last estimate, when there is one.
+    pub estimate: Option<crate::run::estimator::sample::EstimateSample>,
 }
 
 /// Runs the loop. A failure stops it and is returned in [`LoopEnd::outcome`]; the recorder is
-/// not finished here (the caller finishes it with the summary).
+/// not finished here (the caller finishes it with the summary). An online `estimator` sees the
+/// measured limb lengths and the last command each period, before the controller, and hands
+/// it its model when the scenario asks.
 pub fn run(
     config: &LoopConfig,
     trajectory: &Trajectory,
@@ -48,6 +53,7 @@ pub fn run(
     controller: &mut dyn Controller,
     sensor: &mut Sensor,
     recorder: &mut dyn Recorder,
+    mut estimator: Option<&mut OnlineEstimator>,
 ) -> LoopEnd {
     let dt = config.dt;
     let steps = config.steps;
@@ -56,6 +62,7 @@ pub fn run(
     let mut outcome = Outcome::Completed;
     let mut done = 0;
     let poses = recorder.wants_link_poses();
+    let mut last_tau = None;
 
     for k in 0..=steps {
         let t = k as f64 * dt;
@@ -68,6 +75,15 @@ pub fn run(
         let telemetry = plant.telemetry();
         metrics.closure(telemetry.closure_error);
         let telemetry = sensor.record_limbs(telemetry);
+        let estimate = estimator.as_deref_mut().map(|est| {
+            // From the second period on: the first has no command behind it yet.
+            if let Some(tau) = &last_tau {
+                if let Some(model) = est.update(t, &telemetry.q, tau) {
+                    controller.adopt(model);
+                }
+            }
+            est.sample()
+        });
         let sample = |control| StepSample {
             t,
             reference,
@@ -77,6 +93,7 @@ pub fn run(
             control,
             telemetry,
             link_poses: None,
+            estimate,
         };
         if k == steps {
             // The final state is measured and recorded, but not acted on.
@@ -106,6 +123,7 @@ pub fn run(
             break;
         }
         metrics.control(&out.tau, &out.kp, &out.kd, out.jacobian_condition);
+        last_tau = Some(out.tau);
         if k % decimation == 0 {
             let mut s = sample(out);
             s.link_poses = poses.then(|| plant.link_poses());
@@ -131,6 +149,7 @@ pub fn run(
         steps: done,
         outcome,
         metrics,
+        estimate: estimator.map(|e| e.sample()),
     }
 }
 
@@ -190,6 +209,7 @@ mod tests {
             &mut Overflowing,
             &mut Sensor::new(&s.sensor, 1),
             &mut NullRecorder,
+            None,
         );
         let Outcome::Failed { kind, message } = end.outcome else {
             panic!("the run completed");

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::plant::PlantError;
 use crate::robot::names::AXIS_NAMES;
 use crate::robot::ModelError;
+use crate::run::estimator::sample::EstimateSample;
 use crate::run::metrics::AxesMetrics;
 
 /// Why a run stopped early, for study tables.
@@ -135,6 +136,9 @@ pub struct Summary {
     pub max_abs_tau: f64,
     pub max_jacobian_condition: f64,
     pub max_loop_closure_error: f64,
+    /// The online estimator's final estimate, when the scenario has an `[estimator]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimate: Option<EstimateSample>,
 }
 
 impl Summary {

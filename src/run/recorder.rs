@@ -7,6 +7,7 @@ use nalgebra::{Isometry3, Vector4};
 use crate::control::ControlOutput;
 use crate::plant::Telemetry;
 use crate::robot::State;
+use crate::run::estimator::sample::EstimateSample;
 use crate::run::outcome::Summary;
 use crate::trajectory::Reference;
 
@@ -27,6 +28,8 @@ pub struct StepSample {
     /// World poses of the links ([`crate::robot::names::LINK_NAMES`]); `None` when the
     /// recorder does not want them ([`Recorder::wants_link_poses`]).
     pub link_poses: Option<[Isometry3<f64>; 10]>,
+    /// The online estimate of this period, when the scenario has an `[estimator]`.
+    pub estimate: Option<EstimateSample>,
 }
 
 #[derive(Debug, thiserror::Error)]

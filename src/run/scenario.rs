@@ -16,6 +16,7 @@ use crate::plant::rapier::RapierSettings;
 use crate::robot::model::DEFAULT_COND_LIMIT;
 use crate::robot::{State, Variant};
 use crate::run::bounds;
+use crate::run::estimator::settings::EstimatorConfig;
 pub use crate::run::sensor::SensorConfig;
 pub use crate::trajectory::config::{FourierConfig, TrajectoryConfig, TrajectoryKind};
 use crate::trajectory::{Septic, Trajectory, PAPER_DURATION};
@@ -56,6 +57,8 @@ pub struct Scenario {
     pub record: RecordConfig,
     pub sensor: SensorConfig,
     pub rapier: RapierSettings,
+    /// The online parameter estimator (docs/online.md); none unless the section is given.
+    pub estimator: Option<EstimatorConfig>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -105,6 +108,19 @@ pub struct ControllerConfig {
     pub robot: Option<PathBuf>,
     /// Limb friction the controller cancels in its feedforward (default: none).
     pub friction_compensation: Option<FrictionCompensation>,
+    /// Where the controller's model comes from: the robot file, or the online estimate.
+    pub model: ModelSource,
+}
+
+/// The source of the controller's model (M, C, G and its friction compensation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelSource {
+    /// Fixed: the run's robot file or `controller.robot`.
+    #[default]
+    Robot,
+    /// The `[estimator]`'s current estimate, through its guard (docs/online.md).
+    Online,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -178,6 +194,7 @@ impl Default for ControllerConfig {
             ga: GaSettings::default(),
             robot: None,
             friction_compensation: None,
+            model: ModelSource::Robot,
         }
     }
 }
@@ -229,6 +246,7 @@ impl Scenario {
             record: RecordConfig::default(),
             sensor: SensorConfig::default(),
             rapier: RapierSettings::default(),
+            estimator: None,
         }
     }
 
@@ -299,6 +317,7 @@ impl Scenario {
         c.int_range("record.decimation", self.record.decimation, 1, usize::MAX)?;
         self.controller.ga.validate(origin)?;
         self.rapier.validate(origin)?;
+        self.validate_estimator(&c, origin)?;
         let init = &self.initial;
         let limit = self.controller.force_limit.as_ref();
         bounds::check_initial(&c, &init.error, &init.velocity, limit)?;
@@ -356,6 +375,28 @@ impl Scenario {
                 "controller.friction_compensation.coulomb_velocity",
                 f.coulomb_velocity,
             )?;
+        }
+        Ok(())
+    }
+
+    /// `[estimator]` and what `controller.model = "online"` needs.
+    fn validate_estimator(&self, c: &Checker, origin: &str) -> Result<(), ConfigError> {
+        if let Some(e) = &self.estimator {
+            e.check(origin, self.control_period)?;
+        }
+        if self.controller.model == ModelSource::Online {
+            if self.estimator.is_none() {
+                return Err(c.invalid(
+                    "controller.model",
+                    "is \"online\" but the scenario has no [estimator] section",
+                ));
+            }
+            if self.controller.kind == ControllerKind::Feedforward {
+                return Err(c.invalid(
+                    "controller.model",
+                    "is \"online\"; allowed with kind ctc or ga-ctc (the open loop has no model to update)",
+                ));
+            }
         }
         Ok(())
     }

@@ -41,6 +41,7 @@ pub fn channels_json() -> String {
                 Cadence::Period => ("period", None),
                 Cadence::Control => ("control", None),
                 Cadence::ControlEvery(ns) => ("control", Some(ns)),
+                Cadence::Estimate => ("estimate", None),
             };
             let fields: Option<Vec<String>> = match (c.schema, c.content) {
                 (Schema::Flat(m), _) => Some(m.field_names().into_iter().map(|f| f.0).collect()),

@@ -88,6 +88,8 @@ pub enum Cadence {
     Control,
     /// As [`Cadence::Control`], at most every this many ns.
     ControlEvery(u64),
+    /// Every recorded period of a run with an online estimator (`[estimator]`); none without.
+    Estimate,
 }
 
 /// Position, velocity and effort of a `sensor_msgs/JointState` from a sample.
@@ -158,7 +160,7 @@ const fn flat(
 }
 
 /// Every channel of a run, in the order they are registered and written within a period.
-pub const CHANNELS: [Channel; 14] = [
+pub const CHANNELS: [Channel; 16] = [
     Channel {
         topic: "/robot_description",
         schema: STRING,
@@ -280,6 +282,32 @@ pub const CHANNELS: [Channel; 14] = [
         |s, v| v.extend_from_slice(s.telemetry.friction.as_slice()),
         "prismatic friction force along each limb over the period that ended (N)",
     ),
+    flat(
+        "/estimate/parameters",
+        proto::ESTIMATE_PARAMETERS,
+        Cadence::Estimate,
+        |s, v| {
+            let e = s.estimate.unwrap_or_default();
+            v.push(e.mass);
+            v.extend_from_slice(&e.com);
+            v.extend_from_slice(&e.coulomb);
+            v.extend_from_slice(&e.viscous);
+            v.push(e.mass_std);
+            v.extend_from_slice(&e.com_std);
+            v.extend_from_slice(&e.coulomb_std);
+            v.extend_from_slice(&e.viscous_std);
+            v.push(f64::from(u8::from(e.handed_on)));
+        },
+        "online estimate: platform mass (kg), centre of mass (m, platform frame), per-limb \
+         Coulomb (N) and viscous (N s/m) friction, their standard deviations, handed_on",
+    ),
+    flat(
+        "/estimate/residual",
+        proto::LIMB_FORCES,
+        Cadence::Estimate,
+        |s, v| v.extend_from_slice(&s.estimate.unwrap_or_default().residual),
+        "online estimator: filtered measured force minus the model's before the update (N)",
+    ),
     // Rerun plots JointState series by name but not protobuf fields: the tracking error and the
     // gains are also written in that form (decimated) so Rerun shows them with no setup.
     Channel {
@@ -393,6 +421,7 @@ mod tests {
             control: Default::default(),
             telemetry: Default::default(),
             link_poses: None,
+            estimate: None,
         };
         for c in &CHANNELS {
             if let (Schema::Flat(m), Content::Flat(fill)) = (c.schema, c.content) {

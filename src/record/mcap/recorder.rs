@@ -166,6 +166,7 @@ impl Recorder for McapRecorder {
                 Cadence::Once => false,
                 Cadence::Period => true,
                 Cadence::Control => control,
+                Cadence::Estimate => s.estimate.is_some(),
                 Cadence::Every(period) | Cadence::ControlEvery(period) => {
                     let due = stamp >= self.next_ns[k]
                         && (control || matches!(ch.cadence, Cadence::Every(_)));

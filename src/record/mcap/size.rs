@@ -9,6 +9,7 @@ use super::channels::{Cadence, CHANNELS};
 use super::encoder::{EncodeError, Encoder};
 use super::run_info::RunInfo;
 use crate::control::ControlOutput;
+use crate::run::estimator::sample::EstimateSample;
 use crate::run::recorder::StepSample;
 use crate::run::scenario::Scenario;
 
@@ -46,6 +47,19 @@ pub fn estimate_mcap_bytes(info: &RunInfo, scenario: &Scenario) -> Result<f64, E
         },
         telemetry: Default::default(),
         link_poses: Some([pose; 10]),
+        estimate: Some(EstimateSample {
+            mass: 0.1,
+            mass_std: 0.1,
+            com: [0.1; 3],
+            com_std: [0.1; 3],
+            coulomb: [0.1; 4],
+            coulomb_std: [0.1; 4],
+            viscous: [0.1; 4],
+            viscous_std: [0.1; 4],
+            residual: [0.1; 4],
+            handed_on: true,
+            started_at: Some(0.1),
+        }),
     };
     let steps = (scenario.duration / scenario.control_period).round();
     let control = (steps / scenario.record.decimation as f64).ceil();
@@ -61,6 +75,8 @@ pub fn estimate_mcap_bytes(info: &RunInfo, scenario: &Scenario) -> Result<f64, E
             Cadence::Control => control,
             Cadence::Every(ns) => every(ns).min(periods),
             Cadence::ControlEvery(ns) => every(ns).min(control),
+            Cadence::Estimate if scenario.estimator.is_some() => periods,
+            Cadence::Estimate => 0.0,
         };
         let stamp = info.start_ns + 1_000_000_000;
         enc.encode(ch, Some(&sample), stamp, &mut buf)?;

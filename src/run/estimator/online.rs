@@ -1,0 +1,327 @@
+//! The online estimator of a run (docs/online.md): each control period it takes what a robot
+//! measures, the limb lengths (after the sensor's noise) and the force it commanded, filters
+//! them causally, finds the pose by forward kinematics, evaluates the regressor of the offline
+//! identification ([`crate::robot::regressor`]) and updates the parameters it follows. The
+//! forces of the parameters it does not follow (the legs, and what `estimate` leaves out) are
+//! the prior's and are taken out first, as the offline fit does. Its copy for the controller is
+//! made physically consistent and passed through the [`Guard`]. No allocation per update.
+
+use nalgebra::{Matrix3, Vector3, Vector4};
+
+use super::causal_filter::CausalSignals;
+use super::guard::Guard;
+use super::parameter_filter::{OnlineBlock, OnlineVector, ParameterFilter, N_ONLINE};
+use super::sample::EstimateSample;
+use super::settings::EstimatorConfig;
+use crate::control::ctc::FrictionCompensation;
+use crate::control::online_model::OnlineModel;
+use crate::robot::forward_kinematics::forward_kinematics;
+use crate::robot::kinematics::{limb_accelerations, update_kinematics};
+use crate::robot::parameter_groups::Group;
+use crate::robot::params::COM_BODY_MULTIPLE;
+use crate::robot::regressor::{
+    inertia_from_vec, inertia_to_vec, pseudo_inertia, regressor, set_pseudo_inertia,
+    theta_from_params, LimbFriction, RegressorBlock, Theta, COULOMB, PSEUDO_INERTIA_FLOOR,
+};
+use crate::robot::{ModelData, RobotModel, RobotParams};
+
+/// The regressor column of each online parameter: the platform's ten, then the Coulomb and
+/// viscous columns of the four limbs.
+pub const ONLINE_COLUMNS: [usize; N_ONLINE] = {
+    let mut c = [0; N_ONLINE];
+    let mut j = 0;
+    while j < N_ONLINE {
+        c[j] = if j < 10 { j } else { COULOMB + j - 10 };
+        j += 1;
+    }
+    c
+};
+
+/// Everything of a run the estimator needs besides its section.
+pub struct EstimatorInput<'a> {
+    /// The controller's robot: the prior, and the kinematics the estimator inverts.
+    pub robot: &'a RobotParams,
+    pub model: RobotModel,
+    /// The controller's friction compensation: the friction prior (none: zero).
+    pub friction: Option<FrictionCompensation>,
+    /// A pose near the start (the reference's), where forward kinematics begins.
+    pub start_pose: Vector4<f64>,
+    pub control_period: f64,
+    /// Whether the controller takes the estimate (`[controller] model = "online"`).
+    pub hand_on: bool,
+}
+
+pub struct OnlineEstimator {
+    model: RobotModel,
+    data: ModelData,
+    signals: CausalSignals,
+    filter: ParameterFilter,
+    guard: Guard,
+    /// All parameters at the prior, with the online ones zeroed: the forces taken out.
+    fixed: Theta,
+    y_full: RegressorBlock,
+    x: Vector4<f64>,
+    coulomb_velocity: f64,
+    max_com: f64,
+    mass_floor: f64,
+    hand_on: bool,
+    prior: OnlineVector,
+    /// A parameter is handed on once its std is below this (the prior's std x start_fraction).
+    start_std: OnlineVector,
+    inertia_margin: f64,
+    /// The prior's inertia about the centre of mass (kg m^2).
+    prior_inertia: Matrix3<f64>,
+    /// The latest consistent copy of the estimate, and its controller view once handed on.
+    consistent: OnlineVector,
+    handed: OnlineModel,
+    sample: EstimateSample,
+}
+
+impl OnlineEstimator {
+    pub fn new(config: &EstimatorConfig, input: EstimatorInput) -> Self {
+        let friction = input.friction.unwrap_or_default();
+        let prior = theta_from_params(
+            input.robot,
+            &LimbFriction {
+                coulomb: friction.coulomb,
+                viscous: friction.viscous,
+                offset: [0.0; 4],
+            },
+        );
+        let set = config.set();
+        let (mean, std) = prior_of(config, input.robot, &prior);
+        let estimated = OnlineVector::from_fn(|j, _| {
+            let on = set.contains(Group::of_column(ONLINE_COLUMNS[j]));
+            if on {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let std_est = std.component_mul(&estimated);
+        let mut fixed = prior;
+        for c in ONLINE_COLUMNS {
+            fixed[c] = 0.0;
+        }
+        let dt = input.control_period;
+        let filter = ParameterFilter::new(
+            config.kind,
+            mean,
+            std_est,
+            std_est * (config.drift * dt.sqrt()),
+            config.forgetting,
+            config.covariance_floor,
+            config.force_noise_std,
+        );
+        let guard = Guard::new(mean, &std, config.max_rate, dt);
+        let handed = online_model(&mean);
+        let mut e = Self {
+            model: input.model,
+            data: ModelData::new(),
+            signals: CausalSignals::new(config.cutoff, dt),
+            filter,
+            guard,
+            fixed,
+            y_full: RegressorBlock::zeros(),
+            x: input.start_pose,
+            coulomb_velocity: friction.coulomb_velocity,
+            max_com: COM_BODY_MULTIPLE * input.robot.platform.radius,
+            mass_floor: 1e-3 * input.robot.platform.mass,
+            hand_on: input.hand_on,
+            prior: mean,
+            start_std: std * config.start_fraction,
+            inertia_margin: config.inertia_margin,
+            prior_inertia: input.robot.platform_inertia(),
+            consistent: mean,
+            handed,
+            sample: EstimateSample::default(),
+        };
+        e.sample = e.describe(&mean, Vector4::zeros(), false);
+        e
+    }
+
+    /// One control period at time t: the limb lengths measured now and the force commanded
+    /// over the period that ended. Returns the model to hand the controller, if any.
+    pub fn update(
+        &mut self,
+        t: f64,
+        q: &Vector4<f64>,
+        last_tau: &Vector4<f64>,
+    ) -> Option<&OnlineModel> {
+        let out = self.regress(q, last_tau);
+        let target = out.as_ref().map(|o| self.target(&o.0));
+        let ready = self.filter.std(0) <= self.start_std[0];
+        let live = self.guard.step(t, target.as_ref(), ready);
+        let residual = match out {
+            Some((c, innovation)) => {
+                self.consistent = c;
+                innovation
+            }
+            None => Vector4::zeros(),
+        };
+        self.sample = self.describe(&self.consistent, residual, live);
+        if live && self.hand_on {
+            self.handed = online_model(&self.guard.handed);
+            Some(&self.handed)
+        } else {
+            None
+        }
+    }
+
+    /// The regression of this period: the consistent copy of the estimate and the innovation,
+    /// or `None` when no update was made (warm-up, forward kinematics or the regressor failed).
+    fn regress(
+        &mut self,
+        q: &Vector4<f64>,
+        last_tau: &Vector4<f64>,
+    ) -> Option<(OnlineVector, Vector4<f64>)> {
+        let s = self.signals.push(q, last_tau)?;
+        let x = forward_kinematics(&self.model, &s.q, &self.x).ok()?;
+        self.x = x;
+        update_kinematics(&self.model, &mut self.data, &x, &Vector4::zeros());
+        let lu = self.data.jac.lu();
+        let xd = lu.solve(&s.qd)?;
+        update_kinematics(&self.model, &mut self.data, &x, &xd);
+        let bias = limb_accelerations(&self.data, &Vector4::zeros());
+        let xdd = lu.solve(&(s.qdd - bias))?;
+        let vc = self.coulomb_velocity;
+        let (model, data, y_full) = (&self.model, &mut self.data, &mut self.y_full);
+        regressor(model, data, &x, &xd, &xdd, vc, y_full).ok()?;
+        let y = s.tau - *y_full * self.fixed;
+        let block = OnlineBlock::from_fn(|r, j| y_full[(r, ONLINE_COLUMNS[j])]);
+        let innovation = self.filter.update(&block, &y)?;
+        Some((self.project(&self.filter.theta), innovation))
+    }
+
+    /// What the guard steers the controller towards: each of the mass, first moment and
+    /// friction of the consistent estimate whose std is below its start bound, the prior's
+    /// value for the rest; the inertia about the centre of mass the prior's (docs/online.md,
+    /// The guard: on slow moves its columns are buried in the differentiated noise, which
+    /// biases it towards zero); all of the platform's then scaled by 1 - margin x std(m) / m,
+    /// a positive factor, which keeps them consistent.
+    fn target(&self, consistent: &OnlineVector) -> OnlineVector {
+        let mut th = OnlineVector::from_fn(|j, _| {
+            let inertia = (4..10).contains(&j);
+            if !inertia && self.filter.std(j) <= self.start_std[j] {
+                consistent[j]
+            } else {
+                self.prior[j]
+            }
+        });
+        let m = th[0];
+        let c = Vector3::new(th[1], th[2], th[3]) / m;
+        let i_a0 = self.prior_inertia + (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * m;
+        th.fixed_rows_mut::<6>(4).copy_from(&inertia_to_vec(&i_a0));
+        let mut th = self.project(&th);
+        let scale = (1.0 - self.inertia_margin * self.filter.std(0) / th[0]).clamp(0.5, 1.0);
+        for j in 0..10 {
+            th[j] *= scale;
+        }
+        th
+    }
+
+    /// The nearest physically consistent copy: friction >= 0, mass above a floor, the centre of
+    /// mass within [`COM_BODY_MULTIPLE`] platform radii, and the platform's pseudo-inertia's
+    /// eigenvalues at least [`PSEUDO_INERTIA_FLOOR`] of its trace (as the offline fit's).
+    fn project(&self, raw: &OnlineVector) -> OnlineVector {
+        let mut th = *raw;
+        for j in 10..N_ONLINE {
+            th[j] = th[j].max(0.0);
+        }
+        th[0] = th[0].max(self.mass_floor);
+        let h = Vector3::new(th[1], th[2], th[3]);
+        let limit = self.max_com * th[0];
+        if h.norm() > limit {
+            th.fixed_rows_mut::<3>(1)
+                .copy_from(&(h * (limit / h.norm())));
+        }
+        let mut full = Theta::zeros();
+        full.fixed_rows_mut::<10>(0)
+            .copy_from(&th.fixed_rows::<10>(0));
+        let j = pseudo_inertia(&full);
+        let eig = j.symmetric_eigen();
+        let floor = PSEUDO_INERTIA_FLOOR * j.trace().abs().max(1e-12);
+        if eig.eigenvalues.min() < floor {
+            let clipped = eig.eigenvalues.map(|l| l.max(floor));
+            let d = nalgebra::Matrix4::from_diagonal(&clipped);
+            set_pseudo_inertia(
+                &mut full,
+                &(eig.eigenvectors * d * eig.eigenvectors.transpose()),
+            );
+            th.fixed_rows_mut::<10>(0)
+                .copy_from(&full.fixed_rows::<10>(0));
+        }
+        th
+    }
+
+    /// The recorded view of a (consistent) estimate, with the standard deviations of the raw
+    /// state (first order for the centre of mass c = h / m).
+    fn describe(&self, th: &OnlineVector, residual: Vector4<f64>, live: bool) -> EstimateSample {
+        let m = th[0];
+        let p = &self.filter.cov;
+        let com = Vector3::new(th[1], th[2], th[3]) / m;
+        let com_std = std::array::from_fn(|i| {
+            let v = p[(1 + i, 1 + i)] - 2.0 * com[i] * p[(0, 1 + i)] + com[i] * com[i] * p[(0, 0)];
+            v.max(0.0).sqrt() / m
+        });
+        EstimateSample {
+            mass: m,
+            mass_std: self.filter.std(0),
+            com: com.into(),
+            com_std,
+            coulomb: std::array::from_fn(|i| th[10 + i]),
+            coulomb_std: std::array::from_fn(|i| self.filter.std(10 + i)),
+            viscous: std::array::from_fn(|i| th[14 + i]),
+            viscous_std: std::array::from_fn(|i| self.filter.std(14 + i)),
+            residual: residual.into(),
+            handed_on: live && self.hand_on,
+            started_at: self.guard.started_at,
+        }
+    }
+
+    /// What the estimator shows of the latest period (recorded, and the run's final estimate).
+    pub fn sample(&self) -> EstimateSample {
+        self.sample
+    }
+
+    /// The raw state of the recursion (not projected) and its covariance.
+    pub fn raw(&self) -> (&OnlineVector, &super::parameter_filter::OnlineMatrix) {
+        (&self.filter.theta, &self.filter.cov)
+    }
+}
+
+/// The prior mean and standard deviation of the online parameters, as the offline prior
+/// scales them (docs/identification.md, The prior): mass std, first moment mass std x size,
+/// inertia mass std x size^2; Coulomb and viscous per limb.
+fn prior_of(
+    config: &EstimatorConfig,
+    robot: &RobotParams,
+    prior: &Theta,
+) -> (OnlineVector, OnlineVector) {
+    let m = config.payload_mass_std.unwrap_or(robot.platform.mass);
+    let size = config.payload_size.unwrap_or(robot.platform.radius);
+    let mean = OnlineVector::from_fn(|j, _| prior[ONLINE_COLUMNS[j]]);
+    let std = OnlineVector::from_fn(|j, _| match j {
+        0 => m,
+        1..=3 => m * size,
+        4..=9 => m * size * size,
+        10..=13 => config.coulomb_std,
+        _ => config.viscous_std,
+    });
+    (mean, std)
+}
+
+/// The controller's view of an online parameter vector: mass, centre of mass, inertia about it.
+pub fn online_model(th: &OnlineVector) -> OnlineModel {
+    let m = th[0];
+    let c = Vector3::new(th[1], th[2], th[3]) / m;
+    let i_a0 = inertia_from_vec(&th.as_slice()[4..10]);
+    let i_com = i_a0 - (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * m;
+    OnlineModel {
+        platform_mass: m,
+        platform_com: c,
+        platform_inertia: i_com,
+        coulomb: std::array::from_fn(|i| th[10 + i]),
+        viscous: std::array::from_fn(|i| th[14 + i]),
+    }
+}
