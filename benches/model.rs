@@ -1,5 +1,5 @@
 //! Speed of the analytic twin: one evaluation of M, C, G and J, one CTC step, one
-//! analytic-plant period, and a whole 10-s closed-loop run. `cargo bench --bench model`.
+//! analytic-plant period, one online-estimator update, and a whole 10-s closed-loop run. `cargo bench --bench model`.
 
 use std::hint::black_box;
 
@@ -30,6 +30,27 @@ fn model_eval(c: &mut Criterion) {
         b.iter(|| {
             evaluate(&paper, &mut data, black_box(&x), black_box(&xd));
             black_box(data.mass[(0, 0)])
+        })
+    });
+}
+
+fn estimator_update(c: &mut Criterion) {
+    use upsps_twin::experiments::bench::estimator_replay;
+    use upsps_twin::run::build::build_estimator;
+    let robot = RobotParams::default();
+    let (s, m) = estimator_replay(&robot, 10.0).unwrap();
+    let mut e = build_estimator(&s, &robot).unwrap().unwrap();
+    // Past the filters' start-up, then round the run, from a fresh estimator each time.
+    let mut i = 0;
+    c.bench_function("online estimator update", |b| {
+        b.iter(|| {
+            if i == m.len() {
+                e = build_estimator(&s, &robot).unwrap().unwrap();
+                i = 0;
+            }
+            let (t, q, tau) = &m[i];
+            i += 1;
+            black_box(e.update(*t, black_box(q), tau).is_some())
         })
     });
 }
@@ -89,5 +110,11 @@ fn whole_run(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, model_eval, control_and_plant, whole_run);
+criterion_group!(
+    benches,
+    model_eval,
+    estimator_update,
+    control_and_plant,
+    whole_run
+);
 criterion_main!(benches);

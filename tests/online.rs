@@ -129,7 +129,7 @@ fn ctc_on_the_online_model_tracks_better_than_on_the_nominal_one() {
 
 #[test]
 fn without_a_mismatch_the_online_model_costs_nothing() {
-    let fixed = format!("{PAYLOAD}").replace(NO_MISMATCH.0, NO_MISMATCH.1);
+    let fixed = PAYLOAD.replace(NO_MISMATCH.0, NO_MISMATCH.1);
     let online = format!("{PAYLOAD}{ONLINE}[estimator]\n").replace(NO_MISMATCH.0, NO_MISMATCH.1);
     let (a, b) = (max_after_1s(&run(&fixed).0), max_after_1s(&run(&online).0));
     println!("max |e| after 1 s: robot file {a:?}, online {b:?}");
@@ -219,4 +219,43 @@ fn an_estimator_update_and_the_model_it_hands_on_do_not_allocate() {
     let n = allocations() - before;
     assert_eq!(n, 0, "{n} heap allocations in 2000 estimator updates");
     assert!(handed > 2000, "{handed}");
+}
+
+#[test]
+fn the_page_states_the_truth_the_delay_and_the_start_up() {
+    use upsps_twin::run::estimator::causal_filter::{estimator_delay, warm_up_periods};
+    let page = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/online.md"))
+        .unwrap()
+        .replace('\n', " ");
+    let scenario_text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/docs/online.in/online.toml"
+    ))
+    .unwrap();
+    let (mass, com) = truth(&scenario_text);
+    let nominal = RobotParams::default().platform.mass;
+    let c = com.map(|v| format!("{:.2}", v * 1e3));
+    let off = nalgebra::Vector3::from(com).norm() * 1e3;
+    let (dt, cutoff) = (1e-3, 10.0);
+    let filter_ms = (estimator_delay(cutoff, dt) - dt) * 1e3;
+    for quoted in [
+        format!(
+            "The robot's platform is {mass:.1} kg with its centre of mass at ({}) mm",
+            c.join(", ")
+        ),
+        format!("the robot file says {nominal:.1} kg"),
+        format!(
+            "a platform {:.1} kg too light and a centre of mass {off:.1} mm off",
+            mass - nominal
+        ),
+        format!("group delay is {filter_ms:.1} ms"),
+        format!("**{:.1} ms**", estimator_delay(cutoff, dt) * 1e3),
+        format!("({} ms at 10 Hz)", warm_up_periods(cutoff, dt)),
+        format!("(0.5: the mass {:.2} kg/s)", 0.5 * nominal),
+    ] {
+        assert!(
+            page.contains(&quoted),
+            "docs/online.md does not say: {quoted}"
+        );
+    }
 }

@@ -21,7 +21,7 @@ use crate::run::metrics::{CONVERGED_AFTER, SETTLE_BOUND};
 use crate::run::outcome::Summary;
 use crate::run::recorder::Tee;
 use crate::run::recorder::{RecordError, Recorder};
-use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::run::scenario::{ControllerKind, ModelSource, PlantKind, Scenario};
 
 /// Which plants `compare` runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -161,6 +161,28 @@ pub fn nominal_vs_identified(
         Contender {
             label: "ctc-identified".into(),
             scenario: ident,
+        },
+    ]
+}
+
+/// CTC on the nominal model against CTC on the online model (`ctc-nominal`, `ctc-online`):
+/// the second with `[controller] model = "online"` and the scenario's `[estimator]` (the
+/// default one when it has none); both estimate, so both record the estimate (docs/online.md).
+pub fn nominal_vs_online(scenario: &Scenario) -> Vec<Contender> {
+    let mut nominal = scenario.clone();
+    nominal.controller.kind = ControllerKind::Ctc;
+    nominal.controller.model = ModelSource::Robot;
+    nominal.estimator.get_or_insert_with(Default::default);
+    let mut online = nominal.clone();
+    online.controller.model = ModelSource::Online;
+    vec![
+        Contender {
+            label: "ctc-nominal".into(),
+            scenario: nominal,
+        },
+        Contender {
+            label: "ctc-online".into(),
+            scenario: online,
         },
     ]
 }
@@ -392,6 +414,7 @@ fn display_label(label: &str) -> &str {
         "ga-ctc" => "GA-CTC",
         "ctc-nominal" => "CTC, nominal model",
         "ctc-identified" => "CTC, identified model",
+        "ctc-online" => "CTC, online model",
         other => other,
     }
 }

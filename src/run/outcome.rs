@@ -194,6 +194,21 @@ pub fn format_table(s: &Summary) -> String {
         );
     }
     out += "\n";
+    if let Some(e) = &s.estimate {
+        let mm = |v: &[f64; 3]| v.map(|c| format!("{:.2}", c * 1e3)).join(", ");
+        out += &format!(
+            "online estimate: platform mass {:.4} +- {:.4} kg, centre of mass [{}] +- [{}] mm, \
+             {}\n",
+            e.mass,
+            e.mass_std,
+            mm(&e.com),
+            mm(&e.com_std),
+            e.started_at.filter(|_| e.handed_on).map_or_else(
+                || "not handed on".into(),
+                |t| format!("handed on from t = {t:.3} s")
+            )
+        );
+    }
     out
 }
 

@@ -1,5 +1,6 @@
 //! `upsps-twin compare`: traditional CTC vs GA-CTC (paper Section 4) on one plant or both; with
-//! `--identified`, CTC on the nominal model vs CTC on an identified one.
+//! `--identified`, CTC on the nominal model vs CTC on an identified one; with `--online`, vs CTC
+//! on the online estimate.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -9,8 +10,8 @@ use anyhow::{Context, Result};
 use upsps_twin::config::outputs::{write_atomic, Files};
 use upsps_twin::control::ctc::FrictionCompensation;
 use upsps_twin::experiments::compare::{
-    self, ctc_vs_ga, json, markdown, nominal_vs_identified, run_contenders, text_table,
-    write_plots, Contender, PlantChoice,
+    self, ctc_vs_ga, json, markdown, nominal_vs_identified, nominal_vs_online, run_contenders,
+    text_table, write_plots, Contender, PlantChoice,
 };
 use upsps_twin::record::mcap::size::estimate_mcap_bytes;
 use upsps_twin::record::series::SeriesSample;
@@ -50,6 +51,10 @@ pub struct CompareArgs {
     /// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each).
     #[arg(long, value_name = "REPORT_JSON")]
     friction: Option<PathBuf>,
+    /// Compare CTC on the nominal model with CTC on the online estimate (the scenario's
+    /// [estimator], or the default one) instead of CTC vs GA-CTC.
+    #[arg(long, conflicts_with = "identified")]
+    online: bool,
 }
 
 /// The limb friction of an identification report, as a feedforward.
@@ -93,6 +98,7 @@ pub fn run(robot: &RobotParams, robot_path: Option<&Path>, args: &CompareArgs) -
         None if args.friction.is_some() => {
             anyhow::bail!("--friction compensates an identified model: give --identified ROBOT too")
         }
+        None if args.online => nominal_vs_online(&scenario),
         None => ctc_vs_ga(&scenario),
     };
     Files::new()

@@ -22,6 +22,7 @@
 //! | `model` | the model row (vs `mj_inverse`) and the [`holding`] state |
 //! | `plant_periods` | the plant-period rows (vs `mj_step`) |
 //! | `controllers` | the CTC and GA-CTC rows, the GA tuning event |
+//! | `estimator` | the online estimator's update |
 //! | `runs` | the whole closed-loop runs (vs as many `mj_step`) |
 //! | `report` | [`BenchReport`] (the JSON), [`Machine`], [`Target`] |
 //! | `targets`, `table` | the targets met or not; the printed table |
@@ -30,6 +31,7 @@
 mod accuracy;
 mod config;
 mod controllers;
+mod estimator;
 mod harness;
 mod model;
 mod mujoco;
@@ -47,6 +49,7 @@ pub use accuracy::{
 };
 pub use config::{BenchConfig, BenchError};
 pub use controllers::{time_controller, time_tuning_event, TuningEvent};
+pub use estimator::{estimator_replay, time_estimator_update, Measurements, ESTIMATOR_SCENARIO};
 pub use harness::{median, thread_cpu_seconds, Batch, Harness, Sample, Sampler, Timing};
 pub use model::{compare_model_eval, holding};
 pub use mujoco::{MjCall, MujocoResult, MujocoServer, MujocoSide};

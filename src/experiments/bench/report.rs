@@ -96,6 +96,8 @@ pub struct BenchReport {
     pub mj_step_implicitfast_us: f64,
     pub rapier_period_us: Option<f64>,
     pub ctc_step_us: f64,
+    /// One update of the online estimator (docs/online.md).
+    pub estimator_update_us: f64,
     pub ga_ctc_period_us: Option<f64>,
     pub ga_tuning_event_us: Option<f64>,
     pub model_eval_cpu_us: f64,
@@ -105,6 +107,7 @@ pub struct BenchReport {
     pub mj_step_implicitfast_cpu_us: f64,
     pub rapier_period_cpu_us: Option<f64>,
     pub ctc_step_cpu_us: f64,
+    pub estimator_update_cpu_us: f64,
     pub ga_ctc_period_cpu_us: Option<f64>,
     pub ga_tuning_event_cpu_us: Option<f64>,
     /// Max |x - x_exact| over 0.5 s (largest axis) per plant setting.

@@ -8,6 +8,7 @@ use std::time::Instant;
 use super::accuracy::{twin_accuracy, Accuracy};
 use super::config::{run_err, BenchConfig, BenchError, Unavailable};
 use super::controllers::{time_controller, time_tuning_event, TuningEvent};
+use super::estimator::time_estimator_update;
 use super::harness::Timing;
 use super::model::compare_model_eval;
 use super::mujoco::{MjCall, MujocoResult, MujocoServer, MujocoSide};
@@ -126,6 +127,7 @@ struct OwnRows {
     ctc: Timing,
     ga: Option<Timing>,
     tuning: Option<TuningEvent>,
+    estimator: Timing,
 }
 
 fn measure_own(
@@ -157,12 +159,14 @@ fn measure_own(
         "ga_tuning_event_us",
         unavailable,
     );
+    let estimator = time_estimator_update(robot, cfg)?;
     Ok(OwnRows {
         analytic_imperfect,
         rapier_imperfect,
         ctc,
         ga,
         tuning,
+        estimator,
     })
 }
 
@@ -210,6 +214,7 @@ fn timings_map(
         ),
         ("ctc_step", Some(own.ctc)),
         ("ga_ctc_period", own.ga),
+        ("estimator_update", Some(own.estimator)),
         ("mj_inverse", side(MODEL_VS_INVERSE, true)),
         ("mj_step_rk4", side(ANALYTIC_VS_RK4, true)),
         ("mj_step_implicitfast", side(ANALYTIC_VS_IMPLICITFAST, true)),
@@ -243,6 +248,7 @@ fn assemble(m: Measured, machine: Machine, cfg: &BenchConfig) -> BenchReport {
         mj_step_implicitfast_us: need("mj_step_implicitfast").wall_us,
         rapier_period_us: t("rapier_period").map(|t| t.wall_us),
         ctc_step_us: m.own.ctc.wall_us,
+        estimator_update_us: m.own.estimator.wall_us,
         ga_ctc_period_us: m.own.ga.map(|t| t.wall_us),
         ga_tuning_event_us: tuning.map(|t| t.wall_us),
         model_eval_cpu_us: need("model_eval").cpu_us,
@@ -252,6 +258,7 @@ fn assemble(m: Measured, machine: Machine, cfg: &BenchConfig) -> BenchReport {
         mj_step_implicitfast_cpu_us: need("mj_step_implicitfast").cpu_us,
         rapier_period_cpu_us: t("rapier_period").map(|t| t.cpu_us),
         ctc_step_cpu_us: m.own.ctc.cpu_us,
+        estimator_update_cpu_us: m.own.estimator.cpu_us,
         ga_ctc_period_cpu_us: m.own.ga.map(|t| t.cpu_us),
         ga_tuning_event_cpu_us: tuning.map(|t| t.cpu_us),
         analytic_rk4_max_error: err("analytic_rk4").unwrap_or(f64::NAN),

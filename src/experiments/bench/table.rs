@@ -90,7 +90,7 @@ const COMPARED: [(&str, &str, &str, &str); 5] = [
 ];
 
 /// (label, timing key) of the twin's rows without a MuJoCo counterpart.
-const OWN: [(&str, &str); 4] = [
+const OWN: [(&str, &str); 5] = [
     (
         "  analytic period, default friction + disturbance",
         "analytic_period_imperfect",
@@ -101,6 +101,7 @@ const OWN: [(&str, &str); 4] = [
     ),
     ("4 CTC step", "ctc_step"),
     ("  GA-CTC step, amortised per period", "ga_ctc_period"),
+    ("  online estimator update", "estimator_update"),
 ];
 
 fn row(cells: [&str; 6]) -> [String; 6] {

@@ -1,0 +1,92 @@
+//! The online estimator row: one update (filters, forward kinematics, regressor, Kalman step,
+//! consistent copy, guard) on the limb lengths and commanded forces of a closed-loop run of the
+//! payload case (docs/online.md). MuJoCo has no counterpart.
+
+use nalgebra::Vector4;
+
+use super::config::{run_err, BenchConfig, BenchError};
+use super::harness::{Batch, Harness, Timing};
+use crate::record::series::{SeriesRecorder, SeriesSample};
+use crate::robot::kinematics::inverse_kinematics;
+use crate::robot::{RobotModel, RobotParams};
+use crate::run::build::{build_estimator, run_scenario};
+use crate::run::estimator::online::OnlineEstimator;
+use crate::run::scenario::Scenario;
+
+/// The scenario of the row: the paper's move away from the yaw singularity, a heavier platform
+/// with an off-centre payload, the controller on the online model.
+pub const ESTIMATOR_SCENARIO: &str = "[trajectory]
+start = [0.313, 0.0, 0.0, -25.0]
+end = [0.323, 10.0, 10.0, -15.0]
+[disturbance]
+enabled = false
+[mismatch]
+platform_mass_scale = 1.2
+payload_mass = 1.0
+payload_position = [0.03, -0.02, 0.01]
+[controller]
+model = \"online\"
+[estimator]
+";
+
+/// Periods an estimator is run untimed before a batch: past its filters' start-up, where an
+/// update is only the filtering.
+const SKIP: usize = 200;
+
+/// What the estimator sees of a run: (t, limb lengths, the command of the period before).
+pub type Measurements = Vec<(f64, Vector4<f64>, Vector4<f64>)>;
+
+/// A fresh estimator and the measurements of a `duration`-second run, the limb lengths from
+/// the recorded state by inverse kinematics.
+pub fn estimator_replay(
+    robot: &RobotParams,
+    duration: f64,
+) -> Result<(Scenario, Measurements), BenchError> {
+    let mut s = Scenario::from_toml_str(ESTIMATOR_SCENARIO, "<estimator bench>")
+        .map_err(|e| run_err("estimator scenario", e))?;
+    s.duration = duration.max(2.0 * SKIP as f64 * s.control_period);
+    let mut rec = SeriesRecorder::with_capacity(s.steps() + 1);
+    let r = run_scenario(&s, robot, &mut rec).map_err(|e| run_err("estimator run", e))?;
+    if let Some(e) = r.error() {
+        return Err(run_err("estimator run", e));
+    }
+    let model = RobotModel::new(robot, s.controller.variant);
+    let m = rec
+        .samples
+        .windows(2)
+        .map(|w: &[SeriesSample]| {
+            let q = inverse_kinematics(&model, &Vector4::from(w[1].x));
+            (w[1].t, q, Vector4::from(w[0].tau))
+        })
+        .collect();
+    Ok((s, m))
+}
+
+fn fresh(
+    s: &Scenario,
+    robot: &RobotParams,
+    m: &Measurements,
+) -> Result<OnlineEstimator, BenchError> {
+    let mut e = build_estimator(s, robot)
+        .map_err(|e| run_err("estimator", e))?
+        .ok_or_else(|| run_err("estimator", "the scenario has none"))?;
+    for (t, q, tau) in &m[..SKIP] {
+        e.update(*t, q, tau);
+    }
+    Ok(e)
+}
+
+/// One estimator update, per call, over the replayed run.
+pub fn time_estimator_update(robot: &RobotParams, cfg: &BenchConfig) -> Result<Timing, BenchError> {
+    let (s, m) = estimator_replay(robot, cfg.run_duration_s)?;
+    let n = m.len() - SKIP;
+    Harness::from_config(cfg).time(
+        || fresh(&s, robot, &m),
+        |e, i| {
+            let (t, q, tau) = &m[SKIP + i % n];
+            std::hint::black_box(e.update(*t, std::hint::black_box(q), tau));
+            Ok(())
+        },
+        Batch::Auto(n),
+    )
+}
