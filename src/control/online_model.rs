@@ -65,7 +65,7 @@ mod tests {
             viscous: [5.0; 4],
         });
         let (x, xd) = (
-            Vector4::new(0.318, 0.05, -0.03, -0.2),
+            Vector4::new(0.317, 0.05, -0.03, -0.2),
             Vector4::new(0.01, 0.1, -0.1, 0.05),
         );
         let xdd = Vector4::new(0.3, -1.0, 0.5, 2.0);

@@ -239,9 +239,14 @@ impl OnlineEstimator {
         full.fixed_rows_mut::<10>(0)
             .copy_from(&th.fixed_rows::<10>(0));
         let j = pseudo_inertia(&full);
-        let eig = j.symmetric_eigen();
         let floor = PSEUDO_INERTIA_FLOOR * j.trace().abs().max(1e-12);
-        if eig.eigenvalues.min() < floor {
+        // Every eigenvalue >= floor exactly when J - floor 1 has a Cholesky factor: the cheap
+        // test first, the eigendecomposition only for a set that needs clipping.
+        if (j - nalgebra::Matrix4::identity() * floor)
+            .cholesky()
+            .is_none()
+        {
+            let eig = j.symmetric_eigen();
             let clipped = eig.eigenvalues.map(|l| l.max(floor));
             let d = nalgebra::Matrix4::from_diagonal(&clipped);
             set_pseudo_inertia(
@@ -323,5 +328,58 @@ pub fn online_model(th: &OnlineVector) -> OnlineModel {
         platform_inertia: i_com,
         coulomb: std::array::from_fn(|i| th[10 + i]),
         viscous: std::array::from_fn(|i| th[14 + i]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Variant;
+
+    fn estimator() -> OnlineEstimator {
+        let robot = RobotParams::default();
+        OnlineEstimator::new(
+            &EstimatorConfig::default(),
+            EstimatorInput {
+                robot: &robot,
+                model: RobotModel::new(&robot, Variant::Exact),
+                friction: None,
+                start_pose: Vector4::new(0.313, 0.0, 0.0, -0.3),
+                control_period: 1e-3,
+                hand_on: true,
+            },
+        )
+    }
+
+    #[test]
+    fn the_consistent_copy_of_an_unphysical_estimate_is_physical_and_the_prior_is_kept() {
+        let e = estimator();
+        let prior = *e.raw().0;
+        assert_eq!(e.project(&prior), prior, "a consistent set is left alone");
+        let mut bad = prior;
+        bad[0] = -1.0; // negative mass
+        bad[4] = -0.5; // an inertia about A0 no body has
+        bad[12] = -3.0; // negative Coulomb friction
+        bad[3] = 10.0; // a centre of mass far outside the platform
+        let c = e.project(&bad);
+        let mut full = Theta::zeros();
+        full.fixed_rows_mut::<10>(0)
+            .copy_from(&c.fixed_rows::<10>(0));
+        assert!(
+            pseudo_inertia(&full).symmetric_eigenvalues().min() > 0.0,
+            "{c:?}"
+        );
+        assert!(
+            c[0] > 0.0 && c.rows(10, 8).iter().all(|v| *v >= 0.0),
+            "{c:?}"
+        );
+        let model = online_model(&c);
+        assert!(model.platform_inertia.symmetric_eigenvalues().min() > 0.0);
+        assert!(model.platform_com.norm() <= e.max_com * (1.0 + 1e-9));
+        // The handed-on view of the prior is the robot file's platform.
+        let robot = RobotParams::default();
+        let m = online_model(&prior);
+        assert_eq!(m.platform_mass, robot.platform.mass);
+        assert!((m.platform_inertia - robot.platform_inertia()).amax() < 1e-15);
     }
 }
