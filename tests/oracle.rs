@@ -60,7 +60,7 @@ fn the_oracle_switches_its_model_with_the_plant_events() {
         let mut told = told.clone();
         told.plant.kind = kind;
         let summary =
-            run_scenario_controlled(&s, &robot, build_oracle(&told, &robot), &mut NullRecorder)
+            run_scenario_controlled(&s, &robot, &robot, build_oracle(&told, &robot), &mut NullRecorder)
                 .unwrap();
         assert!(summary.completed(), "{:?}", summary.error());
         worst_after_1s(&summary)

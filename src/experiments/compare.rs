@@ -21,7 +21,7 @@ use crate::run::metrics::{CONVERGED_AFTER, SETTLE_BOUND};
 use crate::run::outcome::Summary;
 use crate::run::recorder::Tee;
 use crate::run::recorder::{RecordError, Recorder};
-use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
+use crate::run::scenario::{ControllerKind, ModelSource, PlantKind, Scenario};
 
 /// Which plants `compare` runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -128,12 +128,11 @@ pub struct Contender {
 /// How a contender's controller is built.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ControllerSource {
-    /// The scenario's `[controller]` (`run::build::build_controller`).
+    /// The scenario's `[controller]` (`run::build::build_controller`), the online model's
+    /// included (`[controller] model = "online"`).
     Scenario,
     /// CTC on the plant's true model, switching with its events (`run::build::build_oracle`).
     Oracle,
-    // The online estimator's contender goes here (its controller built from the scenario's
-    // `[controller] model = "online"`).
 }
 
 /// The oracle contender (`oracle`): CTC with the scenario's gains on the plant's true
@@ -196,6 +195,30 @@ pub fn nominal_vs_identified(
     ]
 }
 
+/// CTC on the nominal model against CTC on the online model (`ctc-nominal`, `ctc-online`):
+/// the second with `[controller] model = "online"` and the scenario's `[estimator]` (the
+/// default one when it has none); both estimate, so both record the estimate (docs/online.md).
+pub fn nominal_vs_online(scenario: &Scenario) -> Vec<Contender> {
+    let mut nominal = scenario.clone();
+    nominal.controller.kind = ControllerKind::Ctc;
+    nominal.controller.model = ModelSource::Robot;
+    nominal.estimator.get_or_insert_with(Default::default);
+    let mut online = nominal.clone();
+    online.controller.model = ModelSource::Online;
+    vec![
+        Contender {
+            label: "ctc-nominal".into(),
+            scenario: nominal,
+            controller: ControllerSource::Scenario,
+        },
+        Contender {
+            label: "ctc-online".into(),
+            scenario: online,
+            controller: ControllerSource::Scenario,
+        },
+    ]
+}
+
 /// The limb friction of an identification report (`upsps-twin identify --json`): its
 /// `limb_coulomb_n` and `limb_viscous_ns_per_m`, four values each, as a feedforward. `origin`
 /// names the file in the one-line error.
@@ -243,7 +266,7 @@ pub fn run_contenders(
                 ControllerSource::Scenario => build_controller(&s, robot),
                 ControllerSource::Oracle => Ok(build_oracle(&s, robot)),
             };
-            let ran = built.and_then(|c| run_scenario_controlled(&s, robot, c, &mut tee));
+            let ran = built.and_then(|c| run_scenario_controlled(&s, robot, robot, c, &mut tee));
             let result = match ran {
                 Ok(r) => r,
                 Err(BuildError::Plant(PlantError::Build(error))) => {
@@ -430,6 +453,7 @@ fn display_label(label: &str) -> &str {
         "ctc-nominal" => "CTC, nominal model",
         "ctc-identified" => "CTC, identified model",
         "oracle" => "CTC, true model (oracle)",
+        "ctc-online" => "CTC, online model",
         other => other,
     }
 }

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::plant::PlantError;
 use crate::robot::names::AXIS_NAMES;
 use crate::robot::ModelError;
+use crate::run::estimator::sample::EstimateSample;
 use crate::run::metrics::AxesMetrics;
 
 /// Why a run stopped early, for study tables.
@@ -138,6 +139,9 @@ pub struct Summary {
     /// The plant events of the scenario (`[[event]]`), in time order; absent when none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<EventRecord>,
+    /// The online estimator's final estimate, when the scenario has an `[estimator]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimate: Option<EstimateSample>,
 }
 
 /// A plant event as a run's summary lists it.
@@ -213,6 +217,21 @@ pub fn format_table(s: &Summary) -> String {
             e.applied_at,
             e.payload_mass,
             if e.applied { "" } else { " (not reached)" }
+        );
+    }
+    if let Some(e) = &s.estimate {
+        let mm = |v: &[f64; 3]| v.map(|c| format!("{:.2}", c * 1e3)).join(", ");
+        out += &format!(
+            "online estimate: platform mass {:.4} +- {:.4} kg, centre of mass [{}] +- [{}] mm, \
+             {}\n",
+            e.mass,
+            e.mass_std,
+            mm(&e.com),
+            mm(&e.com_std),
+            e.started_at.filter(|_| e.handed_on).map_or_else(
+                || "not handed on".into(),
+                |t| format!("handed on from t = {t:.3} s")
+            )
         );
     }
     out
