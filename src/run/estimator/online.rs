@@ -15,7 +15,7 @@ use super::sample::EstimateSample;
 use super::settings::EstimatorConfig;
 use crate::control::ctc::FrictionCompensation;
 use crate::control::online_model::OnlineModel;
-use crate::robot::forward_kinematics::forward_kinematics;
+use crate::robot::forward_kinematics::solve_limb_lengths;
 use crate::robot::kinematics::{limb_accelerations, update_kinematics};
 use crate::robot::parameter_groups::Group;
 use crate::robot::params::COM_BODY_MULTIPLE;
@@ -176,9 +176,9 @@ impl OnlineEstimator {
         last_tau: &Vector4<f64>,
     ) -> Option<(OnlineVector, Vector4<f64>)> {
         let s = self.signals.push(q, last_tau)?;
-        let x = forward_kinematics(&self.model, &s.q, &self.x).ok()?;
+        // The Newton iteration leaves the kinematics at x in `data`, J included.
+        let x = solve_limb_lengths(&self.model, &mut self.data, &s.q, &self.x).ok()?;
         self.x = x;
-        update_kinematics(&self.model, &mut self.data, &x, &Vector4::zeros());
         let lu = self.data.jac.lu();
         let xd = lu.solve(&s.qd)?;
         update_kinematics(&self.model, &mut self.data, &x, &xd);

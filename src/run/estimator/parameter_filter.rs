@@ -31,7 +31,11 @@ pub struct ParameterFilter {
     ceiling: OnlineVector,
     /// Measurement variance of each force (N^2).
     noise: f64,
+    updates: u64,
 }
+
+/// Updates between two symmetrisations of the covariance.
+const SYMMETRISE_EVERY: u64 = 64;
 
 impl ParameterFilter {
     /// Starts at the prior (`mean`, `std`; std 0 for a parameter not estimated).
@@ -54,6 +58,7 @@ impl ParameterFilter {
             floor: var * (floor_fraction * floor_fraction),
             ceiling: var,
             noise: noise_std * noise_std,
+            updates: 0,
         }
     }
 
@@ -87,7 +92,11 @@ impl ParameterFilter {
             }
             EstimatorKind::Rls => self.cov /= self.forgetting,
         }
-        self.cov = (self.cov + self.cov.transpose()) * 0.5;
+        // Rounding leaves the update's symmetry to 1e-16 relative per period: restored now and then.
+        self.updates += 1;
+        if self.updates % SYMMETRISE_EVERY == 0 {
+            self.cov = (self.cov + self.cov.transpose()) * 0.5;
+        }
         for j in 0..N_ONLINE {
             let v = self.cov[(j, j)];
             if v > self.ceiling[j] {
