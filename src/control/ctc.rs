@@ -6,6 +6,7 @@
 use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
+use super::online_model::OnlineModel;
 use super::{ControlOutput, Controller};
 use crate::robot::checks::check_pose;
 use crate::robot::dynamics::{evaluate, inverse_dynamics};
@@ -137,6 +138,25 @@ impl CtcLaw {
     }
 }
 
+impl CtcLaw {
+    /// Takes the platform's parameters and the friction compensation from an online estimate,
+    /// in place (no allocation). The Coulomb smoothing velocity and the rate source of an
+    /// existing friction compensation are kept; a new one runs on the desired rates, so that it
+    /// adds no feedback: on the measured rates its Coulomb slope c / v_c at rest is a negative
+    /// damping, and the paper's gains (Kd dt = 2 at 1 kHz) leave no margin for one.
+    pub fn adopt(&mut self, m: &OnlineModel) {
+        self.model.platform_mass = m.platform_mass;
+        self.model.platform_com = m.platform_com;
+        self.model.platform_inertia = m.platform_inertia;
+        let f = self.friction.get_or_insert(FrictionCompensation {
+            rates: RateSource::Desired,
+            ..FrictionCompensation::default()
+        });
+        f.coulomb = m.coulomb;
+        f.viscous = m.viscous;
+    }
+}
+
 /// Traditional CTC with fixed gains (paper Section 3.1, Table III by default).
 ///
 /// ```text
@@ -172,7 +192,7 @@ impl Controller for Ctc {
         "ctc"
     }
 
-    fn adopt(&mut self, model: &crate::control::online_model::OnlineModel) {
+    fn adopt(&mut self, model: &OnlineModel) {
         self.law.adopt(model);
     }
 

@@ -1,12 +1,10 @@
 //! The controller's model taken from an online estimate (`[controller] model = "online"`):
-//! the platform's inertial parameters and the limb friction that an estimator hands on. The
-//! model is updated in place: [`crate::robot::RobotModel`] holds the platform's mass, centre of
+//! the platform's inertial parameters and the limb friction that an estimator hands on
+//! (`CtcLaw::adopt` takes them). The model is updated in place: [`crate::robot::RobotModel`] holds the platform's mass, centre of
 //! mass and inertia as plain fields (nothing else in it is derived from them), so the update is
 //! three assignments and allocates nothing.
 
 use nalgebra::{Matrix3, Vector3};
-
-use super::ctc::{CtcLaw, FrictionCompensation, RateSource};
 
 /// What an online estimate hands the controller: physically consistent by construction
 /// (mass > 0, a physical inertia, friction >= 0), checked by the estimator's guard.
@@ -23,28 +21,10 @@ pub struct OnlineModel {
     pub viscous: [f64; 4],
 }
 
-impl CtcLaw {
-    /// Takes the platform's parameters and the friction compensation from an online estimate,
-    /// in place (no allocation). The Coulomb smoothing velocity and the rate source of an
-    /// existing friction compensation are kept; a new one runs on the desired rates, so that it
-    /// adds no feedback: on the measured rates its Coulomb slope c / v_c at rest is a negative
-    /// damping, and the paper's gains (Kd dt = 2 at 1 kHz) leave no margin for one.
-    pub fn adopt(&mut self, m: &OnlineModel) {
-        self.model.platform_mass = m.platform_mass;
-        self.model.platform_com = m.platform_com;
-        self.model.platform_inertia = m.platform_inertia;
-        let f = self.friction.get_or_insert(FrictionCompensation {
-            rates: RateSource::Desired,
-            ..FrictionCompensation::default()
-        });
-        f.coulomb = m.coulomb;
-        f.viscous = m.viscous;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::ctc::CtcLaw;
     use crate::robot::dynamics::{evaluate, inverse_dynamics};
     use crate::robot::{ModelData, RobotModel, RobotParams, Variant};
     use nalgebra::Vector4;

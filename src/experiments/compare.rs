@@ -17,11 +17,12 @@ use crate::record::{McapRecorder, RunInfo};
 use crate::robot::names::AXIS_NAMES;
 use crate::robot::RobotParams;
 use crate::run::build::{run_scenario, BuildError};
+use crate::run::estimator::settings::ModelSource;
 use crate::run::metrics::{CONVERGED_AFTER, SETTLE_BOUND};
 use crate::run::outcome::Summary;
 use crate::run::recorder::Tee;
 use crate::run::recorder::{RecordError, Recorder};
-use crate::run::scenario::{ControllerKind, ModelSource, PlantKind, Scenario};
+use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 
 /// Which plants `compare` runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

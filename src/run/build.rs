@@ -19,10 +19,11 @@ use crate::run::bounds::mismatched_params;
 use crate::run::budget::{Budget, Outputs};
 use crate::run::closed_loop::{run, LoopConfig, LoopEnd};
 use crate::run::estimator::online::{EstimatorInput, OnlineEstimator};
+use crate::run::estimator::settings::ModelSource;
 use crate::run::outcome::{FailureKind, Outcome, Summary};
 use crate::run::recorder::Recorder;
 use crate::run::reference_check::check_reference;
-use crate::run::scenario::{ControllerKind, ModelSource, PlantKind, Scenario};
+use crate::run::scenario::{ControllerKind, PlantKind, Scenario};
 use crate::run::sensor::Sensor;
 
 /// A run that cannot be assembled.

@@ -14,6 +14,7 @@
 use crate::control::Controller;
 use crate::plant::{Plant, PlantError};
 use crate::run::estimator::online::OnlineEstimator;
+use crate::run::estimator::sample::EstimateSample;
 use crate::run::metrics::MetricsAccumulator;
 use crate::run::outcome::{FailureKind, Outcome};
 use crate::run::recorder::{Recorder, StepSample};
@@ -39,7 +40,7 @@ pub struct LoopEnd {
     pub outcome: Outcome,
     pub metrics: MetricsAccumulator,
     /// The online estimator's last estimate, when there is one.
-    pub estimate: Option<crate::run::estimator::sample::EstimateSample>,
+    pub estimate: Option<EstimateSample>,
 }
 
 /// Runs the loop. A failure stops it and is returned in [`LoopEnd::outcome`]; the recorder is
@@ -75,15 +76,9 @@ pub fn run(
         let telemetry = plant.telemetry();
         metrics.closure(telemetry.closure_error);
         let telemetry = sensor.record_limbs(telemetry);
-        let estimate = estimator.as_deref_mut().map(|est| {
-            // From the second period on: the first has no command behind it yet.
-            if let Some(tau) = &last_tau {
-                if let Some(model) = est.update(t, &telemetry.q, tau) {
-                    controller.adopt(model);
-                }
-            }
-            est.sample()
-        });
+        let estimate = estimator
+            .as_deref_mut()
+            .map(|est| estimate(est, t, &telemetry.q, last_tau.as_ref(), controller));
         let sample = |control| StepSample {
             t,
             reference,
@@ -151,6 +146,24 @@ pub fn run(
         metrics,
         estimate: estimator.map(|e| e.sample()),
     }
+}
+
+/// The estimator's period: its update from the limb lengths `q` measured now and the command
+/// of the period that ended (none in the first period, which has no command behind it), the
+/// model it hands the controller, and what it shows of the period.
+fn estimate(
+    est: &mut OnlineEstimator,
+    t: f64,
+    q: &nalgebra::Vector4<f64>,
+    last_tau: Option<&nalgebra::Vector4<f64>>,
+    controller: &mut dyn Controller,
+) -> EstimateSample {
+    if let Some(tau) = last_tau {
+        if let Some(model) = est.update(t, q, tau) {
+            controller.adopt(model);
+        }
+    }
+    est.sample()
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use crate::plant::rapier::RapierSettings;
 use crate::robot::model::DEFAULT_COND_LIMIT;
 use crate::robot::{State, Variant};
 use crate::run::bounds;
-use crate::run::estimator::settings::EstimatorConfig;
+use crate::run::estimator::settings::{EstimatorConfig, ModelSource};
 pub use crate::run::sensor::SensorConfig;
 pub use crate::trajectory::config::{FourierConfig, TrajectoryConfig, TrajectoryKind};
 use crate::trajectory::{Septic, Trajectory, PAPER_DURATION};
@@ -108,19 +108,10 @@ pub struct ControllerConfig {
     pub robot: Option<PathBuf>,
     /// Limb friction the controller cancels in its feedforward (default: none).
     pub friction_compensation: Option<FrictionCompensation>,
-    /// Where the controller's model comes from: the robot file, or the online estimate.
+    /// Where the controller's model comes from: the robot file, or the online estimate. Left
+    /// out of the resolved scenario when it is the default, as a run without it always was.
+    #[serde(skip_serializing_if = "ModelSource::is_robot")]
     pub model: ModelSource,
-}
-
-/// The source of the controller's model (M, C, G and its friction compensation).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum ModelSource {
-    /// Fixed: the run's robot file or `controller.robot`.
-    #[default]
-    Robot,
-    /// The `[estimator]`'s current estimate, through its guard (docs/online.md).
-    Online,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]

@@ -15,6 +15,7 @@ use super::algorithm::GaTuner;
 use super::error_equation::Prediction;
 use super::settings::GaSettings;
 use crate::control::ctc::CtcLaw;
+use crate::control::online_model::OnlineModel;
 use crate::control::{ControlOutput, Controller};
 use crate::robot::ModelError;
 use crate::robot::{RobotModel, State};
@@ -95,7 +96,7 @@ impl Controller for GaCtc {
         "ga-ctc"
     }
 
-    fn adopt(&mut self, model: &crate::control::online_model::OnlineModel) {
+    fn adopt(&mut self, model: &OnlineModel) {
         self.law.adopt(model);
     }
 

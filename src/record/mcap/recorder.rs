@@ -42,6 +42,8 @@ pub struct McapRecorder {
     out: WriterThread,
     /// The channel id of each row of [`CHANNELS`].
     ids: [u16; N],
+    /// Whether row k's channel is in the file.
+    registered: [bool; N],
     /// For rows with a minimum interval: the earliest log time of their next message.
     next_ns: [u64; N],
     enc: Encoder,
@@ -74,7 +76,14 @@ impl McapRecorder {
         let e = |err: mcap::McapError| werr(&file, mcap_msg(err));
 
         let mut ids = [0u16; N];
-        for (id, ch) in ids.iter_mut().zip(&CHANNELS) {
+        let mut registered = [true; N];
+        for ((id, on), ch) in ids.iter_mut().zip(&mut registered).zip(&CHANNELS) {
+            // The estimate's channels exist in a run with an estimator only: the file of a run
+            // without one is what it always was.
+            if ch.cadence == Cadence::Estimate && info.scenario.estimator.is_none() {
+                *on = false;
+                continue;
+            }
             let s = &ch.schema;
             let schema = w
                 .add_schema(&s.name(), s.encoding(), &s.data())
@@ -90,6 +99,7 @@ impl McapRecorder {
         let mut rec = Self {
             out: WriterThread::spawn(w, path, max_channel)?,
             ids,
+            registered,
             next_ns: [start; N],
             enc,
             buf: Vec::with_capacity(4096),
@@ -176,7 +186,7 @@ impl Recorder for McapRecorder {
                     due
                 }
             };
-            if due {
+            if due && self.registered[k] {
                 self.emit(k, Some(s), stamp)?;
             }
         }

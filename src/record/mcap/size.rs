@@ -76,7 +76,7 @@ pub fn estimate_mcap_bytes(info: &RunInfo, scenario: &Scenario) -> Result<f64, E
             Cadence::Every(ns) => every(ns).min(periods),
             Cadence::ControlEvery(ns) => every(ns).min(control),
             Cadence::Estimate if scenario.estimator.is_some() => periods,
-            Cadence::Estimate => 0.0,
+            Cadence::Estimate => continue, // not in the file
         };
         let stamp = info.start_ns + 1_000_000_000;
         enc.encode(ch, Some(&sample), stamp, &mut buf)?;

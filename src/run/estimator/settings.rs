@@ -16,9 +16,26 @@ pub enum EstimatorKind {
     /// the prior's variance caps its covariance (the default, docs/online.md says why).
     #[default]
     Kalman,
-    /// Recursive least squares with exponential forgetting, the forgetting suspended once the
-    /// covariance reaches the prior's (no wind-up).
+    /// Recursive least squares with exponential forgetting, each variance capped at the
+    /// prior's (no wind-up).
     Rls,
+}
+
+/// The source of the controller's model (M, C, G and its friction compensation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelSource {
+    /// Fixed: the run's robot file or `controller.robot`.
+    #[default]
+    Robot,
+    /// The `[estimator]`'s current estimate, through its guard (docs/online.md).
+    Online,
+}
+
+impl ModelSource {
+    pub fn is_robot(&self) -> bool {
+        *self == ModelSource::Robot
+    }
 }
 
 /// The groups an online estimate may follow: those of the platform and its payload, and the
