@@ -259,3 +259,35 @@ fn the_page_states_the_truth_the_delay_and_the_start_up() {
         );
     }
 }
+
+#[test]
+fn on_the_rapier_plant_the_estimate_and_the_online_model_hold_too() {
+    let rapier = |t: String| {
+        t.replacen(
+            "[trajectory]",
+            "[plant]\nkind = \"rapier\"\n[trajectory]",
+            1,
+        )
+    };
+    let (nominal, _) = run(&rapier(format!("{PAYLOAD}[estimator]\n")));
+    let text = rapier(format!("{PAYLOAD}{ONLINE}[estimator]\n"));
+    let (online, _) = run(&text);
+    let (mass, com) = truth(&text);
+    let e = online.estimate.unwrap();
+    let com_err = (0..3)
+        .map(|i| (e.com[i] - com[i]).abs())
+        .fold(0.0, f64::max);
+    let (a, b) = (max_after_1s(&nominal), max_after_1s(&online));
+    println!(
+        "rapier: mass {} vs {mass}, COM error {com_err:e} m; max |e| after 1 s {a:?} vs {b:?}",
+        e.mass
+    );
+    // Measured: mass 0.05 % off, COM 1.0 mm; ratios 2.3, 9.2, 5.8, 4.1.
+    assert!(
+        (e.mass / mass - 1.0).abs() < 0.02 && com_err < 2e-3,
+        "{e:?}"
+    );
+    for (i, min) in [1.8, 5.0, 3.5, 2.5].into_iter().enumerate() {
+        assert!(a[i] / b[i] > min, "axis {i}: {} vs {}", a[i], b[i]);
+    }
+}
