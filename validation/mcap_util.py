@@ -38,6 +38,8 @@ CONTROL = [c["topic"] for c in CHANNEL_LIST
 PLOTS = [c["topic"] for c in CHANNEL_LIST
          if c["cadence"] == "control" and c["interval_ns"] is not None]
 (PLOT_PERIOD_NS,) = {c["interval_ns"] for c in CHANNEL_LIST if c["topic"] in PLOTS}
+# The online estimate's channels, in a run with an [estimator] only (docs/online.md).
+ESTIMATE = [c["topic"] for c in CHANNEL_LIST if c["cadence"] == "estimate"]
 
 
 def binary() -> Path:

@@ -36,8 +36,11 @@ def default_run(tmp_path_factory):
 
 def test_every_channel_has_its_schema_and_encoding(default_run):
     _, d = default_run
-    assert set(d.channels) == set(u.CHANNELS)
+    # The paper setup has no [estimator]: its file has no estimate channels.
+    assert set(d.channels) == set(u.CHANNELS) - set(u.ESTIMATE)
     for topic, (schema, schema_enc, msg_enc) in u.CHANNELS.items():
+        if topic in u.ESTIMATE:
+            continue
         assert d.schemas[topic].name == schema, topic
         assert d.schemas[topic].encoding == schema_enc, topic
         assert d.channels[topic].message_encoding == msg_enc, topic
@@ -320,7 +323,7 @@ def test_inspect_prints_channels_metadata_and_summary(default_run):
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert "finalised yes" in out and "duration  10.000 s" in out
-    for topic in u.CHANNELS:
+    for topic in set(u.CHANNELS) - set(u.ESTIMATE):
         line = next(ln for ln in out.splitlines() if ln.startswith(topic + " "))
         assert line.split()[-1] == str(len(d.messages[topic])), line
     assert "status = completed" in out and "plant = analytic" in out
