@@ -291,3 +291,35 @@ fn on_the_rapier_plant_the_estimate_and_the_online_model_hold_too() {
         assert!(a[i] / b[i] > min, "axis {i}: {} vs {}", a[i], b[i]);
     }
 }
+
+#[test]
+fn the_recording_has_the_estimate_channels_only_when_there_is_an_estimator() {
+    use upsps_twin::record::inspect::read_run;
+    use upsps_twin::record::{McapRecorder, RunInfo};
+    let dir = tempfile::tempdir().unwrap();
+    let robot = RobotParams::default();
+    let short = |t: String| t.replacen("[trajectory]", "duration = 0.3\n[trajectory]", 1);
+    for (name, text, with) in [
+        (
+            "on.mcap",
+            short(format!("{PAYLOAD}{ONLINE}[estimator]\n")),
+            true,
+        ),
+        ("off.mcap", short(PAYLOAD.to_string()), false),
+    ] {
+        let s = scenario(&text);
+        let path = dir.path().join(name);
+        let mut rec = McapRecorder::create(&path, RunInfo::new(&s, &robot)).unwrap();
+        let summary = run_scenario(&s, &robot, &mut rec).unwrap();
+        assert!(summary.completed(), "{:?}", summary.error());
+        drop(rec);
+        let report = read_run(&std::fs::read(&path).unwrap());
+        for topic in ["/estimate/parameters", "/estimate/residual"] {
+            let n = report.channel(topic).map(|c| c.messages);
+            // Every recorded period, the final state included.
+            let expected = with.then_some(s.steps() as u64 + 1);
+            assert_eq!(n, expected, "{name} {topic}");
+        }
+        assert_eq!(summary.estimate.is_some(), with);
+    }
+}
