@@ -15,7 +15,8 @@ use upsps_twin::record::series::{SeriesRecorder, SeriesSample};
 use upsps_twin::robot::RobotParams;
 use upsps_twin::run::build::{build_controller, build_oracle, run_scenario_controlled};
 use upsps_twin::run::estimator::settling::settling_time;
-use upsps_twin::run::scenario::{ModelSource, Scenario};
+use upsps_twin::run::estimator::settings::ModelSource;
+use upsps_twin::run::scenario::Scenario;
 
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
 

@@ -40,6 +40,8 @@ PLOTS = [c["topic"] for c in CHANNEL_LIST
 (PLOT_PERIOD_NS,) = {c["interval_ns"] for c in CHANNEL_LIST if c["topic"] in PLOTS}
 # One message per plant event ([[event]]): none in a run without events.
 EVENTS = [c["topic"] for c in CHANNEL_LIST if c["cadence"] == "event"]
+# The online estimate's channels, in a run with an [estimator] only (docs/online.md).
+ESTIMATE = [c["topic"] for c in CHANNEL_LIST if c["cadence"] == "estimate"]
 
 
 def binary() -> Path:

@@ -36,10 +36,11 @@ def default_run(tmp_path_factory):
 
 def test_every_channel_has_its_schema_and_encoding(default_run):
     _, d = default_run
-    # The reader sees a channel through its messages: the paper setup has no plant events.
-    assert set(d.channels) == set(u.CHANNELS) - set(u.EVENTS)
+    # The paper setup has no plant events and no [estimator]: its file has neither's channels.
+    absent = set(u.EVENTS) | set(u.ESTIMATE)
+    assert set(d.channels) == set(u.CHANNELS) - absent
     for topic, (schema, schema_enc, msg_enc) in u.CHANNELS.items():
-        if topic in u.EVENTS:
+        if topic in absent:
             continue
         assert d.schemas[topic].name == schema, topic
         assert d.schemas[topic].encoding == schema_enc, topic
@@ -323,7 +324,7 @@ def test_inspect_prints_channels_metadata_and_summary(default_run):
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert "finalised yes" in out and "duration  10.000 s" in out
-    for topic in u.CHANNELS:
+    for topic in set(u.CHANNELS) - set(u.ESTIMATE):
         line = next(ln for ln in out.splitlines() if ln.startswith(topic + " "))
         assert line.split()[-1] == str(len(d.messages.get(topic, []))), line
     assert "status = completed" in out and "plant = analytic" in out

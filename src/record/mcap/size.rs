@@ -77,7 +77,7 @@ pub fn estimate_mcap_bytes(info: &RunInfo, scenario: &Scenario) -> Result<f64, E
             Cadence::ControlEvery(ns) => every(ns).min(control),
             Cadence::Event => scenario.events.len() as f64,
             Cadence::Estimate if scenario.estimator.is_some() => periods,
-            Cadence::Estimate => 0.0,
+            Cadence::Estimate => continue, // not in the file
         };
         let stamp = info.start_ns + 1_000_000_000;
         match ch.content {
