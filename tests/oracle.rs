@@ -59,9 +59,14 @@ fn the_oracle_switches_its_model_with_the_plant_events() {
         s.plant.kind = kind;
         let mut told = told.clone();
         told.plant.kind = kind;
-        let summary =
-            run_scenario_controlled(&s, &robot, &robot, build_oracle(&told, &robot), &mut NullRecorder)
-                .unwrap();
+        let summary = run_scenario_controlled(
+            &s,
+            &robot,
+            &robot,
+            build_oracle(&told, &robot),
+            &mut NullRecorder,
+        )
+        .unwrap();
         assert!(summary.completed(), "{:?}", summary.error());
         worst_after_1s(&summary)
     };

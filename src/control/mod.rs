@@ -11,7 +11,7 @@ pub mod controller;
 pub mod ctc;
 pub mod feedforward;
 pub mod ga;
-pub mod oracle;
 pub mod online_model;
+pub mod oracle;
 
 pub use controller::{ControlOutput, Controller};

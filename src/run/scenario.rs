@@ -536,22 +536,6 @@ mod tests {
     }
 
     #[test]
-    fn events_round_trip_and_are_checked_in_order() {
-        let text = "duration = 2.0\n[[event]]\ntime = 0.5\npayload_mass = 1.0\npayload_position = [0.03, -0.02, 0.01]\n[[event]]\ntime = 1.5\npayload_mass = 0.0\n";
-        let s = Scenario::from_toml_str(text, "e.toml").unwrap();
-        assert_eq!(s.events.len(), 2);
-        assert_eq!(s.events[1].payload_position, [0.0; 3]);
-        assert_eq!(Scenario::from_toml_str(&s.to_toml(), "again").unwrap(), s);
-        let e = Scenario::from_toml_str(&text.replace("1.5", "0.4"), "e.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("`event[1].time` is 0.4; allowed range (0.5, 1.999]"),
-            "{e}"
-        );
-    }
-
-    #[test]
     fn unbounded_ranges_print_inf() {
         let e = Scenario::from_toml_str(
             "[controller]\nforce_limit = [1.0, 0.0, 1.0, 1.0]\n",

@@ -59,6 +59,8 @@ pub fn estimate_mcap_bytes(info: &RunInfo, scenario: &Scenario) -> Result<f64, E
             residual: [0.1; 4],
             handed_on: true,
             started_at: Some(0.1),
+            changes: 1,
+            last_change_at: Some(0.1),
         }),
     };
     let steps = (scenario.duration / scenario.control_period).round();

@@ -15,6 +15,9 @@ pub struct Guard {
     step_limit: OnlineVector,
     /// When the controller first took the estimate (s).
     pub started_at: Option<f64>,
+    /// Until this time (s) the rate limit is lifted: a detected change is real, and a model
+    /// left on the old payload is what endangers the loop (docs/online.md, Changes).
+    pub unlimited_until: f64,
 }
 
 impl Guard {
@@ -24,6 +27,7 @@ impl Guard {
             handed: prior,
             step_limit: prior_std * (max_rate * dt),
             started_at: None,
+            unlimited_until: f64::NEG_INFINITY,
         }
     }
 
@@ -40,7 +44,7 @@ impl Guard {
         if let Some(c) = target.filter(|c| c.iter().all(|v| v.is_finite())) {
             let delta = c - self.handed;
             let mut scale: f64 = 1.0;
-            for j in 0..delta.len() {
+            for j in (0..delta.len()).filter(|_| t >= self.unlimited_until) {
                 if delta[j].abs() > self.step_limit[j] {
                     scale = scale.min(self.step_limit[j] / delta[j].abs());
                 }

@@ -8,7 +8,7 @@
 
 use nalgebra::{Matrix3, Vector3, Vector4};
 
-use super::causal_filter::CausalSignals;
+use super::causal_filter::{self, CausalSignals};
 use super::guard::Guard;
 use super::parameter_filter::{OnlineBlock, OnlineVector, ParameterFilter, N_ONLINE};
 use super::sample::EstimateSample;
@@ -24,6 +24,12 @@ use crate::robot::regressor::{
     theta_from_params, LimbFriction, RegressorBlock, Theta, COULOMB, PSEUDO_INERTIA_FLOOR,
 };
 use crate::robot::{ModelData, RobotModel, RobotParams};
+
+/// A reopened variance as a fraction of the start bound's: just inside it, so that what was
+/// handed on stays handed on.
+const CHANGE_REOPEN: f64 = 0.99;
+/// Filter delays after a detected change before another can be detected.
+const CHANGE_QUIET_DELAYS: f64 = 10.0;
 
 /// The regressor column of each online parameter: the platform's ten, then the Coulomb and
 /// viscous columns of the four limbs.
@@ -75,6 +81,41 @@ pub struct OnlineEstimator {
     consistent: OnlineVector,
     handed: OnlineModel,
     sample: EstimateSample,
+    change: ChangeDetector,
+}
+
+/// A payload change seen in the innovation (docs/online.md, Changes): its exponential average
+/// over `change_time` leaves `change_threshold` on some limb. The payload's variances are then
+/// reopened to just below their start bound, so the estimate follows the change within a few
+/// filter delays, instead of the random walk's slow drift, and stays handed on.
+#[derive(Debug, Clone)]
+struct ChangeDetector {
+    average: Vector4<f64>,
+    gain: f64,
+    threshold: f64,
+    /// The payload's variances a change reopens (0 for friction: a payload leaves it).
+    reopen: OnlineVector,
+    /// No second detection before this time (s): the estimate has to settle first.
+    quiet_until: f64,
+    quiet: f64,
+    /// Changes detected, and when the last one was.
+    count: u32,
+    last: Option<f64>,
+}
+
+impl ChangeDetector {
+    /// Whether this period's innovation completes a change.
+    fn push(&mut self, t: f64, innovation: &Vector4<f64>) -> bool {
+        self.average += (innovation - self.average) * self.gain;
+        if t < self.quiet_until || self.average.amax() <= self.threshold {
+            return false;
+        }
+        self.average = Vector4::zeros();
+        self.quiet_until = t + self.quiet;
+        self.count += 1;
+        self.last = Some(t);
+        true
+    }
 }
 
 impl OnlineEstimator {
@@ -135,6 +176,23 @@ impl OnlineEstimator {
             consistent: mean,
             handed,
             sample: EstimateSample::default(),
+            change: ChangeDetector {
+                average: Vector4::zeros(),
+                gain: (dt / config.change_time).min(1.0),
+                threshold: config.change_threshold,
+                reopen: OnlineVector::from_fn(|j, _| {
+                    let s = CHANGE_REOPEN * std[j] * config.start_fraction * estimated[j];
+                    if j < 10 {
+                        s * s
+                    } else {
+                        0.0
+                    }
+                }),
+                quiet_until: 0.0,
+                quiet: CHANGE_QUIET_DELAYS * causal_filter::estimator_delay(config.cutoff, dt),
+                count: 0,
+                last: None,
+            },
         };
         e.sample = e.describe(&mean, Vector4::zeros(), false);
         e
@@ -155,6 +213,15 @@ impl OnlineEstimator {
         let residual = match out {
             Some((c, innovation)) => {
                 self.consistent = c;
+                // Only a change of what was learnt counts: not the start-up's convergence.
+                let learnt = self
+                    .guard
+                    .started_at
+                    .is_some_and(|s| t >= s + self.change.quiet);
+                if learnt && self.change.push(t, &innovation) {
+                    self.filter.reopen(&self.change.reopen);
+                    self.guard.unlimited_until = self.change.quiet_until;
+                }
                 innovation
             }
             None => Vector4::zeros(),
@@ -281,6 +348,8 @@ impl OnlineEstimator {
             residual: residual.into(),
             handed_on: live && self.hand_on,
             started_at: self.guard.started_at,
+            changes: self.change.count,
+            last_change_at: self.change.last,
         }
     }
 
@@ -381,5 +450,33 @@ mod tests {
         let m = online_model(&prior);
         assert_eq!(m.platform_mass, robot.platform.mass);
         assert!((m.platform_inertia - robot.platform_inertia()).amax() < 1e-15);
+    }
+
+    #[test]
+    fn a_change_is_a_step_of_the_average_innovation_once_per_quiet_span() {
+        let mut d = ChangeDetector {
+            average: Vector4::zeros(),
+            gain: 0.05,
+            threshold: 1.0,
+            reopen: OnlineVector::zeros(),
+            quiet_until: 0.0,
+            quiet: 0.1,
+            count: 0,
+            last: None,
+        };
+        let dt = 1e-3;
+        // 0.9 N held for a second: under the threshold, never a change.
+        for k in 0..1000 {
+            assert!(!d.push(k as f64 * dt, &Vector4::new(0.0, 0.9, 0.0, 0.0)));
+        }
+        // A 2 N step on another limb: the average crosses 1 N within 20 periods.
+        let found: Vec<usize> = (0..300)
+            .filter(|&k| d.push(1.0 + k as f64 * dt, &Vector4::new(0.0, 0.0, -2.0, 0.0)))
+            .collect();
+        assert_eq!(d.count as usize, found.len());
+        // Then 0.1 s quiet each time, the average restarting at 0 and crossing again at once.
+        assert!(found.len() == 3 && found[0] < 20, "{found:?}");
+        assert!(found.windows(2).all(|w| w[1] - w[0] == 100), "{found:?}");
+        assert_eq!(d.last, Some(1.0 + found[2] as f64 * dt));
     }
 }

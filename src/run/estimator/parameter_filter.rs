@@ -109,6 +109,20 @@ impl ParameterFilter {
         }
     }
 
+    /// Raises each variance below `var[j]` to it, with that parameter's covariances zeroed, so
+    /// that the data that follow a detected change determine it again (docs/online.md,
+    /// Changes). Zeroing a row and column and raising a diagonal entry keep the covariance
+    /// positive semi-definite; the ceiling still bounds it.
+    pub fn reopen(&mut self, var: &OnlineVector) {
+        for j in 0..N_ONLINE {
+            if var[j] > self.cov[(j, j)] {
+                self.cov.row_mut(j).fill(0.0);
+                self.cov.column_mut(j).fill(0.0);
+                self.cov[(j, j)] = var[j].min(self.ceiling[j]);
+            }
+        }
+    }
+
     /// Standard deviation of parameter j.
     pub fn std(&self, j: usize) -> f64 {
         self.cov[(j, j)].max(0.0).sqrt()
@@ -187,5 +201,31 @@ mod tests {
                 f.theta[0]
             );
         }
+    }
+
+    #[test]
+    fn reopening_raises_only_the_smaller_variances_and_keeps_the_covariance_psd() {
+        let mut f = filter(EstimatorKind::Kalman);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..200 {
+            let y = OnlineBlock::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            f.update(&y, &Vector4::zeros());
+        }
+        let before = f.cov;
+        let var = OnlineVector::from_fn(|j, _| if j < 3 { 1.0 } else { 1e-12 });
+        f.reopen(&var);
+        let reopened = |j: usize| j < 3 && before[(j, j)] < 1.0;
+        assert!((0..3).all(reopened), "the test's variances are all below 1");
+        for j in 0..N_ONLINE {
+            for k in 0..N_ONLINE {
+                let want = match (reopened(j), reopened(k)) {
+                    (true, true) if j == k => 1.0,
+                    (false, false) => before[(j, k)],
+                    _ => 0.0,
+                };
+                assert_eq!(f.cov[(j, k)], want, "({j}, {k})");
+            }
+        }
+        assert!(f.cov.symmetric_eigenvalues().min() >= -1e-12);
     }
 }

@@ -24,4 +24,9 @@ pub struct EstimateSample {
     pub handed_on: bool,
     /// When the guard first let the estimate through (s).
     pub started_at: Option<f64>,
+    /// Payload changes detected so far, and when the last one was (s; docs/online.md, Changes).
+    #[serde(default)]
+    pub changes: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_change_at: Option<f64>,
 }

@@ -79,6 +79,11 @@ pub struct EstimatorConfig {
     /// ... and each parameter it is handed moves at most this many prior standard deviations
     /// per second.
     pub max_rate: f64,
+    /// A payload change: the innovation's exponential average over `change_time` (s) beyond
+    /// `change_threshold` (N) on some limb reopens the payload's covariance (docs/online.md,
+    /// Changes; 0 N s: never).
+    pub change_time: f64,
+    pub change_threshold: f64,
 }
 
 impl Default for EstimatorConfig {
@@ -98,6 +103,8 @@ impl Default for EstimatorConfig {
             start_fraction: 0.02,
             inertia_margin: 3.0,
             max_rate: 0.5,
+            change_time: 0.02,
+            change_threshold: 1.0,
         }
     }
 }
@@ -136,7 +143,10 @@ impl EstimatorConfig {
         c.range_closed("viscous_std", self.viscous_std, 1e-3, 1e6)?;
         c.range_open_closed("start_fraction", self.start_fraction, 0.0, 1.0)?;
         c.range_closed("inertia_margin", self.inertia_margin, 0.0, 10.0)?;
-        c.range_open_closed("max_rate", self.max_rate, 0.0, 1e3)
+        c.range_open_closed("max_rate", self.max_rate, 0.0, 1e3)?;
+        c.range_closed("change_time", self.change_time, control_period, 100.0)
+            .map_err(|e| e.noted("s, at least one control period"))?;
+        c.range_open_closed("change_threshold", self.change_threshold, 0.0, 1e6)
     }
 }
 
