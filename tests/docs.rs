@@ -196,7 +196,7 @@ fn other_commands() -> Vec<(String, String, bool)> {
 
 /// Commands of the pages (arguments after `upsps-twin`) that a test other than the console
 /// blocks runs: (command, test file, test function).
-const RUN_BY_TESTS: [(&str, &str, &str); 2] = [
+const RUN_BY_TESTS: [(&str, &str, &str); 4] = [
     (
         "simulate",
         "tests/docs_figures.rs",
@@ -206,6 +206,16 @@ const RUN_BY_TESTS: [(&str, &str, &str); 2] = [
         "excite --out models/scenarios/excite.toml",
         "tests/excite.rs",
         "the_shipped_excitation_scenario_is_what_excite_writes_now",
+    ),
+    (
+        "study --config models/studies/online_pick.toml --out out/online_pick",
+        "tests/online_rapier.rs",
+        "a_study_gives_the_probability_of_a_tracking_bound_with_and_without_adaptation",
+    ),
+    (
+        "study report out/online_pick --bound 4e-4",
+        "tests/online_rapier.rs",
+        "a_study_gives_the_probability_of_a_tracking_bound_with_and_without_adaptation",
     ),
 ];
 

@@ -17,6 +17,7 @@ use upsps_twin::run::build::{build_controller, build_oracle, run_scenario_contro
 use upsps_twin::run::estimator::sample::EstimateSample;
 use upsps_twin::run::estimator::settings::ModelSource;
 use upsps_twin::run::estimator::settling::settling_time;
+use upsps_twin::run::outcome::Summary;
 use upsps_twin::run::scenario::Scenario;
 
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
@@ -25,8 +26,8 @@ fn proof() -> Scenario {
     Scenario::load(&Path::new(SCENARIOS).join("online_pick.toml")).unwrap()
 }
 
-/// The run of `s` with the controller `kind` makes of it: its series.
-fn run(s: &Scenario, kind: &str) -> Vec<SeriesSample> {
+/// The run of `s` with the controller `kind` makes of it: its series and summary.
+fn run_with_summary(s: &Scenario, kind: &str) -> (Vec<SeriesSample>, Summary) {
     let robot = RobotParams::default();
     let mut s = s.clone();
     if kind != "online" {
@@ -39,7 +40,11 @@ fn run(s: &Scenario, kind: &str) -> Vec<SeriesSample> {
     let mut rec = SeriesRecorder::with_capacity(s.steps() + 1);
     let summary = run_scenario_controlled(&s, &robot, &robot, controller, &mut rec).unwrap();
     assert!(summary.completed(), "{kind}: {:?}", summary.error());
-    rec.samples
+    (rec.samples, summary)
+}
+
+fn run(s: &Scenario, kind: &str) -> Vec<SeriesSample> {
+    run_with_summary(s, kind).0
 }
 
 /// max |e| per axis over t >= from.
@@ -106,8 +111,11 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
         (pick_and_place(), truth(&proof(), 0.0, [0.0; 3])),
     ] {
         let t0 = s.events.last().unwrap().time;
-        let series = run(&s, "online");
+        let (series, summary) = run_with_summary(&s, "online");
         let [mass, xy] = settles(&series, t0, truth, 0..2);
+        // The summary measures the same, per event.
+        let last = summary.events.last().unwrap();
+        assert_eq!(last.mass_settled_after, mass, "{last:?}");
         println!(
             "after the event at {t0} s: mass within 2 % after {mass:?} s, COM (x, y) within 2 mm \
              after {xy:?} s"
@@ -201,4 +209,76 @@ fn without_an_event_the_online_model_costs_nothing() {
             fixed[i]
         );
     }
+}
+
+/// `study report --bound`'s row for the one plant and controller: (met, runs, interval).
+fn bound_row(report: &str) -> (usize, usize, [f64; 2]) {
+    let row = report
+        .lines()
+        .find(|l| l.starts_with("| rapier | ctc |"))
+        .unwrap_or_else(|| panic!("no probability row in\n{report}"));
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let (met, runs) = cells[3].split_once(" / ").unwrap();
+    let interval: Vec<f64> = cells[5]
+        .trim_matches(['[', ']'])
+        .split(", ")
+        .map(|v| v.parse().unwrap())
+        .collect();
+    (
+        met.parse().unwrap(),
+        runs.parse().unwrap(),
+        [interval[0], interval[1]],
+    )
+}
+
+#[test]
+fn a_study_gives_the_probability_of_a_tracking_bound_with_and_without_adaptation() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(Path::new(SCENARIOS).join("../studies/online_pick.toml"))
+        .unwrap()
+        .replace("\"../scenarios/", &format!("\"{SCENARIOS}/"));
+    let mut rows = Vec::new();
+    for model in ["online", "robot"] {
+        let config = dir.path().join(format!("{model}.toml"));
+        let body = text.replace("model = \"online\"", &format!("model = \"{model}\""));
+        std::fs::write(&config, body).unwrap();
+        let out = dir.path().join(model);
+        let twin = |args: &[&str]| {
+            let o = std::process::Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
+                .args(args)
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "{args:?}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        };
+        let (c, o) = (config.display().to_string(), out.display().to_string());
+        twin(&[
+            "study",
+            "--config",
+            &c,
+            "--out",
+            &o,
+            "--no-mcap",
+            "--jobs",
+            "1",
+        ]);
+        twin(&["study", "report", &o, "--bound", "4e-4"]);
+        let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
+        rows.push(bound_row(&report));
+    }
+    println!(
+        "P(max |e| after 1 s < 4e-4): online {:?}, nominal {:?}",
+        rows[0], rows[1]
+    );
+    // Measured: 11 of 12 on the online model, [0.646, 0.985]; none on the nominal one.
+    let [(met_online, runs, ci_online), (met_nominal, _, ci_nominal)] = [rows[0], rows[1]];
+    assert_eq!(runs, 12);
+    assert!(met_online >= 10 && met_nominal == 0, "{rows:?}");
+    assert!(
+        ci_online[0] > ci_nominal[1],
+        "the intervals separate: {rows:?}"
+    );
 }

@@ -227,7 +227,19 @@ pub fn loop_config(scenario: &Scenario) -> LoopConfig {
         dt: scenario.control_period,
         steps: scenario.steps(),
         decimation: scenario.record.decimation,
+        event_masses: Vec::new(),
     }
+}
+
+/// Each plant event's effective time and the plant's platform mass from then on (the robot the
+/// plant is built on, its mismatch applied, plus the event's payload).
+fn event_masses(scenario: &Scenario, plant_robot: &RobotParams) -> Vec<(f64, f64)> {
+    let platform = scenario.mismatch.apply(plant_robot).platform.mass;
+    let dt = scenario.control_period;
+    schedule(&scenario.events, dt, |e| e.payload_mass)
+        .into_iter()
+        .map(|s| (s.step as f64 * dt, platform + s.value))
+        .collect()
 }
 
 /// The summary of a run that ended at `end`.
@@ -250,24 +262,26 @@ pub fn summarize(
         max_abs_tau: m.max_abs_tau(),
         max_jacobian_condition: m.max_jacobian_condition(),
         max_loop_closure_error: m.max_loop_closure_error(),
-        events: applied_events(scenario, end.steps),
+        events: applied_events(scenario, end.steps, &end.mass_settled_after),
         outcome: end.outcome,
         estimate: end.estimate,
     }
 }
 
-/// The scenario's plant events with the time each took effect and whether the run got there
-/// (the step of the event ran).
-fn applied_events(scenario: &Scenario, steps: usize) -> Vec<EventRecord> {
+/// The scenario's plant events with the time each took effect, whether the run got there (the
+/// step of the event ran), and when the online mass estimate settled after it.
+fn applied_events(scenario: &Scenario, steps: usize, settled: &[Option<f64>]) -> Vec<EventRecord> {
     let dt = scenario.control_period;
     schedule(&scenario.events, dt, |e| *e)
         .into_iter()
-        .map(|s| EventRecord {
+        .enumerate()
+        .map(|(i, s)| EventRecord {
             time: s.value.time,
             applied_at: s.step as f64 * dt,
             applied: s.step < steps,
             payload_mass: s.value.payload_mass,
             payload_position: s.value.payload_position,
+            mass_settled_after: settled.get(i).copied().flatten(),
         })
         .collect()
 }
@@ -305,8 +319,10 @@ pub fn run_scenario_controlled(
     let mut estimator = build_estimator(scenario, nominal)?;
     let mut plant = build_plant(scenario, plant_robot)?;
     let mut sensor = Sensor::new(&scenario.sensor, scenario.seed);
+    let mut config = loop_config(scenario);
+    config.event_masses = event_masses(scenario, plant_robot);
     let end = run(
-        &loop_config(scenario),
+        &config,
         &scenario.trajectory(),
         plant.as_mut(),
         controller.as_mut(),

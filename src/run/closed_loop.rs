@@ -15,6 +15,7 @@ use crate::control::Controller;
 use crate::plant::{Plant, PlantError};
 use crate::run::estimator::online::OnlineEstimator;
 use crate::run::estimator::sample::EstimateSample;
+use crate::run::estimator::settling::Settling;
 use crate::run::metrics::MetricsAccumulator;
 use crate::run::outcome::{FailureKind, Outcome};
 use crate::run::recorder::{Recorder, StepSample};
@@ -22,7 +23,7 @@ use crate::run::sensor::Sensor;
 use crate::trajectory::Trajectory;
 
 /// What the loop needs to know of a run.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LoopConfig {
     /// Control period (s).
     pub dt: f64,
@@ -30,7 +31,14 @@ pub struct LoopConfig {
     pub steps: usize,
     /// Record every n-th period (and always the final state).
     pub decimation: usize,
+    /// Each plant event's time and the plant's platform mass from then on: how long after it
+    /// the online mass estimate takes to stay within [`MASS_SETTLED`] of it, until the next
+    /// event (a measurement of the run, never seen by the estimator).
+    pub event_masses: Vec<(f64, f64)>,
 }
+
+/// The relative band of [`LoopEnd::mass_settled_after`].
+pub const MASS_SETTLED: f64 = 0.02;
 
 /// Where the loop stopped.
 #[derive(Debug, Clone)]
@@ -41,6 +49,10 @@ pub struct LoopEnd {
     pub metrics: MetricsAccumulator,
     /// The online estimator's last estimate, when there is one.
     pub estimate: Option<EstimateSample>,
+    /// Per event of [`LoopConfig::event_masses`], the time after it from which the online mass
+    /// estimate stayed within [`MASS_SETTLED`] of the plant's until the next event or the end
+    /// (`None`: never, or no estimator).
+    pub mass_settled_after: Vec<Option<f64>>,
 }
 
 /// Runs the loop. A failure stops it and is returned in [`LoopEnd::outcome`]; the recorder is
@@ -64,6 +76,7 @@ pub fn run(
     let mut done = 0;
     let poses = recorder.wants_link_poses();
     let mut last_tau = None;
+    let mut settling = settlings(&config.event_masses);
 
     for k in 0..=steps {
         let t = k as f64 * dt;
@@ -79,6 +92,9 @@ pub fn run(
         let estimate = estimator
             .as_deref_mut()
             .map(|est| estimate(est, t, &telemetry.q, last_tau.as_ref(), controller));
+        if let Some(e) = &estimate {
+            settle(&config.event_masses, &mut settling, t, e.mass);
+        }
         let sample = |control| StepSample {
             t,
             reference,
@@ -128,14 +144,7 @@ pub fn run(
             }
         }
         if let Err(err) = plant.step(&sensor.actuate(&out.tau)) {
-            let message = match &err {
-                PlantError::Diverged { what, t } => format!(
-                    "diverged at t = {t:.3} s: {what} is not finite ({} plant)",
-                    plant.name()
-                ),
-                _ => format!("{} plant at t = {:.3} s: {err}", plant.name(), t + dt),
-            };
-            outcome = Outcome::failed(FailureKind::of_plant(&err), message);
+            outcome = plant_failure(plant.name(), &err, t + dt);
             break;
         }
         done = k + 1;
@@ -144,7 +153,39 @@ pub fn run(
         steps: done,
         outcome,
         metrics,
+        mass_settled_after: settling
+            .iter()
+            .map(|s| s.time().filter(|_| estimator.is_some()))
+            .collect(),
         estimate: estimator.map(|e| e.sample()),
+    }
+}
+
+/// A plant's failure in the step that ends at `t_end`, as the run's outcome.
+fn plant_failure(plant: &str, err: &PlantError, t_end: f64) -> Outcome {
+    let message = match err {
+        PlantError::Diverged { what, t } => {
+            format!("diverged at t = {t:.3} s: {what} is not finite ({plant} plant)")
+        }
+        _ => format!("{plant} plant at t = {t_end:.3} s: {err}"),
+    };
+    Outcome::failed(FailureKind::of_plant(err), message)
+}
+
+/// One [`Settling`] of the online mass per event.
+fn settlings(event_masses: &[(f64, f64)]) -> Vec<Settling> {
+    event_masses
+        .iter()
+        .map(|&(t0, m)| Settling::new(t0, m, MASS_SETTLED))
+        .collect()
+}
+
+/// The online mass at time t, for the settling of the event in force (the last one at or
+/// before t).
+fn settle(event_masses: &[(f64, f64)], settling: &mut [Settling], t: f64, mass: f64) {
+    let now = event_masses.iter().rposition(|&(t0, _)| t0 <= t);
+    if let Some(s) = now.and_then(|i| settling.get_mut(i)) {
+        s.push(t, mass);
     }
 }
 
@@ -214,6 +255,7 @@ mod tests {
             dt: s.control_period,
             steps: s.steps(),
             decimation: 1,
+            event_masses: Vec::new(),
         };
         let end = run(
             &config,

@@ -155,6 +155,11 @@ pub struct EventRecord {
     pub applied: bool,
     pub payload_mass: f64,
     pub payload_position: [f64; 3],
+    /// Seconds after `applied_at` from which the online mass estimate stayed within 2 % of the
+    /// plant's until the next event (`run::closed_loop::MASS_SETTLED`); absent without an
+    /// estimator, or when it never did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_settled_after: Option<f64>,
 }
 
 impl Summary {
@@ -213,10 +218,13 @@ pub fn format_table(s: &Summary) -> String {
     for e in &s.events {
         let [x, y, z] = e.payload_position;
         out += &format!(
-            "event at t = {:.3} s: payload {:.3} kg at [{x:.3}, {y:.3}, {z:.3}] m{}\n",
+            "event at t = {:.3} s: payload {:.3} kg at [{x:.3}, {y:.3}, {z:.3}] m{}{}\n",
             e.applied_at,
             e.payload_mass,
-            if e.applied { "" } else { " (not reached)" }
+            if e.applied { "" } else { " (not reached)" },
+            e.mass_settled_after.map_or_else(String::new, |t| format!(
+                "; online mass within 2 % after {t:.3} s"
+            ))
         );
     }
     if let Some(e) = &s.estimate {
@@ -233,6 +241,13 @@ pub fn format_table(s: &Summary) -> String {
                 |t| format!("handed on from t = {t:.3} s")
             )
         );
+        if let Some(t) = e.last_change_at {
+            out.pop();
+            out += &format!(
+                "; {} payload change(s) found, the last at t = {t:.3} s\n",
+                e.changes
+            );
+        }
     }
     out
 }
