@@ -134,7 +134,7 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
 }
 
 #[test]
-#[ignore = "2.7 s in the plane after the pick, never for the height (4.2 mm std): docs/online.md, Limits"]
+#[ignore = "2.7 s in the plane after the pick, never for the height (its std still 2.1 mm at the end): docs/online.md, Limits"]
 fn the_online_centre_of_mass_follows_a_pick_within_2_mm_in_a_second() {
     let s = proof();
     let p = s.events[0];
@@ -176,7 +176,7 @@ fn within_2x_of_the_oracle(online: &[f64; 4], oracle: &[f64; 4]) {
 
 #[test]
 fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_below_nominal() {
-    // Measured: z 0.92x the oracle, the rotations 0.84-1.08x; z 38x below nominal.
+    // Measured: z 0.92x the oracle, the rotations 0.84-1.07x; z 38x below nominal.
     let [online, oracle, nominal] = contenders(&proof());
     within_2x_of_the_oracle(&online, &oracle);
     assert!(
