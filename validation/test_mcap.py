@@ -439,8 +439,12 @@ def test_unwritable_output_is_a_one_line_error(tmp_path):
     assert len(err.splitlines()) == 1 and "r.mcap" in err and "panicked" not in err, err
 
 
-def test_foxglove_layout_plots_fields_that_exist(default_run):
+def test_foxglove_layout_plots_fields_that_exist(default_run, tmp_path):
     _, d = default_run
+    # The estimate's panels plot channels only a run with an [estimator] has.
+    est = u.simulate(tmp_path, u.short_scenario(1.0, extra="[estimator]\n"), "estimator")
+    assert est.proc.returncode == 0, est.proc.stderr
+    d_est = u.decode(est.mcap)
     layout = json.loads((u.ROOT / "models" / "foxglove_layout.json").read_text())
     configs = layout["configById"]
 
@@ -461,8 +465,9 @@ def test_foxglove_layout_plots_fields_that_exist(default_run):
             continue
         for p in cfg["paths"]:
             topic, _, fld = p["value"].partition(".")
-            assert topic in d.messages, p["value"]
-            assert hasattr(d.messages[topic][0], fld), p["value"]
+            run = d_est if topic in u.ESTIMATE else d
+            assert topic in run.messages, p["value"]
+            assert hasattr(run.messages[topic][0], fld), p["value"]
             n_paths += 1
     assert n_paths >= 20
 
