@@ -20,21 +20,7 @@ use counting_alloc::allocations;
 /// The mismatched payload case: a 20 % heavier platform with a 1 kg payload off centre, sensor
 /// noise on (limb lengths 1e-5 m, forces 0.2 N), the paper move shifted away from the yaw
 /// singularity (phi_z from -25 to -15 deg), no disturbance.
-const PAYLOAD: &str = r#"
-name = "online-payload"
-[trajectory]
-start = [0.313, 0.0, 0.0, -25.0]
-end = [0.323, 10.0, 10.0, -15.0]
-[disturbance]
-enabled = false
-[mismatch]
-platform_mass_scale = 1.2
-payload_mass = 1.0
-payload_position = [0.03, -0.02, 0.01]
-[sensor]
-limb_length_noise_std = 1e-5
-force_noise_std = 0.2
-"#;
+const PAYLOAD: &str = include_str!("../models/scenarios/online_payload.toml");
 
 const ONLINE: &str = "[controller]\nmodel = \"online\"\n";
 const NO_MISMATCH: (&str, &str) = (

@@ -15,19 +15,10 @@ use crate::run::scenario::Scenario;
 
 /// The scenario of the row: the paper's move away from the yaw singularity, a heavier platform
 /// with an off-centre payload, the controller on the online model.
-pub const ESTIMATOR_SCENARIO: &str = "[trajectory]
-start = [0.313, 0.0, 0.0, -25.0]
-end = [0.323, 10.0, 10.0, -15.0]
-[disturbance]
-enabled = false
-[mismatch]
-platform_mass_scale = 1.2
-payload_mass = 1.0
-payload_position = [0.03, -0.02, 0.01]
-[controller]
-model = \"online\"
-[estimator]
-";
+pub const ESTIMATOR_SCENARIO: &str = concat!(
+    include_str!("../../../models/scenarios/online_payload.toml"),
+    "[controller]\nmodel = \"online\"\n[estimator]\n"
+);
 
 /// Periods an estimator is run untimed before a batch: past its filters' start-up, where an
 /// update is only the filtering.
