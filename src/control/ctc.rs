@@ -108,6 +108,25 @@ impl CtcLaw {
         check_pose(&self.model, &self.data)
     }
 
+    /// [`Self::forces`] as a controller's output, with the cond(J) [`Self::prepare`] returned.
+    pub fn output(
+        &mut self,
+        reference: &Reference,
+        measured: &State,
+        kp: &Vector4<f64>,
+        kd: &Vector4<f64>,
+        jacobian_condition: f64,
+    ) -> Result<ControlOutput, ModelError> {
+        let (tau, saturated) = self.forces(reference, measured, kp, kd)?;
+        Ok(ControlOutput {
+            tau,
+            kp: *kp,
+            kd: *kd,
+            jacobian_condition,
+            saturated,
+        })
+    }
+
     /// Eq. 43 with the given gains; [`Self::prepare`] must have run for this state.
     pub fn forces(
         &self,
@@ -203,14 +222,8 @@ impl Controller for Ctc {
         measured: &State,
     ) -> Result<ControlOutput, ModelError> {
         let cond = self.law.prepare(measured)?;
-        let (tau, saturated) = self.law.forces(reference, measured, &self.kp, &self.kd)?;
-        Ok(ControlOutput {
-            tau,
-            kp: self.kp,
-            kd: self.kd,
-            jacobian_condition: cond,
-            saturated,
-        })
+        self.law
+            .output(reference, measured, &self.kp, &self.kd, cond)
     }
 }
 

@@ -73,13 +73,6 @@ impl Controller for Oracle {
         }
         let law = &mut self.laws[self.active];
         let cond = law.prepare(measured)?;
-        let (tau, saturated) = law.forces(reference, measured, &self.kp, &self.kd)?;
-        Ok(ControlOutput {
-            tau,
-            kp: self.kp,
-            kd: self.kd,
-            jacobian_condition: cond,
-            saturated,
-        })
+        law.output(reference, measured, &self.kp, &self.kd, cond)
     }
 }

@@ -182,18 +182,19 @@ pub fn nominal_vs_identified(
     let mut ident = nominal.clone();
     ident.controller.robot = Some(identified.to_path_buf());
     ident.controller.friction_compensation = friction;
-    vec![
-        Contender {
-            label: "ctc-nominal".into(),
-            scenario: nominal,
+    scenario_pair(("ctc-nominal", nominal), ("ctc-identified", ident))
+}
+
+/// Two contenders whose controllers are their scenarios'.
+fn scenario_pair(a: (&str, Scenario), b: (&str, Scenario)) -> Vec<Contender> {
+    [a, b]
+        .into_iter()
+        .map(|(label, scenario)| Contender {
+            label: label.into(),
+            scenario,
             controller: ControllerSource::Scenario,
-        },
-        Contender {
-            label: "ctc-identified".into(),
-            scenario: ident,
-            controller: ControllerSource::Scenario,
-        },
-    ]
+        })
+        .collect()
 }
 
 /// CTC on the nominal model against CTC on the online model (`ctc-nominal`, `ctc-online`):
@@ -206,18 +207,7 @@ pub fn nominal_vs_online(scenario: &Scenario) -> Vec<Contender> {
     nominal.estimator.get_or_insert_with(Default::default);
     let mut online = nominal.clone();
     online.controller.model = ModelSource::Online;
-    vec![
-        Contender {
-            label: "ctc-nominal".into(),
-            scenario: nominal,
-            controller: ControllerSource::Scenario,
-        },
-        Contender {
-            label: "ctc-online".into(),
-            scenario: online,
-            controller: ControllerSource::Scenario,
-        },
-    ]
+    scenario_pair(("ctc-nominal", nominal), ("ctc-online", online))
 }
 
 /// The limb friction of an identification report (`upsps-twin identify --json`): its

@@ -123,13 +123,7 @@ impl Controller for GaCtc {
             self.tuner.tune(&p, &mut self.kp, &mut self.kd);
         }
         self.step += 1;
-        let (tau, saturated) = self.law.forces(reference, measured, &self.kp, &self.kd)?;
-        Ok(ControlOutput {
-            tau,
-            kp: self.kp,
-            kd: self.kd,
-            jacobian_condition: cond,
-            saturated,
-        })
+        self.law
+            .output(reference, measured, &self.kp, &self.kd, cond)
     }
 }
