@@ -48,9 +48,9 @@ fn estimator_update(c: &mut Criterion) {
                 e = build_estimator(&s, &robot).unwrap().unwrap();
                 i = 0;
             }
-            let (t, q, tau) = &m[i];
+            let (t, q, tau, xd) = &m[i];
             i += 1;
-            black_box(e.update(*t, black_box(q), tau).is_some())
+            black_box(e.update(*t, black_box(q), tau, xd).is_some())
         })
     });
 }

@@ -106,7 +106,7 @@ fn ctc_on_the_online_model_tracks_better_than_on_the_nominal_one() {
     let (a, b) = (max_after_1s(&nominal), max_after_1s(&online));
     let ratio: Vec<f64> = (0..4).map(|i| a[i] / b[i]).collect();
     println!("max |e| after 1 s: nominal {a:?}, online {b:?}, ratio {ratio:?}");
-    // Measured ratios 2.3 (z), 13 (phi_x), 7.4 (phi_y), 4.3 (phi_z); asserted with margin.
+    // Measured ratios 2.2 (z), 11 (phi_x), 6.2 (phi_y), 4.9 (phi_z); asserted with margin.
     for (i, min) in [1.8, 5.0, 4.0, 3.0].into_iter().enumerate() {
         assert!(ratio[i] > min, "axis {i}: ratio {} <= {min}", ratio[i]);
     }
@@ -119,8 +119,8 @@ fn without_a_mismatch_the_online_model_costs_nothing() {
     let online = format!("{PAYLOAD}{ONLINE}[estimator]\n").replace(NO_MISMATCH.0, NO_MISMATCH.1);
     let (a, b) = (max_after_1s(&run(&fixed).0), max_after_1s(&run(&online).0));
     println!("max |e| after 1 s: robot file {a:?}, online {b:?}");
-    // Measured: z 7 % above (the mass handed on three standard deviations light), the
-    // rotations 2 to 6 times below (the friction it learns and compensates).
+    // Measured: z the same, the rotations 3 to 8 times below (the friction it learns and
+    // compensates, which the robot file has none of).
     for i in 0..4 {
         assert!(b[i] <= 1.1 * a[i], "axis {i}: {} vs {}", b[i], a[i]);
     }
@@ -194,7 +194,7 @@ fn an_estimator_update_and_the_model_it_hands_on_do_not_allocate() {
         let t = k as f64 * s.control_period;
         let q = sensor.record_limbs(plant.telemetry()).q;
         if k > 0 {
-            if let Some(m) = est.update(t, &q, &tau) {
+            if let Some(m) = est.update(t, &q, &tau, &traj.eval(t).xd) {
                 ctc.adopt(m);
                 handed += 1;
             }
@@ -268,7 +268,7 @@ fn on_the_rapier_plant_the_estimate_and_the_online_model_hold_too() {
         "rapier: mass {} vs {mass}, COM error {com_err:e} m; max |e| after 1 s {a:?} vs {b:?}",
         e.mass
     );
-    // Measured: mass 0.05 % off, COM 1.0 mm; ratios 2.3, 9.2, 5.8, 4.1.
+    // Measured: mass 0.05 % off, COM 1.0 mm; ratios 2.2, 7.5, 5.2, 4.5.
     assert!(
         (e.mass / mass - 1.0).abs() < 0.02 && com_err < 2e-3,
         "{e:?}"

@@ -10,6 +10,7 @@
 
 use std::path::Path;
 
+use upsps_twin::control::ctc::{FrictionCompensation, RateSource};
 use upsps_twin::control::Controller;
 use upsps_twin::record::series::{SeriesRecorder, SeriesSample};
 use upsps_twin::robot::RobotParams;
@@ -120,7 +121,7 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
             "after the event at {t0} s: mass within 2 % after {mass:?} s, COM (x, y) within 2 mm \
              after {xy:?} s"
         );
-        // Measured: 0.033 s after the pick, 0.075 s after the place (docs/online.md, Following
+        // Measured: 0.040 s after the pick, 0.034 s after the place (docs/online.md, Following
         // a payload).
         assert!(mass.is_some_and(|t| t <= 1.0), "{mass:?}");
         // Each event is one change, found within two filter delays (12 ms each at 20 Hz).
@@ -134,7 +135,7 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
 }
 
 #[test]
-#[ignore = "2.7 s in the plane after the pick, never for the height (its std still 2.1 mm at the end): docs/online.md, Limits"]
+#[ignore = "0.018 s in the plane after the pick, never for the height (its std still 3 mm at the end): docs/online.md, Limits"]
 fn the_online_centre_of_mass_follows_a_pick_within_2_mm_in_a_second() {
     let s = proof();
     let p = s.events[0];
@@ -176,7 +177,7 @@ fn within_2x_of_the_oracle(online: &[f64; 4], oracle: &[f64; 4]) {
 
 #[test]
 fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_below_nominal() {
-    // Measured: z 0.92x the oracle, the rotations 0.84-1.07x; z 38x below nominal.
+    // Measured: z 1.15x the oracle, the rotations 0.39-0.49x; z 30x below nominal.
     let [online, oracle, nominal] = contenders(&proof());
     within_2x_of_the_oracle(&online, &oracle);
     assert!(
@@ -188,25 +189,60 @@ fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_be
 }
 
 #[test]
-#[ignore = "after the place, the rotations 4.1x (phi_x) and 8.3x (phi_y) the oracle's: docs/online.md, Limits"]
+#[ignore = "after the place, phi_x 3.4x the oracle's (z 1.3x, phi_y 1.9x, phi_z 1.4x): docs/online.md, Limits"]
 fn after_a_place_ctc_on_the_online_model_tracks_within_2x_of_the_oracle() {
     let [online, oracle, _] = contenders(&pick_and_place());
     within_2x_of_the_oracle(&online, &oracle);
 }
-#[test]
-#[ignore = "the rotations 11-19x the fixed true robot's, whose centre of mass is exact (the online one 0.4 mm off): docs/online.md, Limits"]
-fn without_an_event_the_online_model_costs_nothing() {
+/// The proof without its event, the controller's model an identified robot: the plant's own
+/// parameters and its friction compensated at the desired rates, as the online model does.
+fn identified_without_event() -> Scenario {
     let mut s = proof();
     s.events.clear();
+    let f = &s.friction;
+    s.controller.friction_compensation = Some(FrictionCompensation {
+        coulomb: f.coulomb.0,
+        viscous: f.viscous.0,
+        coulomb_velocity: f.coulomb_velocity,
+        rates: RateSource::Desired,
+    });
+    s
+}
+
+#[test]
+fn without_an_event_the_online_model_costs_nothing() {
+    let s = identified_without_event();
     let online = max_error_from(&run(&s, "online"), 1.0);
-    let fixed = max_error_from(&run(&s, "oracle"), 1.0);
-    println!("max |e| after 1 s without an event: online {online:?}, fixed true robot {fixed:?}");
+    let fixed = max_error_from(&run(&s, "fixed"), 1.0);
+    println!(
+        "max |e| after 1 s without an event: online {online:?}, fixed identified robot {fixed:?}"
+    );
+    // Measured: 1.05, 1.04, 0.97, 1.05 (z, phi_x, phi_y, phi_z); the data agree with the robot
+    // file, so the guard keeps it, and the gains' stability margin costs the few per cent.
     for i in 0..4 {
         assert!(
             online[i] <= 1.1 * fixed[i],
             "axis {i}: online {} vs fixed {}",
             online[i],
             fixed[i]
+        );
+    }
+}
+
+#[test]
+fn on_the_analytic_plant_the_proof_holds_too() {
+    // The analytic plant has no friction at the Nyquist rate to lend the paper's marginal gains
+    // a margin: the online run diverged there until the gains kept one (docs/online.md, The
+    // stability margin).
+    let mut s = proof();
+    s.plant.kind = upsps_twin::run::scenario::PlantKind::Analytic;
+    let from = s.events[0].time + 1.0;
+    let [online, nominal] = ["online", "nominal"].map(|k| max_error_from(&run(&s, k), from));
+    println!("analytic, max |e| from {from} s: online {online:?}, nominal {nominal:?}");
+    for i in 0..4 {
+        assert!(
+            online[i] < nominal[i],
+            "axis {i}: {online:?} vs {nominal:?}"
         );
     }
 }
@@ -273,7 +309,7 @@ fn a_study_gives_the_probability_of_a_tracking_bound_with_and_without_adaptation
         "P(max |e| after 1 s < 4e-4): online {:?}, nominal {:?}",
         rows[0], rows[1]
     );
-    // Measured: 11 of 12 on the online model, [0.646, 0.985]; none on the nominal one.
+    // Measured: 12 of 12 on the online model, [0.758, 1]; none on the nominal one.
     let [(met_online, runs, ci_online), (met_nominal, _, ci_nominal)] = [rows[0], rows[1]];
     assert_eq!(runs, 12);
     assert!(met_online >= 10 && met_nominal == 0, "{rows:?}");

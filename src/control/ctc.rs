@@ -90,6 +90,9 @@ pub struct CtcLaw {
     pub force_limit: Option<Vector4<f64>>,
     /// Optional limb-friction feedforward, added before the force limit.
     pub friction: Option<FrictionCompensation>,
+    /// The largest Kd an online model allows (1/s; infinite on a fixed model):
+    /// [`OnlineModel::max_kd`].
+    pub max_kd: f64,
 }
 
 impl CtcLaw {
@@ -99,6 +102,7 @@ impl CtcLaw {
             data: ModelData::new(),
             force_limit,
             friction: None,
+            max_kd: f64::INFINITY,
         }
     }
 
@@ -117,11 +121,15 @@ impl CtcLaw {
         kd: &Vector4<f64>,
         jacobian_condition: f64,
     ) -> Result<ControlOutput, ModelError> {
-        let (tau, saturated) = self.forces(reference, measured, kp, kd)?;
+        // An axis whose Kd an online model does not allow runs on both gains scaled down
+        // together (the slow pole Kp / Kd stays); the output records the gains applied.
+        let scale = kd.map(|k| (self.max_kd / k).min(1.0));
+        let (kp, kd) = (kp.component_mul(&scale), kd.component_mul(&scale));
+        let (tau, saturated) = self.forces(reference, measured, &kp, &kd)?;
         Ok(ControlOutput {
             tau,
-            kp: *kp,
-            kd: *kd,
+            kp,
+            kd,
             jacobian_condition,
             saturated,
         })
@@ -173,6 +181,7 @@ impl CtcLaw {
         });
         f.coulomb = m.coulomb;
         f.viscous = m.viscous;
+        self.max_kd = m.max_kd;
     }
 }
 
@@ -232,6 +241,36 @@ mod tests {
     use super::*;
     use crate::robot::{RobotParams, Variant};
     use crate::trajectory::Septic;
+
+    #[test]
+    fn an_online_models_kd_bound_scales_both_gains_of_an_axis_and_is_recorded() {
+        let model = RobotModel::new(&RobotParams::default(), Variant::Exact);
+        let mut law = CtcLaw::new(model, None);
+        let measured = State {
+            x: Vector4::new(0.313, 0.05, -0.03, -0.3),
+            xd: Vector4::zeros(),
+        };
+        let reference = Reference {
+            x: measured.x + Vector4::repeat(1e-4),
+            xd: Vector4::zeros(),
+            xdd: Vector4::zeros(),
+        };
+        let kp = Vector4::new(5000.0, 5000.0, 100.0, 5000.0);
+        let kd = Vector4::new(2000.0, 2000.0, 10.0, 500.0);
+        let cond = law.prepare(&measured).unwrap();
+        let fixed = law.output(&reference, &measured, &kp, &kd, cond).unwrap();
+        assert_eq!(
+            (fixed.kp, fixed.kd),
+            (kp, kd),
+            "a fixed model: the gains as given"
+        );
+        law.max_kd = 1000.0;
+        let out = law.output(&reference, &measured, &kp, &kd, cond).unwrap();
+        assert_eq!(out.kd, Vector4::new(1000.0, 1000.0, 10.0, 500.0));
+        assert_eq!(out.kp, Vector4::new(2500.0, 2500.0, 100.0, 5000.0));
+        let (tau, _) = law.forces(&reference, &measured, &out.kp, &out.kd).unwrap();
+        assert_eq!(out.tau, tau, "the forces are those of the gains recorded");
+    }
 
     #[test]
     fn friction_compensation_adds_the_friction_law_at_the_limb_rates() {

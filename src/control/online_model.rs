@@ -19,6 +19,10 @@ pub struct OnlineModel {
     /// Per-limb Coulomb force (N) and viscous coefficient (N s/m).
     pub coulomb: [f64; 4],
     pub viscous: [f64; 4],
+    /// The largest derivative gain (1/s) the sampled loop keeps its margin with on this model:
+    /// the estimator's bound on how much heavier than the robot the model may be (docs/online.md,
+    /// The stability margin). The law scales an axis's Kp and Kd down together to stay below it.
+    pub max_kd: f64,
 }
 
 #[cfg(test)]
@@ -43,6 +47,7 @@ mod tests {
             platform_inertia: rebuilt.platform_inertia,
             coulomb: [1.0, 2.0, 3.0, 4.0],
             viscous: [5.0; 4],
+            max_kd: f64::INFINITY,
         });
         let (x, xd) = (
             Vector4::new(0.317, 0.05, -0.03, -0.2),

@@ -89,9 +89,16 @@ pub fn run(
         let telemetry = plant.telemetry();
         metrics.closure(telemetry.closure_error);
         let telemetry = sensor.record_limbs(telemetry);
-        let estimate = estimator
-            .as_deref_mut()
-            .map(|est| estimate(est, t, &telemetry.q, last_tau.as_ref(), controller));
+        let estimate = estimator.as_deref_mut().map(|est| {
+            estimate(
+                est,
+                t,
+                &telemetry.q,
+                last_tau.as_ref(),
+                &reference.xd,
+                controller,
+            )
+        });
         if let Some(e) = &estimate {
             settle(&config.event_masses, &mut settling, t, e.mass);
         }
@@ -189,18 +196,19 @@ fn settle(event_masses: &[(f64, f64)], settling: &mut [Settling], t: f64, mass: 
     }
 }
 
-/// The estimator's period: its update from the limb lengths `q` measured now and the command
-/// of the period that ended (none in the first period, which has no command behind it), the
-/// model it hands the controller, and what it shows of the period.
+/// The estimator's period: its update from the limb lengths `q` measured now, the command of
+/// the period that ended (none in the first period, which has no command behind it) and the
+/// reference's rates, the model it hands the controller, and what it shows of the period.
 fn estimate(
     est: &mut OnlineEstimator,
     t: f64,
     q: &nalgebra::Vector4<f64>,
     last_tau: Option<&nalgebra::Vector4<f64>>,
+    xd_desired: &nalgebra::Vector4<f64>,
     controller: &mut dyn Controller,
 ) -> EstimateSample {
     if let Some(tau) = last_tau {
-        if let Some(model) = est.update(t, q, tau) {
+        if let Some(model) = est.update(t, q, tau, xd_desired) {
             controller.adopt(model);
         }
     }

@@ -24,8 +24,9 @@ pub const ESTIMATOR_SCENARIO: &str = concat!(
 /// update is only the filtering.
 const SKIP: usize = 200;
 
-/// What the estimator sees of a run: (t, limb lengths, the command of the period before).
-pub type Measurements = Vec<(f64, Vector4<f64>, Vector4<f64>)>;
+/// What the estimator sees of a run: (t, limb lengths, the command of the period before, the
+/// reference's task rates).
+pub type Measurements = Vec<(f64, Vector4<f64>, Vector4<f64>, Vector4<f64>)>;
 
 /// A fresh estimator and the measurements of a `duration`-second run, the limb lengths from
 /// the recorded state by inverse kinematics.
@@ -42,12 +43,14 @@ pub fn estimator_replay(
         return Err(run_err("estimator run", e));
     }
     let model = RobotModel::new(robot, s.controller.variant);
+    let trajectory = s.trajectory();
     let m = rec
         .samples
         .windows(2)
         .map(|w: &[SeriesSample]| {
             let q = inverse_kinematics(&model, &Vector4::from(w[1].x));
-            (w[1].t, q, Vector4::from(w[0].tau))
+            let xd = trajectory.eval(w[1].t).xd;
+            (w[1].t, q, Vector4::from(w[0].tau), xd)
         })
         .collect();
     Ok((s, m))
@@ -61,8 +64,8 @@ fn fresh(
     let mut e = build_estimator(s, robot)
         .map_err(|e| run_err("estimator", e))?
         .ok_or_else(|| run_err("estimator", "the scenario has none"))?;
-    for (t, q, tau) in &m[..SKIP] {
-        e.update(*t, q, tau);
+    for (t, q, tau, xd) in &m[..SKIP] {
+        e.update(*t, q, tau, xd);
     }
     Ok(e)
 }
@@ -74,8 +77,8 @@ pub fn time_estimator_update(robot: &RobotParams, cfg: &BenchConfig) -> Result<T
     Harness::from_config(cfg).time(
         || fresh(&s, robot, &m),
         |e, i| {
-            let (t, q, tau) = &m[SKIP + i % n];
-            std::hint::black_box(e.update(*t, std::hint::black_box(q), tau));
+            let (t, q, tau, xd) = &m[SKIP + i % n];
+            std::hint::black_box(e.update(*t, std::hint::black_box(q), tau, xd));
             Ok(())
         },
         Batch::Auto(n),

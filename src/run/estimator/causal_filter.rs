@@ -79,9 +79,12 @@ pub fn warm_up_periods(cutoff: f64, control_period: f64) -> usize {
 pub struct CausalSignals {
     q_filter: Butterworth2,
     tau_filter: Butterworth2,
+    rate_filter: Butterworth2,
     /// Filtered q at k, k-1, k-2 and filtered forces of the periods k-1, k-2.
     q: [Vector4<f64>; 3],
     tau: [Vector4<f64>; 2],
+    /// Filtered desired task rates at k and k-1.
+    xd_desired: [Vector4<f64>; 2],
     seen: usize,
     warm_up: usize,
     dt: f64,
@@ -96,6 +99,9 @@ pub struct LimbSample {
     /// The mean force over the two periods around that time: what the second difference of a
     /// zero-order-held motion sees.
     pub tau: Vector4<f64>,
+    /// The reference's task rates through the same low-pass: free of the limb lengths' noise,
+    /// for the friction columns (docs/online.md, The causal filter).
+    pub xd_desired: Vector4<f64>,
 }
 
 impl CausalSignals {
@@ -104,21 +110,31 @@ impl CausalSignals {
         Self {
             q_filter: f,
             tau_filter: f,
+            rate_filter: f,
             q: [Vector4::zeros(); 3],
             tau: [Vector4::zeros(); 2],
+            xd_desired: [Vector4::zeros(); 2],
             seen: 0,
             warm_up: warm_up_periods(cutoff, dt).max(3),
             dt,
         }
     }
 
-    /// Takes the limb lengths measured now and the force commanded over the period that just
-    /// ended; returns the regression's sample once the filters' start-up has passed.
-    pub fn push(&mut self, q: &Vector4<f64>, last_tau: &Vector4<f64>) -> Option<LimbSample> {
+    /// Takes the limb lengths measured now, the force commanded over the period that just
+    /// ended and the reference's task rates now; returns the regression's sample once the
+    /// filters' start-up has passed.
+    pub fn push(
+        &mut self,
+        q: &Vector4<f64>,
+        last_tau: &Vector4<f64>,
+        xd_desired: &Vector4<f64>,
+    ) -> Option<LimbSample> {
         let qf = self.q_filter.push(q);
         let tf = self.tau_filter.push(last_tau);
+        let rf = self.rate_filter.push(xd_desired);
         self.q = [qf, self.q[0], self.q[1]];
         self.tau = [tf, self.tau[0]];
+        self.xd_desired = [rf, self.xd_desired[0]];
         self.seen += 1;
         if self.seen < self.warm_up {
             return None;
@@ -129,6 +145,7 @@ impl CausalSignals {
             qd: (self.q[0] - self.q[2]) / (2.0 * dt),
             qdd: (self.q[0] - self.q[1] * 2.0 + self.q[2]) / (dt * dt),
             tau: (self.tau[0] + self.tau[1]) * 0.5,
+            xd_desired: self.xd_desired[1],
         })
     }
 }
@@ -181,7 +198,7 @@ mod tests {
         let mut last = None;
         // A constant: the filter is at rest on it, the rates are zero from the start.
         for _ in 0..warm_up_periods(10.0, dt) {
-            last = s.push(&c, &tau);
+            last = s.push(&c, &tau, &Vector4::zeros());
         }
         let l = last.unwrap();
         assert!((l.q - c).amax() < 1e-12 && l.qd.amax() < 1e-9 && l.qdd.amax() < 1e-6);
@@ -191,7 +208,11 @@ mod tests {
         let a = 0.2;
         for k in 0..4000 {
             let t = k as f64 * dt;
-            last = s.push(&(c + Vector4::repeat(0.5 * a * t * t)), &tau);
+            last = s.push(
+                &(c + Vector4::repeat(0.5 * a * t * t)),
+                &tau,
+                &Vector4::zeros(),
+            );
         }
         let l = last.unwrap();
         assert!((l.qdd - Vector4::repeat(a)).amax() < 1e-6, "{:?}", l.qdd);

@@ -10,6 +10,7 @@
 //! | [`parameter_filter`] | the Kalman and RLS recursions, bounded covariance |
 //! | [`online`] | the estimator: measurement to regression to a consistent estimate |
 //! | [`guard`] | what the controller is handed: start, rate limit, fallback |
+//! | [`significance`] | whether the data show a group away from the prior |
 //! | [`sample`] | what is recorded and summarised of the estimate |
 //! | [`settling`] | when an estimate settles within a tolerance of a value |
 
@@ -20,3 +21,4 @@ pub mod parameter_filter;
 pub mod sample;
 pub mod settings;
 pub mod settling;
+pub mod significance;

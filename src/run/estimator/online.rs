@@ -10,10 +10,11 @@ use nalgebra::{Matrix3, Vector3, Vector4};
 
 use super::causal_filter::{self, CausalSignals};
 use super::guard::Guard;
-use super::parameter_filter::{OnlineBlock, OnlineVector, ParameterFilter, N_ONLINE};
+use super::parameter_filter::{Checkpoint, OnlineBlock, OnlineVector, ParameterFilter, N_ONLINE};
 use super::sample::EstimateSample;
 use super::settings::EstimatorConfig;
-use crate::control::ctc::FrictionCompensation;
+use super::significance::{Significance, GROUPS};
+use crate::control::ctc::{FrictionCompensation, RateSource};
 use crate::control::online_model::OnlineModel;
 use crate::robot::forward_kinematics::solve_limb_lengths;
 use crate::robot::kinematics::{limb_accelerations, update_kinematics};
@@ -21,7 +22,7 @@ use crate::robot::parameter_groups::Group;
 use crate::robot::params::COM_BODY_MULTIPLE;
 use crate::robot::regressor::{
     inertia_from_vec, inertia_to_vec, pseudo_inertia, regressor, set_pseudo_inertia,
-    theta_from_params, LimbFriction, RegressorBlock, Theta, COULOMB, PSEUDO_INERTIA_FLOOR,
+    theta_from_params, LimbFriction, RegressorBlock, Theta, COULOMB, PSEUDO_INERTIA_FLOOR, VISCOUS,
 };
 use crate::robot::{ModelData, RobotModel, RobotParams};
 
@@ -30,6 +31,9 @@ use crate::robot::{ModelData, RobotModel, RobotParams};
 const CHANGE_REOPEN: f64 = 0.99;
 /// Filter delays after a detected change before another can be detected.
 const CHANGE_QUIET_DELAYS: f64 = 10.0;
+/// The sampled loop's error mode nearest -1 is kept within this radius on a model heavier than
+/// the robot by the tolerance (docs/online.md, The stability margin).
+const NYQUIST_RADIUS: f64 = 0.99;
 
 /// The regressor column of each online parameter: the platform's ten, then the Coulomb and
 /// viscous columns of the four limbs.
@@ -75,6 +79,9 @@ pub struct OnlineEstimator {
     /// A parameter is handed on once its std is below this (the prior's std x start_fraction).
     start_std: OnlineVector,
     inertia_margin: f64,
+    inertia_tolerance: f64,
+    control_period: f64,
+    friction_rates: RateSource,
     /// The prior's inertia about the centre of mass (kg m^2).
     prior_inertia: Matrix3<f64>,
     /// The latest consistent copy of the estimate, and its controller view once handed on.
@@ -82,6 +89,7 @@ pub struct OnlineEstimator {
     handed: OnlineModel,
     sample: EstimateSample,
     change: ChangeDetector,
+    significance: Significance,
 }
 
 /// A payload change seen in the innovation (docs/online.md, Changes): its exponential average
@@ -101,9 +109,22 @@ struct ChangeDetector {
     /// Changes detected, and when the last one was.
     count: u32,
     last: Option<f64>,
+    /// The recursion's state at two past instants, one `lag` apart: a change is undone back to
+    /// the older, which predates its onset (docs/online.md, Changes).
+    checkpoints: [Checkpoint; 2],
+    next_checkpoint: f64,
+    lag: f64,
 }
 
 impl ChangeDetector {
+    /// Takes this period's checkpoint when one is due.
+    fn keep(&mut self, t: f64, filter: &ParameterFilter) {
+        if t >= self.next_checkpoint {
+            self.checkpoints = [self.checkpoints[1], filter.checkpoint()];
+            self.next_checkpoint = t + self.lag;
+        }
+    }
+
     /// Whether this period's innovation completes a change.
     fn push(&mut self, t: f64, innovation: &Vector4<f64>) -> bool {
         self.average += (innovation - self.average) * self.gain;
@@ -156,6 +177,7 @@ impl OnlineEstimator {
         );
         let guard = Guard::new(mean, &std, config.max_rate, dt);
         let handed = online_model(&mean);
+        let start = filter.checkpoint();
         let mut e = Self {
             model: input.model,
             data: ModelData::new(),
@@ -172,10 +194,14 @@ impl OnlineEstimator {
             prior: mean,
             start_std: std * config.start_fraction,
             inertia_margin: config.inertia_margin,
+            inertia_tolerance: config.inertia_tolerance,
+            control_period: dt,
+            friction_rates: config.friction_rates,
             prior_inertia: input.robot.platform_inertia(),
             consistent: mean,
             handed,
             sample: EstimateSample::default(),
+            significance: Significance::default(),
             change: ChangeDetector {
                 average: Vector4::zeros(),
                 gain: (dt / config.change_time).min(1.0),
@@ -192,22 +218,29 @@ impl OnlineEstimator {
                 quiet: CHANGE_QUIET_DELAYS * causal_filter::estimator_delay(config.cutoff, dt),
                 count: 0,
                 last: None,
+                checkpoints: [start; 2],
+                next_checkpoint: 0.0,
+                lag: causal_filter::estimator_delay(config.cutoff, dt) + config.change_time,
             },
         };
         e.sample = e.describe(&mean, Vector4::zeros(), false);
         e
     }
 
-    /// One control period at time t: the limb lengths measured now and the force commanded
-    /// over the period that ended. Returns the model to hand the controller, if any.
+    /// One control period at time t: the limb lengths measured now, the force commanded over
+    /// the period that ended and the reference's task rates now. Returns the model to hand the
+    /// controller, if any.
     pub fn update(
         &mut self,
         t: f64,
         q: &Vector4<f64>,
         last_tau: &Vector4<f64>,
+        xd_desired: &Vector4<f64>,
     ) -> Option<&OnlineModel> {
-        let out = self.regress(q, last_tau);
-        let target = out.as_ref().map(|o| self.target(&o.0));
+        let out = self.regress(q, last_tau, xd_desired);
+        // From the raw state: the projection of a poorly determined parameter (the centre of
+        // mass's height on a move without tilt) must not move the well-determined ones.
+        let target = out.as_ref().map(|_| self.target());
         let ready = self.filter.std(0) <= self.start_std[0];
         let live = self.guard.step(t, target.as_ref(), ready);
         let residual = match out {
@@ -219,9 +252,14 @@ impl OnlineEstimator {
                     .started_at
                     .is_some_and(|s| t >= s + self.change.quiet);
                 if learnt && self.change.push(t, &innovation) {
+                    // What the filter learnt between the change's onset and its detection
+                    // mixes the two payloads, and the friction, whose variance is small, keeps
+                    // it: undone, before the payload's variance is reopened.
+                    self.filter.restore(&self.change.checkpoints[0]);
                     self.filter.reopen(&self.change.reopen);
                     self.guard.unlimited_until = self.change.quiet_until;
                 }
+                self.change.keep(t, &self.filter);
                 innovation
             }
             None => Vector4::zeros(),
@@ -229,6 +267,7 @@ impl OnlineEstimator {
         self.sample = self.describe(&self.consistent, residual, live);
         if live && self.hand_on {
             self.handed = online_model(&self.guard.handed);
+            self.handed.max_kd = self.max_kd();
             Some(&self.handed)
         } else {
             None
@@ -241,8 +280,9 @@ impl OnlineEstimator {
         &mut self,
         q: &Vector4<f64>,
         last_tau: &Vector4<f64>,
+        xd_desired: &Vector4<f64>,
     ) -> Option<(OnlineVector, Vector4<f64>)> {
-        let s = self.signals.push(q, last_tau)?;
+        let s = self.signals.push(q, last_tau, xd_desired)?;
         // The Newton iteration leaves the kinematics at x in `data`, J included.
         let x = solve_limb_lengths(&self.model, &mut self.data, &s.q, &self.x).ok()?;
         self.x = x;
@@ -254,6 +294,14 @@ impl OnlineEstimator {
         let vc = self.coulomb_velocity;
         let (model, data, y_full) = (&self.model, &mut self.data, &mut self.y_full);
         regressor(model, data, &x, &xd, &xdd, vc, y_full).ok()?;
+        // The friction columns at the reference's limb rates, when asked: free of the noise that
+        // shrinks the steep Coulomb term (errors in variables), wrong while the robot is off its
+        // reference (docs/online.md, The causal filter).
+        let vd = data.jac * s.xd_desired;
+        for i in (0..4).filter(|_| self.friction_rates == RateSource::Desired) {
+            y_full[(i, COULOMB + i)] = (vd[i] / vc).tanh();
+            y_full[(i, VISCOUS + i)] = vd[i];
+        }
         let y = s.tau - *y_full * self.fixed;
         let block = OnlineBlock::from_fn(|r, j| y_full[(r, ONLINE_COLUMNS[j])]);
         let innovation = self.filter.update(&block, &y)?;
@@ -261,16 +309,23 @@ impl OnlineEstimator {
     }
 
     /// What the guard steers the controller towards: each of the mass, first moment and
-    /// friction of the consistent estimate whose std is below its start bound, the prior's
-    /// value for the rest; the inertia about the centre of mass the prior's (docs/online.md,
+    /// friction of the raw estimate whose std is below its start bound and whose group the
+    /// data show away from the prior ([`Significance`]), the prior's value for the rest; the inertia about the centre of mass the prior's (docs/online.md,
     /// The guard: on slow moves its columns are buried in the differentiated noise, which
-    /// biases it towards zero); all of the platform's then scaled by 1 - margin x std(m) / m,
-    /// a positive factor, which keeps them consistent.
-    fn target(&self, consistent: &OnlineVector) -> OnlineVector {
+    /// biases it towards zero); then its nearest consistent copy. The margin against a model
+    /// heavier than the robot is in the gains ([`Self::max_kd`]), not in the parameters.
+    fn target(&mut self) -> OnlineVector {
+        let raw = self.filter.theta;
+        let determined: [bool; N_ONLINE] = std::array::from_fn(|j| {
+            !(4..10).contains(&j) && self.filter.std(j) <= self.start_std[j]
+        });
+        let moved = self
+            .significance
+            .update(&raw, &self.prior, &self.filter.cov, &determined);
         let mut th = OnlineVector::from_fn(|j, _| {
-            let inertia = (4..10).contains(&j);
-            if !inertia && self.filter.std(j) <= self.start_std[j] {
-                consistent[j]
+            let group = GROUPS.iter().position(|g| g.contains(&j));
+            if determined[j] && group.is_some_and(|g| moved[g]) {
+                raw[j]
             } else {
                 self.prior[j]
             }
@@ -279,12 +334,17 @@ impl OnlineEstimator {
         let c = Vector3::new(th[1], th[2], th[3]) / m;
         let i_a0 = self.prior_inertia + (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * m;
         th.fixed_rows_mut::<6>(4).copy_from(&inertia_to_vec(&i_a0));
-        let mut th = self.project(&th);
-        let scale = (1.0 - self.inertia_margin * self.filter.std(0) / th[0]).clamp(0.5, 1.0);
-        for j in 0..10 {
-            th[j] *= scale;
-        }
-        th
+        self.project(&th)
+    }
+
+    /// The largest Kd with which the sampled loop's mode nearest -1 stays within
+    /// [`NYQUIST_RADIUS`] on a model heavier than the robot by the tolerance plus
+    /// `inertia_margin` standard deviations of the mass: under zero-order hold that mode is
+    /// 1 - r Kd dt for a model r times the robot's (docs/online.md, The stability margin).
+    fn max_kd(&self) -> f64 {
+        let heavier = self.inertia_tolerance
+            + self.inertia_margin * self.filter.std(0) / self.guard.handed[0].max(self.mass_floor);
+        (1.0 + NYQUIST_RADIUS) / (self.control_period * (1.0 + heavier))
     }
 
     /// The nearest physically consistent copy: friction >= 0, mass above a floor, the centre of
@@ -397,6 +457,7 @@ pub fn online_model(th: &OnlineVector) -> OnlineModel {
         platform_inertia: i_com,
         coulomb: std::array::from_fn(|i| th[10 + i]),
         viscous: std::array::from_fn(|i| th[14 + i]),
+        max_kd: f64::INFINITY,
     }
 }
 
@@ -463,6 +524,9 @@ mod tests {
             quiet: 0.1,
             count: 0,
             last: None,
+            checkpoints: [estimator().filter.checkpoint(); 2],
+            next_checkpoint: 0.0,
+            lag: 0.03,
         };
         let dt = 1e-3;
         // 0.9 N held for a second: under the threshold, never a change.

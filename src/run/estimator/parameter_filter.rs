@@ -34,6 +34,13 @@ pub struct ParameterFilter {
     updates: u64,
 }
 
+/// A copy of the recursion's state, fixed-size (no allocation).
+#[derive(Debug, Clone, Copy)]
+pub struct Checkpoint {
+    theta: OnlineVector,
+    cov: OnlineMatrix,
+}
+
 /// Updates between two symmetrisations of the covariance.
 const SYMMETRISE_EVERY: u64 = 64;
 
@@ -121,6 +128,20 @@ impl ParameterFilter {
                 self.cov[(j, j)] = var[j].min(self.ceiling[j]);
             }
         }
+    }
+
+    /// The state to return to ([`Self::restore`]).
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            theta: self.theta,
+            cov: self.cov,
+        }
+    }
+
+    /// Returns to a checkpoint's estimate and covariance (the counters and constants stay).
+    pub fn restore(&mut self, c: &Checkpoint) {
+        self.theta = c.theta;
+        self.cov = c.cov;
     }
 
     /// Standard deviation of parameter j.

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Checker, ConfigError};
+use crate::control::ctc::RateSource;
 use crate::robot::parameter_groups::{
     EstimateSet, Group, DEFAULT_COULOMB_STD, DEFAULT_VISCOUS_STD,
 };
@@ -51,6 +52,9 @@ pub struct EstimatorConfig {
     pub estimate: Vec<String>,
     /// Cutoff of the causal second-order Butterworth low-pass on limb lengths and forces (Hz).
     pub cutoff: f64,
+    /// The limb rates of the friction columns: the measured ones (differentiated, noisy) or
+    /// the reference's (noise-free, but not the robot's while it is off its reference).
+    pub friction_rates: RateSource,
     /// White-noise standard deviation of each actuator force about the model (N): sensor noise
     /// plus what the model leaves out. The regression's noise per sample.
     pub force_noise_std: f64,
@@ -73,9 +77,12 @@ pub struct EstimatorConfig {
     /// The guard: the controller takes a parameter once its standard deviation is below this
     /// fraction of its prior's (the rest stay at the prior), starting with the mass ...
     pub start_fraction: f64,
-    /// ... takes the platform's parameters scaled down by this many standard deviations of the
-    /// mass (an inertia never above the truth: the paper's gains leave no margin for one) ...
+    /// ... keeps the sampled loop stable on a model heavier than the robot by
+    /// `inertia_tolerance` (a fraction) plus this many standard deviations of the mass: the
+    /// paper's gains (Kd dt = 2) leave no margin for one, so a larger Kd is scaled down
+    /// (docs/online.md, The stability margin) ...
     pub inertia_margin: f64,
+    pub inertia_tolerance: f64,
     /// ... and each parameter it is handed moves at most this many prior standard deviations
     /// per second.
     pub max_rate: f64,
@@ -92,6 +99,7 @@ impl Default for EstimatorConfig {
             kind: EstimatorKind::Kalman,
             estimate: vec!["payload".into(), "friction".into()],
             cutoff: 10.0,
+            friction_rates: RateSource::Measured,
             force_noise_std: 1.0,
             drift: 0.001,
             forgetting: 0.9995,
@@ -102,6 +110,7 @@ impl Default for EstimatorConfig {
             viscous_std: DEFAULT_VISCOUS_STD,
             start_fraction: 0.02,
             inertia_margin: 3.0,
+            inertia_tolerance: 0.03,
             max_rate: 0.5,
             change_time: 0.02,
             change_threshold: 1.0,
@@ -143,6 +152,7 @@ impl EstimatorConfig {
         c.range_closed("viscous_std", self.viscous_std, 1e-3, 1e6)?;
         c.range_open_closed("start_fraction", self.start_fraction, 0.0, 1.0)?;
         c.range_closed("inertia_margin", self.inertia_margin, 0.0, 10.0)?;
+        c.range_closed("inertia_tolerance", self.inertia_tolerance, 0.0, 1.0)?;
         c.range_open_closed("max_rate", self.max_rate, 0.0, 1e3)?;
         c.range_closed("change_time", self.change_time, control_period, 100.0)
             .map_err(|e| e.noted("s, at least one control period"))?;
