@@ -11,6 +11,8 @@
 //! The loop knows nothing of scenario files: [`LoopConfig`] is all it reads, and it returns
 //! where it stopped ([`LoopEnd`]); [`crate::run::build`] turns that into the run's summary.
 
+use nalgebra::Vector4;
+
 use crate::control::Controller;
 use crate::plant::{Plant, PlantError};
 use crate::run::estimator::online::OnlineEstimator;
@@ -90,14 +92,8 @@ pub fn run(
         metrics.closure(telemetry.closure_error);
         let telemetry = sensor.record_limbs(telemetry);
         let estimate = estimator.as_deref_mut().map(|est| {
-            estimate(
-                est,
-                t,
-                &telemetry.q,
-                last_tau.as_ref(),
-                &reference.xd,
-                controller,
-            )
+            let seen = (&telemetry.q, last_tau.as_ref(), &reference.xd);
+            estimate(est, t, seen, controller)
         });
         if let Some(e) = &estimate {
             settle(&config.event_masses, &mut settling, t, e.mass);
@@ -202,9 +198,7 @@ fn settle(event_masses: &[(f64, f64)], settling: &mut [Settling], t: f64, mass: 
 fn estimate(
     est: &mut OnlineEstimator,
     t: f64,
-    q: &nalgebra::Vector4<f64>,
-    last_tau: Option<&nalgebra::Vector4<f64>>,
-    xd_desired: &nalgebra::Vector4<f64>,
+    (q, last_tau, xd_desired): (&Vector4<f64>, Option<&Vector4<f64>>, &Vector4<f64>),
     controller: &mut dyn Controller,
 ) -> EstimateSample {
     if let Some(tau) = last_tau {
