@@ -121,10 +121,11 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
             "after the event at {t0} s: mass within 2 % after {mass:?} s, COM (x, y) within 2 mm \
              after {xy:?} s"
         );
-        // Measured: 0.040 s after the pick, 0.034 s after the place (docs/online.md, Following
+        // Measured: 0.087 s after the pick, 0.075 s after the place (docs/online.md, Following
         // a payload).
         assert!(mass.is_some_and(|t| t <= 1.0), "{mass:?}");
-        // Each event is one change, found within two filter delays (12 ms each at 20 Hz).
+        // Each event is one change, found within 30 ms (19 ms after the pick; the filter's
+        // delay is 23.5 ms).
         let e = series.last().unwrap().estimate.unwrap();
         assert_eq!(e.changes as usize, s.events.len(), "{e:?}");
         assert!(
@@ -135,7 +136,7 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
 }
 
 #[test]
-#[ignore = "0.018 s in the plane after the pick, never for the height (its std still 3 mm at the end): docs/online.md, Limits"]
+#[ignore = "2.05 s after the pick, for the height (0.033 s in the plane): docs/online.md, Limits"]
 fn the_online_centre_of_mass_follows_a_pick_within_2_mm_in_a_second() {
     let s = proof();
     let p = s.events[0];
@@ -177,7 +178,7 @@ fn within_2x_of_the_oracle(online: &[f64; 4], oracle: &[f64; 4]) {
 
 #[test]
 fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_below_nominal() {
-    // Measured: z 1.15x the oracle, the rotations 0.39-0.49x; z 30x below nominal.
+    // Measured: z 1.46x the oracle, the rotations 0.32-0.70x; z 24x below nominal.
     let [online, oracle, nominal] = contenders(&proof());
     within_2x_of_the_oracle(&online, &oracle);
     assert!(
@@ -189,7 +190,7 @@ fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_be
 }
 
 #[test]
-#[ignore = "after the place, phi_x 3.4x the oracle's (z 1.3x, phi_y 1.9x, phi_z 1.4x): docs/online.md, Limits"]
+#[ignore = "after the place, phi_x 2.9x and phi_y 3.9x the oracle's (z 1.03x, phi_z 0.95x): docs/online.md, Limits"]
 fn after_a_place_ctc_on_the_online_model_tracks_within_2x_of_the_oracle() {
     let [online, oracle, _] = contenders(&pick_and_place());
     within_2x_of_the_oracle(&online, &oracle);

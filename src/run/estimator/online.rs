@@ -237,7 +237,7 @@ impl OnlineEstimator {
         last_tau: &Vector4<f64>,
         xd_desired: &Vector4<f64>,
     ) -> Option<&OnlineModel> {
-        let out = self.regress(q, last_tau, xd_desired);
+        let out = self.regress(t, q, last_tau, xd_desired);
         // From the raw state: the projection of a poorly determined parameter (the centre of
         // mass's height on a move without tilt) must not move the well-determined ones.
         let target = out.as_ref().map(|_| self.target());
@@ -278,6 +278,7 @@ impl OnlineEstimator {
     /// or `None` when no update was made (warm-up, forward kinematics or the regressor failed).
     fn regress(
         &mut self,
+        t: f64,
         q: &Vector4<f64>,
         last_tau: &Vector4<f64>,
         xd_desired: &Vector4<f64>,
@@ -302,16 +303,33 @@ impl OnlineEstimator {
             y_full[(i, COULOMB + i)] = (vd[i] / vc).tanh();
             y_full[(i, VISCOUS + i)] = vd[i];
         }
-        let y = s.tau - *y_full * self.fixed;
-        let block = OnlineBlock::from_fn(|r, j| y_full[(r, ONLINE_COLUMNS[j])]);
+        let mut y = s.tau - *y_full * self.fixed;
+        // For the quiet span after a change the friction is held: the filter's transition from
+        // one payload's forces to the other's is the payload's to explain (docs/online.md,
+        // Changes). A reopened payload has no covariance with the friction, so zero columns
+        // leave the friction and its covariance as they are.
+        let hold = self.change.last.is_some() && t < self.change.quiet_until;
+        if hold {
+            for j in 10..N_ONLINE {
+                y -= y_full.column(ONLINE_COLUMNS[j]) * self.filter.theta[j];
+            }
+        }
+        let block = OnlineBlock::from_fn(|r, j| {
+            if hold && j >= 10 {
+                0.0
+            } else {
+                y_full[(r, ONLINE_COLUMNS[j])]
+            }
+        });
         let innovation = self.filter.update(&block, &y)?;
         Some((self.project(&self.filter.theta), innovation))
     }
 
     /// What the guard steers the controller towards: each of the mass, first moment and
     /// friction of the raw estimate whose std is below its start bound and whose group the
-    /// data show away from the prior ([`Significance`]), the prior's value for the rest; the inertia about the centre of mass the prior's (docs/online.md,
-    /// The guard: on slow moves its columns are buried in the differentiated noise, which
+    /// data show away from the prior ([`Significance`]), the prior's value for the rest; the
+    /// inertia about the centre of mass the prior's (docs/online.md, The guard: on slow moves
+    /// its columns are buried in the differentiated noise, which
     /// biases it towards zero); then its nearest consistent copy. The margin against a model
     /// heavier than the robot is in the gains ([`Self::max_kd`]), not in the parameters.
     fn target(&mut self) -> OnlineVector {
