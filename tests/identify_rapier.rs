@@ -154,7 +154,6 @@ fn the_rapier_plant_shows_the_identification_its_true_inertia() {
 }
 
 #[test]
-#[ignore = "centre of mass 1.3 mm (z) and central viscous -21 % on the impulse preset: docs/performance.md, Identification against known plants"]
 fn identification_recovers_the_rapier_plant_within_its_bounds() {
     let t = truth();
     let id = identified();
@@ -250,7 +249,6 @@ fn nominal_and_identified(scenario: &Scenario) -> ([f64; 4], [f64; 4]) {
 }
 
 #[test]
-#[ignore = "3.4x, 2.4x, 2.0x on the angles, as the oracle on the impulse preset: docs/performance.md, Identification against known plants"]
 fn ctc_on_the_identified_model_tracks_at_least_5x_better_on_every_axis() {
     let path = Path::new(SCENARIOS).join("identify_plant.toml");
     let scenario = Scenario::load(&path).unwrap();
@@ -400,8 +398,7 @@ fn a_study_of_200_robots_drawn_from_the_rapier_identification_reports_its_probab
 }
 
 /// Without the Coulomb term (viscous friction alone) the same proof on the default preset meets
-/// every bound: what the ignored proof misses comes from the dry friction near rest
-/// (docs/identification.md, Limits).
+/// every bound too, and finds no Coulomb friction where the plant has none.
 #[test]
 fn with_viscous_friction_alone_the_rapier_proof_meets_its_bounds() {
     let t = truth();

@@ -123,7 +123,7 @@ fn open_loop_rapier_follows_the_analytic_plant() {
     }
     // Measured with the default solver settings (1 x 6 x 2): 3e-6 m and 2e-5 rad frictionless
     // (rapier's symplectic Euler is first order: half with twice the sub-steps); 2e-6 with
-    // explicit friction; 6.5e-4 rad in yaw with the implicit (theta = 1) friction, whose first-
+    // explicit friction; 1.5e-4 rad in yaw with the implicit (theta = 1) friction, whose first-
     // order error the near-singular yaw direction magnifies.
     assert!(free.amax() < 1e-4, "frictionless divergence {free:?}");
     assert!(

@@ -2,7 +2,7 @@
 //! module doc of [`crate::plant::rapier`] for how it is built and what it measures.
 
 use super::build::{self, from_pose, from_vec, to_vec, Damper, LoopProbe, SliderDamping};
-use super::settings::RapierSettings;
+use super::settings::{RapierSettings, NEAR_REST_COULOMB_VELOCITIES};
 use crate::export::urdf::{joint_positions, urdf};
 use crate::export::urdf_model::{JointKind, UrdfModel};
 use crate::plant::imperfections::{Disturbance, Friction};
@@ -30,6 +30,9 @@ struct Slider {
     stroke: [f64; 2],
     /// Where the implicit part of the limb friction goes.
     damping: Option<SliderDamping>,
+    /// A velocity motor between two moving bodies (a leg's cylinder and piston): its stiff
+    /// secant near rest needs the step's extra sweeps ([`RapierSettings::near_rest_pgs_iterations`]).
+    needs_sweeps_near_rest: bool,
 }
 
 /// The links whose parent prismatic joints are the actuators q0..q3.
@@ -71,6 +74,11 @@ pub struct RapierPlant {
     theta: f64,
     /// Each limb's rate at the start of the last rapier step (None before the first).
     last_rate: [Option<f64>; 4],
+    /// Where in the step the friction's secant is taken, as a fraction of the step's rate
+    /// change: (n + 1) / (2 n) for n solver sub-steps (see [`Self::apply_forces`]).
+    secant_lead: f64,
+    /// PGS sweeps of a step away from rest and of one with a leg near rest.
+    pgs: [usize; 2],
     disturbance: Disturbance,
     closure_bound: f64,
     /// Leg (1..3) of the largest closure error of the last measurement.
@@ -166,6 +174,11 @@ impl RapierPlant {
             friction: cfg.friction,
             theta,
             last_rate: [None; 4],
+            secant_lead: (s.solver_iterations + 1) as f64 / (2 * s.solver_iterations) as f64,
+            pgs: [
+                s.pgs_iterations,
+                s.near_rest_pgs_iterations.max(s.pgs_iterations),
+            ],
             disturbance: cfg.disturbance,
             closure_bound: cfg.closure_bound,
             worst_leg: 1,
@@ -236,8 +249,10 @@ impl RapierPlant {
         (q, qd)
     }
 
-    /// Forces of one rapier step: actuators, friction, passive damping, disturbance.
-    fn apply_forces(&mut self, tau: &Vector4<f64>, t: f64, friction: &mut Vector4<f64>) {
+    /// Forces of one rapier step: actuators, friction, passive damping, disturbance. Returns
+    /// whether a leg's friction is stiff in this step (its rate near rest).
+    fn apply_forces(&mut self, tau: &Vector4<f64>, t: f64, friction: &mut Vector4<f64>) -> bool {
+        let mut near_rest = false;
         for h in self.link_bodies {
             if let Some(b) = self.world.bodies.get_mut(h) {
                 b.reset_forces(false);
@@ -248,12 +263,18 @@ impl RapierPlant {
             let s = self.sliders[i];
             let (_, qd) = self.slide(&s);
             friction[i] = self.friction.limb_force(i, qd);
-            // The theta method on the law's secant d = -f(v) / v at the end-of-step rate
-            // predicted from the last step's change: rapier applies -theta d v_end implicitly,
-            // the rest is an explicit force. At the starting rate instead, the secant would add
-            // an apparent mass F_c dt / |v| to each limb (docs/rapier.md).
-            let predicted = self.last_rate[i].map_or(qd, |last| 2.0 * qd - last);
+            // The theta method on the law's secant d = -f(v) / v: rapier applies -theta d v_j
+            // implicitly at the end rate v_j of each of its n solver sub-steps, the rest is an
+            // explicit force. So d is taken at the mean of those rates, predicted from the last
+            // step's change: v + (n + 1) / (2 n) (v - v_last). At the starting rate it would add
+            // an apparent mass of (n + 1) / (2 n) F_c dt / |v| to each limb, at the step's end
+            // rate one of -(n - 1) / (2 n) F_c dt / |v| (docs/rapier.md, Forces).
+            let predicted =
+                self.last_rate[i].map_or(qd, |last| qd + self.secant_lead * (qd - last));
             self.last_rate[i] = Some(qd);
+            near_rest |= s.needs_sweeps_near_rest
+                && self.friction.coulomb[i] > 0.0
+                && predicted.abs() < NEAR_REST_COULOMB_VELOCITIES * self.friction.coulomb_velocity;
             let explicit = match s.damping {
                 Some(h) if self.theta > 0.0 => {
                     h.set(
@@ -290,6 +311,7 @@ impl RapierPlant {
         let a0 = pl.translation();
         pl.add_force_at_point(to_vec(&Vector3::new(0.0, 0.0, w[0])), a0, false);
         pl.add_torque(to_vec(&Vector3::new(w[1], w[2], w[3])), false);
+        near_rest && self.friction.enabled && self.theta > 0.0
     }
 
     /// State, limb lengths and closure error from the bodies (fails only on non-finite values).
@@ -439,12 +461,16 @@ fn sliders(m: &UrdfModel, built: &build::Built, origin: &str) -> Result<[Slider;
                 joint: j.name.clone(),
             })
         })?;
+        let parent = built.link_body[j.parent].unwrap();
+        let damping = built.slider_damping[m.links[l].parent_joint.unwrap()];
         sliders.push(Slider {
-            parent: built.link_body[j.parent].unwrap(),
+            parent,
             child: built.link_body[l].unwrap(),
             axis_parent: axis,
             stroke: [offset + lo, offset + hi],
-            damping: built.slider_damping[m.links[l].parent_joint.unwrap()],
+            damping,
+            needs_sweeps_near_rest: matches!(damping, Some(SliderDamping::Impulse(_)))
+                && built.world.bodies[parent].is_dynamic(),
         });
     }
     Ok(sliders.try_into().expect("four sliders"))
@@ -470,7 +496,10 @@ impl Plant for RapierPlant {
         let mut fr = Vector4::zeros();
         self.telemetry.disturbance = self.disturbance.wrench(self.t);
         for k in 0..self.substeps {
-            self.apply_forces(tau, self.t + k as f64 * h, &mut fr);
+            let near_rest = self.apply_forces(tau, self.t + k as f64 * h, &mut fr);
+            self.world
+                .integration_parameters
+                .num_internal_pgs_iterations = self.pgs[near_rest as usize];
             if k == 0 {
                 self.telemetry.friction = fr;
             }
