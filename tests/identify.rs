@@ -209,9 +209,9 @@ fn with_sensor_noise_the_reported_intervals_cover_the_truth() {
             inside[i]
         );
     }
-    // The friction's coverage is printed, not yet held: on this slow motion the Coulomb and
-    // viscous estimates trade against each other by 5-25 %, beyond their deviations
-    // (docs/performance.md, Identification against known plants).
+    // The friction's coverage is printed, not yet held: on this slow motion the limb-length
+    // noise biases the legs' Coulomb and viscous estimates beyond their deviations, through the
+    // rates of the Coulomb columns (docs/identification.md, Limits).
     for (i, key) in keys
         .iter()
         .enumerate()

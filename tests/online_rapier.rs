@@ -136,7 +136,7 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
 }
 
 #[test]
-#[ignore = "2.05 s after the pick, for the height (0.033 s in the plane): docs/online.md, Limits"]
+#[ignore = "1.42 s after the pick, for the height (0.030 s in the plane): docs/online.md, Limits"]
 fn the_online_centre_of_mass_follows_a_pick_within_2_mm_in_a_second() {
     let s = proof();
     let p = s.events[0];
@@ -190,7 +190,7 @@ fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_be
 }
 
 #[test]
-#[ignore = "after the place, phi_x 2.9x and phi_y 3.9x the oracle's (z 1.03x, phi_z 0.95x): docs/online.md, Limits"]
+#[ignore = "after the place, z 2.6x the oracle's (the angles 0.82-1.03x): docs/online.md, Limits"]
 fn after_a_place_ctc_on_the_online_model_tracks_within_2x_of_the_oracle() {
     let [online, oracle, _] = contenders(&pick_and_place());
     within_2x_of_the_oracle(&online, &oracle);
