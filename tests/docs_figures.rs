@@ -418,7 +418,7 @@ fn performance_md_oracle_table_is_its_console_output() {
         .map(|(n, i)| sig2(n / i).trim_end_matches(".0").to_string() + "x")
         .collect();
     let quoted = format!(
-        "the same oracle only gains {}, {}, {} and {} (z, phi_x, phi_y, phi_z)",
+        "the same oracle gains {}, {}, {} and {} (z, phi_x, phi_y, phi_z)",
         gains[0], gains[1], gains[2], gains[3]
     );
     assert!(

@@ -23,6 +23,7 @@
 //! | `plant_periods` | the plant-period rows (vs `mj_step`) |
 //! | `controllers` | the CTC and GA-CTC rows, the GA tuning event |
 //! | `estimator` | the online estimator's update |
+//! | `identify` | one identification of 20 s at 1 kHz |
 //! | `runs` | the whole closed-loop runs (vs as many `mj_step`) |
 //! | `report` | [`BenchReport`] (the JSON), [`Machine`], [`Target`] |
 //! | `targets`, `table` | the targets met or not; the printed table |
@@ -33,6 +34,7 @@ mod config;
 mod controllers;
 mod estimator;
 mod harness;
+mod identify;
 mod model;
 mod mujoco;
 mod pairs;
@@ -51,6 +53,7 @@ pub use config::{BenchConfig, BenchError};
 pub use controllers::{time_controller, time_tuning_event, TuningEvent};
 pub use estimator::{estimator_replay, time_estimator_update, Measurements, ESTIMATOR_SCENARIO};
 pub use harness::{median, thread_cpu_seconds, Batch, Harness, Sample, Sampler, Timing};
+pub use identify::time_identify;
 pub use model::{compare_model_eval, holding};
 pub use mujoco::{MjCall, MujocoResult, MujocoServer, MujocoSide};
 pub use pairs::{interleave, Comparison, PairRatio, Pairs};

@@ -98,6 +98,8 @@ pub struct BenchReport {
     pub ctc_step_us: f64,
     /// One update of the online estimator (docs/online.md).
     pub estimator_update_us: f64,
+    /// One identification of 20 s at 1 kHz, default options (docs/identification.md; ms).
+    pub identify_ms: f64,
     pub ga_ctc_period_us: Option<f64>,
     pub ga_tuning_event_us: Option<f64>,
     pub model_eval_cpu_us: f64,
@@ -108,6 +110,7 @@ pub struct BenchReport {
     pub rapier_period_cpu_us: Option<f64>,
     pub ctc_step_cpu_us: f64,
     pub estimator_update_cpu_us: f64,
+    pub identify_cpu_ms: f64,
     pub ga_ctc_period_cpu_us: Option<f64>,
     pub ga_tuning_event_cpu_us: Option<f64>,
     /// Max |x - x_exact| over 0.5 s (largest axis) per plant setting.

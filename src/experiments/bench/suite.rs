@@ -10,6 +10,7 @@ use super::config::{run_err, BenchConfig, BenchError, Unavailable};
 use super::controllers::{time_controller, time_tuning_event, TuningEvent};
 use super::estimator::time_estimator_update;
 use super::harness::Timing;
+use super::identify::time_identify;
 use super::model::compare_model_eval;
 use super::mujoco::{MjCall, MujocoResult, MujocoServer, MujocoSide};
 use super::pairs::Comparison;
@@ -128,6 +129,7 @@ struct OwnRows {
     ga: Option<Timing>,
     tuning: Option<TuningEvent>,
     estimator: Timing,
+    identify: Timing,
 }
 
 fn measure_own(
@@ -160,6 +162,7 @@ fn measure_own(
         unavailable,
     );
     let estimator = time_estimator_update(robot, cfg)?;
+    let identify = time_identify(robot, cfg)?;
     Ok(OwnRows {
         analytic_imperfect,
         rapier_imperfect,
@@ -167,6 +170,7 @@ fn measure_own(
         ga,
         tuning,
         estimator,
+        identify,
     })
 }
 
@@ -215,6 +219,7 @@ fn timings_map(
         ("ctc_step", Some(own.ctc)),
         ("ga_ctc_period", own.ga),
         ("estimator_update", Some(own.estimator)),
+        ("identify", Some(own.identify)),
         ("mj_inverse", side(MODEL_VS_INVERSE, true)),
         ("mj_step_rk4", side(ANALYTIC_VS_RK4, true)),
         ("mj_step_implicitfast", side(ANALYTIC_VS_IMPLICITFAST, true)),
@@ -249,6 +254,7 @@ fn assemble(m: Measured, machine: Machine, cfg: &BenchConfig) -> BenchReport {
         rapier_period_us: t("rapier_period").map(|t| t.wall_us),
         ctc_step_us: m.own.ctc.wall_us,
         estimator_update_us: m.own.estimator.wall_us,
+        identify_ms: 1e-3 * m.own.identify.wall_us,
         ga_ctc_period_us: m.own.ga.map(|t| t.wall_us),
         ga_tuning_event_us: tuning.map(|t| t.wall_us),
         model_eval_cpu_us: need("model_eval").cpu_us,
@@ -259,6 +265,7 @@ fn assemble(m: Measured, machine: Machine, cfg: &BenchConfig) -> BenchReport {
         rapier_period_cpu_us: t("rapier_period").map(|t| t.cpu_us),
         ctc_step_cpu_us: m.own.ctc.cpu_us,
         estimator_update_cpu_us: m.own.estimator.cpu_us,
+        identify_cpu_ms: 1e-3 * m.own.identify.cpu_us,
         ga_ctc_period_cpu_us: m.own.ga.map(|t| t.cpu_us),
         ga_tuning_event_cpu_us: tuning.map(|t| t.cpu_us),
         analytic_rk4_max_error: err("analytic_rk4").unwrap_or(f64::NAN),

@@ -90,7 +90,7 @@ const COMPARED: [(&str, &str, &str, &str); 5] = [
 ];
 
 /// (label, timing key) of the twin's rows without a MuJoCo counterpart.
-const OWN: [(&str, &str); 5] = [
+const OWN: [(&str, &str); 6] = [
     (
         "  analytic period, default friction + disturbance",
         "analytic_period_imperfect",
@@ -102,6 +102,7 @@ const OWN: [(&str, &str); 5] = [
     ("4 CTC step", "ctc_step"),
     ("  GA-CTC step, amortised per period", "ga_ctc_period"),
     ("  online estimator update", "estimator_update"),
+    ("  identify, 20 s at 1 kHz", "identify"),
 ];
 
 fn row(cells: [&str; 6]) -> [String; 6] {

@@ -6,6 +6,7 @@ use super::report::*;
 const ANALYTIC: &str = "analytic model";
 const RAPIER: &str = "rapier plant";
 const GA: &str = "GA-CTC";
+const IDENTIFY: &str = "identification";
 const MUJOCO: &str = "vs MuJoCo";
 
 fn ratio_words(r: Option<f64>) -> String {
@@ -64,6 +65,15 @@ fn own_targets(r: &BenchReport, add: &mut impl FnMut(&str, &str, String, Option<
             format!("{:.0} ms CPU per 10 s", ms * scale)
         }),
         ga_run.map(|ms| ms * scale <= 1000.0),
+    );
+    add(
+        IDENTIFY,
+        "identify of 20 s at 1 kHz <= 1 s",
+        format!(
+            "{:.0} ms CPU ({:.0} wall)",
+            r.identify_cpu_ms, r.identify_ms
+        ),
+        Some(r.identify_cpu_ms <= 1000.0),
     );
 }
 
