@@ -98,14 +98,14 @@ fn ga_md_compares_its_two_plants_tables_as_they_are() {
     };
     let worst = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
     // Columns: RMS e (2), max abs e after 1 s (3), std e (5), peak tau (6).
-    assert!(worst(&change(2)) < 6.0, "{:?}", change(2));
-    assert_eq!(worst(&change(3)).round(), 109.0, "{:?}", change(3));
-    assert_eq!(worst(&change(5)).round(), 99.0, "{:?}", change(5));
+    assert_eq!(worst(&change(2)).ceil(), 3.0, "{:?}", change(2));
+    assert_eq!(worst(&change(3)).round(), 4.0, "{:?}", change(3));
+    assert_eq!(worst(&change(5)).round(), 7.0, "{:?}", change(5));
     assert_eq!(change(6)[0].round(), -41.0);
     for quoted in [
-        "the RMS errors agree within 6 %",
-        "up to 109 % higher (GA-CTC z: 1.377e-5 against 6.603e-6)",
-        "std e up to 99 % (CTC z)",
+        "the RMS errors agree within 3 %",
+        "max abs e after 1 s within 4 %",
+        "std e within 7 %",
         "41 % lower (146.1 N against 247.1 N)",
     ] {
         assert!(
@@ -166,13 +166,17 @@ fn ga_md_claims_are_what_its_tables_say() {
             ));
         } else {
             let settled: Vec<f64> = ctc_settle.iter().flatten().copied().collect();
-            assert_eq!(ctc_settle[0], None, "CTC on z never settles on rapier");
+            assert_eq!(
+                (ctc_settle[1], ctc_settle[2]),
+                (None, None),
+                "CTC on phi_x and phi_y never settles on rapier"
+            );
             let (lo, hi) = (
                 settled.iter().copied().fold(f64::INFINITY, f64::min),
                 settled.iter().copied().fold(0.0, f64::max),
             );
             quoted.push(format!(
-                "CTC settles after {lo:.1}-{hi:.1} s or, on z, never"
+                "CTC settles after {lo:.1}-{hi:.1} s or, on phi_x and phi_y, never"
             ));
             let r: Vec<f64> = ratio.iter().map(|r| r.parse().unwrap()).collect();
             let (lo, hi) = (
