@@ -12,6 +12,15 @@ use upsps_twin::run::scenario::Scenario;
 mod counting_alloc;
 use counting_alloc::allocations;
 
+/// Heap allocations over 2000 control periods of 1 ms, `period(t)` each.
+fn allocations_in(mut period: impl FnMut(f64)) -> usize {
+    let before = allocations();
+    for k in 0..2000 {
+        period(k as f64 * 1e-3);
+    }
+    allocations() - before
+}
+
 #[test]
 fn ctc_and_analytic_plant_steps_do_not_allocate() {
     let scenario = Scenario::default();
@@ -23,14 +32,11 @@ fn ctc_and_analytic_plant_steps_do_not_allocate() {
         None,
     );
     let traj = scenario.septic();
-    let before = allocations();
-    for k in 0..2000 {
-        let t = k as f64 * 1e-3;
+    let n = allocations_in(|t| {
         let out = ctc.compute(t, &traj.eval(t), &plant.state()).unwrap();
         plant.step(&out.tau).unwrap();
         std::hint::black_box(plant.telemetry());
-    }
-    let n = allocations() - before;
+    });
     assert_eq!(n, 0, "{n} heap allocations in 2000 control periods");
 }
 
@@ -44,14 +50,11 @@ fn the_oracle_and_the_analytic_plant_switch_models_at_events_without_allocating(
     let mut plant = build_plant(&scenario, &params).unwrap();
     let mut oracle = upsps_twin::run::build::build_oracle(&scenario, &params);
     let traj = scenario.septic();
-    let before = allocations();
-    for k in 0..2000 {
-        let t = k as f64 * 1e-3;
+    let n = allocations_in(|t| {
         let out = oracle.compute(t, &traj.eval(t), &plant.state()).unwrap();
         plant.step(&out.tau).unwrap();
         std::hint::black_box(plant.telemetry());
-    }
-    let n = allocations() - before;
+    });
     assert_eq!(
         n, 0,
         "{n} heap allocations in 2000 control periods across two events"

@@ -13,12 +13,14 @@
 //! prints the figures (docs/performance.md, "Identification against known plants").
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
 #[path = "support/report_study.rs"]
 mod report_study;
+#[path = "support/twin_cli.rs"]
+mod twin_cli;
 use report_study::study_from_report;
+use twin_cli::twin;
 
 use upsps_twin::control::ctc::FrictionCompensation;
 use upsps_twin::experiments::compare::{nominal_vs_identified, run_contenders};
@@ -63,18 +65,6 @@ struct Identified {
     validation_residual: f64,
     /// The validation run, as measured.
     validation: MeasuredRun,
-}
-
-fn twin(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "upsps-twin {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 /// The run of `models/scenarios/<base>.toml` with `extra` over it, simulated and read in `dir`.

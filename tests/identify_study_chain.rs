@@ -2,26 +2,14 @@
 //! study the robot drawn from the identification (`robot_from`), report the probability of
 //! meeting a tracking bound with its Wilson interval. On the analytic plant, to stay quick.
 
-use std::process::Command;
-
 #[path = "support/report_study.rs"]
 mod report_study;
+#[path = "support/twin_cli.rs"]
+mod twin_cli;
 use report_study::study_from_report;
+use twin_cli::twin;
 
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
-
-fn twin(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "upsps-twin {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 #[test]
 fn measure_identify_study_report_runs_and_reports_a_probability() {

@@ -21,6 +21,10 @@ use upsps_twin::run::estimator::settling::settling_time;
 use upsps_twin::run::outcome::Summary;
 use upsps_twin::run::scenario::Scenario;
 
+#[path = "support/twin_cli.rs"]
+mod twin_cli;
+use twin_cli::twin;
+
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
 
 fn proof() -> Scenario {
@@ -165,20 +169,25 @@ fn contenders(s: &Scenario) -> [[f64; 4]; 3] {
     m
 }
 
-fn within_2x_of_the_oracle(online: &[f64; 4], oracle: &[f64; 4]) {
+/// Every axis of `online` within `k` times `reference` (named `what`).
+fn within(k: f64, online: &[f64; 4], reference: &[f64; 4], what: &str) {
     for i in 0..4 {
         assert!(
-            online[i] <= 2.0 * oracle[i],
-            "axis {i}: online {} vs oracle {}",
+            online[i] <= k * reference[i],
+            "axis {i}: online {} vs {what} {}",
             online[i],
-            oracle[i]
+            reference[i]
         );
     }
 }
 
+fn within_2x_of_the_oracle(online: &[f64; 4], oracle: &[f64; 4]) {
+    within(2.0, online, oracle, "oracle");
+}
+
 #[test]
 fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_below_nominal() {
-    // Measured: z 1.46x the oracle, the rotations 0.32-0.70x; z 24x below nominal.
+    // Measured: z 1.51x the oracle, the rotations 0.41-0.74x; z 53x below nominal.
     let [online, oracle, nominal] = contenders(&proof());
     within_2x_of_the_oracle(&online, &oracle);
     assert!(
@@ -218,16 +227,9 @@ fn without_an_event_the_online_model_costs_nothing() {
     println!(
         "max |e| after 1 s without an event: online {online:?}, fixed identified robot {fixed:?}"
     );
-    // Measured: 1.05, 1.04, 0.97, 1.05 (z, phi_x, phi_y, phi_z); the data agree with the robot
+    // Measured: 1.02, 1.00, 1.00, 1.01 (z, phi_x, phi_y, phi_z); the data agree with the robot
     // file, so the guard keeps it, and the gains' stability margin costs the few per cent.
-    for i in 0..4 {
-        assert!(
-            online[i] <= 1.1 * fixed[i],
-            "axis {i}: online {} vs fixed {}",
-            online[i],
-            fixed[i]
-        );
-    }
+    within(1.1, &online, &fixed, "fixed");
 }
 
 #[test]
@@ -280,17 +282,6 @@ fn a_study_gives_the_probability_of_a_tracking_bound_with_and_without_adaptation
         let body = text.replace("model = \"online\"", &format!("model = \"{model}\""));
         std::fs::write(&config, body).unwrap();
         let out = dir.path().join(model);
-        let twin = |args: &[&str]| {
-            let o = std::process::Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
-                .args(args)
-                .output()
-                .unwrap();
-            assert!(
-                o.status.success(),
-                "{args:?}: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-        };
         let (c, o) = (config.display().to_string(), out.display().to_string());
         twin(&[
             "study",

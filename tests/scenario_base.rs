@@ -1,22 +1,15 @@
 //! Scenario files that build on another (`base = "other.toml"`) through the CLI: a run records
 //! the resolved scenario, and a study's base may itself have a base.
 
-use std::process::Command;
-
 use upsps_twin::record::inspect::read_run;
 use upsps_twin::run::scenario::Scenario;
 
+#[path = "support/twin_cli.rs"]
+mod twin_cli;
+
+/// `upsps-twin args` run in `dir`.
 fn twin(dir: &std::path::Path, args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "upsps-twin {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    twin_cli::twin_in(Some(dir), args);
 }
 
 #[test]

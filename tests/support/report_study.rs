@@ -1,7 +1,7 @@
-//! A study whose robots are drawn from `report.json` (`robot_from`), run through the CLI.
+//! A study whose robots are drawn from `report.json` (`robot_from`), run through the CLI (the
+//! including test crate has the `twin_cli` module).
 
 use std::path::Path;
-use std::process::Command;
 
 /// The study of one controller (CTC) on `plant`, `samples` robots drawn from `dir/report.json`,
 /// `duration` seconds each, written as `dir/study.toml` and run into `dir/<out>`; its
@@ -24,18 +24,10 @@ pub fn study_from_report(
         ),
     )
     .unwrap();
-    let run = Command::new(env!("CARGO_BIN_EXE_upsps-twin"))
-        .args(["study", "--config"])
-        .arg(&config)
-        .arg("--out")
-        .arg(dir.join(out))
-        .arg("--no-mcap")
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "study: {}",
-        String::from_utf8_lossy(&run.stderr)
+    let (c, o) = (
+        config.display().to_string(),
+        dir.join(out).display().to_string(),
     );
+    crate::twin_cli::twin(&["study", "--config", &c, "--out", &o, "--no-mcap"]);
     std::fs::read_to_string(dir.join(out).join("results.csv")).unwrap()
 }
