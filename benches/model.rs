@@ -35,18 +35,18 @@ fn model_eval(c: &mut Criterion) {
 }
 
 fn estimator_update(c: &mut Criterion) {
-    use upsps_twin::experiments::bench::estimator_replay;
-    use upsps_twin::run::build::build_estimator;
+    use upsps_twin::experiments::bench::{estimator_replay, warmed_estimator, WARMUP_PERIODS};
     let robot = RobotParams::default();
     let (s, m) = estimator_replay(&robot, 10.0).unwrap();
-    let mut e = build_estimator(&s, &robot).unwrap().unwrap();
-    // Past the filters' start-up, then round the run, from a fresh estimator each time.
-    let mut i = 0;
+    let mut e = warmed_estimator(&s, &robot, &m).unwrap();
+    // Round the run past the filters' start-up; a new lap's warm-up (200 updates per ~10^4)
+    // is timed with it.
+    let mut i = WARMUP_PERIODS;
     c.bench_function("online estimator update", |b| {
         b.iter(|| {
             if i == m.len() {
-                e = build_estimator(&s, &robot).unwrap().unwrap();
-                i = 0;
+                e = warmed_estimator(&s, &robot, &m).unwrap();
+                i = WARMUP_PERIODS;
             }
             let (t, q, tau, xd) = &m[i];
             i += 1;

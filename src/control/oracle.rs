@@ -8,17 +8,13 @@ use nalgebra::Vector4;
 
 use super::ctc::{CtcLaw, Gains};
 use super::{ControlOutput, Controller};
-use crate::plant::payload::{advance, Scheduled};
+use crate::plant::payload::{Scheduled, Timeline};
 use crate::robot::{ModelError, State};
 use crate::trajectory::Reference;
 
 pub struct Oracle {
     /// The law of each stretch: before the first event, then one per event.
-    laws: Vec<CtcLaw>,
-    /// The step at which each event's law takes over (`laws[i + 1]`).
-    switches: Vec<Scheduled<usize>>,
-    next_switch: usize,
-    active: usize,
+    laws: Timeline<CtcLaw>,
     /// Control period (s): `compute`'s time gives the step.
     dt: f64,
     kp: Vector4<f64>,
@@ -29,20 +25,12 @@ impl Oracle {
     /// The oracle with `first` in force from the start and each entry of `events` from its
     /// step on.
     pub fn new(first: CtcLaw, events: Vec<Scheduled<CtcLaw>>, gains: Gains, dt: f64) -> Self {
-        let mut laws = vec![first];
-        let mut switches = Vec::with_capacity(events.len());
+        let mut laws = Timeline::new(first);
         for e in events {
-            switches.push(Scheduled {
-                step: e.step,
-                value: laws.len(),
-            });
-            laws.push(e.value);
+            laws.push(e);
         }
         Self {
             laws,
-            switches,
-            next_switch: 0,
-            active: 0,
             dt,
             kp: Vector4::from(gains.kp),
             kd: Vector4::from(gains.kd),
@@ -51,7 +39,7 @@ impl Oracle {
 
     /// The law in force.
     pub fn law(&self) -> &CtcLaw {
-        &self.laws[self.active]
+        self.laws.current()
     }
 }
 
@@ -68,10 +56,8 @@ impl Controller for Oracle {
     ) -> Result<ControlOutput, ModelError> {
         // The loop calls at t = k dt: the step the plant is about to take.
         let step = (t / self.dt).round().max(0.0) as usize;
-        if let Some(i) = advance(&self.switches, &mut self.next_switch, step) {
-            self.active = self.switches[i].value;
-        }
-        let law = &mut self.laws[self.active];
+        self.laws.advance_to(step);
+        let law = self.laws.current_mut();
         let cond = law.prepare(measured)?;
         law.output(reference, measured, &self.kp, &self.kd, cond)
     }

@@ -6,7 +6,7 @@
 use nalgebra::{Isometry3, Vector3, Vector4};
 
 use super::imperfections::{Disturbance, Friction};
-use super::payload::{advance, Scheduled};
+use super::payload::{Scheduled, Timeline};
 use super::{Plant, PlantError, Telemetry};
 use crate::robot::checks::{check_finite, check_strokes};
 use crate::robot::dynamics::{
@@ -19,12 +19,8 @@ use crate::robot::{ModelData, RobotModel, State};
 
 pub struct AnalyticPlant {
     /// The model of each stretch of the run: the plant's robot, then one per plant event
-    /// (built up front, [`Self::with_events`]); `active` indexes the one in force.
-    models: Vec<RobotModel>,
-    /// The step at which each event's model takes over (`models[i + 1]`).
-    switches: Vec<Scheduled<usize>>,
-    next_switch: usize,
-    active: usize,
+    /// (built up front, [`Self::with_events`]).
+    models: Timeline<RobotModel>,
     /// Control steps taken.
     steps: usize,
     data: ModelData,
@@ -62,10 +58,7 @@ impl AnalyticPlant {
         } = config;
         check_finite(&initial)?;
         let mut p = Self {
-            models: vec![model],
-            switches: Vec::new(),
-            next_switch: 0,
-            active: 0,
+            models: Timeline::new(model),
             steps: 0,
             data: ModelData::new(),
             friction,
@@ -76,8 +69,8 @@ impl AnalyticPlant {
             substeps: substeps.max(1),
             telemetry: Telemetry::default(),
         };
-        update_kinematics(&p.models[0], &mut p.data, &initial.x, &initial.xd);
-        check_strokes(&p.models[0], &p.data.q)?;
+        update_kinematics(p.models.current(), &mut p.data, &initial.x, &initial.xd);
+        check_strokes(p.models.current(), &p.data.q)?;
         p.telemetry.q = p.data.q;
         p.telemetry.qd = p.data.qd;
         Ok(p)
@@ -88,18 +81,14 @@ impl AnalyticPlant {
     /// (`plant::payload`, When). Built before the run, so a step only switches an index.
     pub fn with_events(mut self, events: Vec<Scheduled<RobotModel>>) -> Self {
         for e in events {
-            self.switches.push(Scheduled {
-                step: e.step,
-                value: self.models.len(),
-            });
-            self.models.push(e.value);
+            self.models.push(e);
         }
         self
     }
 
     /// The model in force (the plant's robot, with the payload of the last event applied).
     pub fn model(&self) -> &RobotModel {
-        &self.models[self.active]
+        self.models.current()
     }
 
     /// Generalised forces of friction and passive-joint damping at the evaluated state in `data`
@@ -140,7 +129,7 @@ impl AnalyticPlant {
         tau: &Vector4<f64>,
         limb_friction: &mut Vector4<f64>,
     ) -> Result<Vector4<f64>, ModelError> {
-        evaluate(&self.models[self.active], &mut self.data, x, xd);
+        evaluate(self.models.current(), &mut self.data, x, xd);
         let q_ext = wrench_to_generalised(&self.data, wrench) + self.friction_forces(limb_friction);
         forward_dynamics(&self.data, tau, &q_ext)
     }
@@ -173,9 +162,7 @@ impl Plant for AnalyticPlant {
 
     fn step(&mut self, tau: &Vector4<f64>) -> Result<(), PlantError> {
         crate::plant::interface::check_forces(tau, self.t)?;
-        if let Some(i) = advance(&self.switches, &mut self.next_switch, self.steps) {
-            self.active = self.switches[i].value;
-        }
+        self.models.advance_to(self.steps);
         self.steps += 1;
         let h = self.dt / self.substeps as f64;
         let mut fr = Vector4::zeros();
@@ -209,13 +196,13 @@ impl Plant for AnalyticPlant {
         self.t += self.dt;
         self.diverged(self.t, &self.state.x, &self.state.xd)?;
         // Limb lengths and rates only (the full kinematics is redone by the next step).
-        let model = &self.models[self.active];
+        let model = self.models.current();
         let (q, qd) = limb_lengths_and_rates(model, &self.state.x, &self.state.xd);
         self.telemetry.q = q;
         self.telemetry.qd = qd;
         self.telemetry.tau = *tau;
         self.telemetry.friction = fr_first;
-        check_strokes(&self.models[self.active], &q)?;
+        check_strokes(self.models.current(), &q)?;
         Ok(())
     }
 

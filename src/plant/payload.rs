@@ -56,6 +56,21 @@ pub struct Scheduled<T> {
     pub value: T,
 }
 
+impl<T> Scheduled<T> {
+    /// The start time of its step (s) at control period `dt`.
+    pub fn start(&self, dt: f64) -> f64 {
+        self.step as f64 * dt
+    }
+
+    /// The same step with `f` of the value.
+    pub fn map<U>(self, f: impl FnOnce(T) -> U) -> Scheduled<U> {
+        Scheduled {
+            step: self.step,
+            value: f(self.value),
+        }
+    }
+}
+
 /// The first control step whose start time k dt is at or after `time` (module doc, When).
 pub fn first_step(time: f64, dt: f64) -> usize {
     (time / dt - 1e-9).ceil().max(0.0) as usize
@@ -85,6 +100,55 @@ pub fn advance<T>(schedule: &[Scheduled<T>], next: &mut usize, step: usize) -> O
         *next += 1;
     }
     (*next != before).then(|| *next - 1)
+}
+
+/// A value that changes at scheduled steps: the first in force from the start, each event's
+/// from its step on (module doc, When). Built before the run, so a step only moves an index.
+#[derive(Debug, Clone)]
+pub struct Timeline<T> {
+    /// The first value, then one per event.
+    values: Vec<T>,
+    /// The step at which each event's value takes over (`values[i + 1]`).
+    switches: Vec<Scheduled<usize>>,
+    next: usize,
+    active: usize,
+}
+
+impl<T> Timeline<T> {
+    pub fn new(first: T) -> Self {
+        Self {
+            values: vec![first],
+            switches: Vec::new(),
+            next: 0,
+            active: 0,
+        }
+    }
+
+    /// Adds an event's value, in force from its step on (events in time order).
+    pub fn push(&mut self, e: Scheduled<T>) {
+        self.switches.push(Scheduled {
+            step: e.step,
+            value: self.values.len(),
+        });
+        self.values.push(e.value);
+    }
+
+    /// Moves to the value in force at `step` (steps not decreasing between calls).
+    #[inline]
+    pub fn advance_to(&mut self, step: usize) {
+        if let Some(i) = advance(&self.switches, &mut self.next, step) {
+            self.active = self.switches[i].value;
+        }
+    }
+
+    /// The value in force.
+    pub fn current(&self) -> &T {
+        &self.values[self.active]
+    }
+
+    pub fn current_mut(&mut self) -> &mut T {
+        &mut self.values[self.active]
+    }
 }
 
 /// `params` with a point mass `p` added to the platform: mass, centre of mass, and inertia about

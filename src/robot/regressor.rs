@@ -179,6 +179,18 @@ pub fn regressor(
     out: &mut RegressorBlock,
 ) -> Result<(), ModelError> {
     update_kinematics(model, data, x, xd);
+    regressor_at_kinematics(model, data, xdd, coulomb_velocity, out)
+}
+
+/// [`regressor`] with `data` already holding the kinematics at (x, x_dot), for a caller that
+/// has just computed them (`update_kinematics`).
+pub fn regressor_at_kinematics(
+    model: &RobotModel,
+    data: &ModelData,
+    xdd: &Vector4<f64>,
+    coulomb_velocity: f64,
+    out: &mut RegressorBlock,
+) -> Result<(), ModelError> {
     let g = model.gravity;
     // Generalised-force columns (J^T tau = Q theta), then tau = J^-T Q.
     let mut q = SMatrix::<f64, 4, N_INERTIAL>::zeros();
@@ -256,13 +268,19 @@ pub fn regressor(
     }
     out.fill(0.0);
     out.fixed_columns_mut::<N_INERTIAL>(0).copy_from(&tau_cols);
+    friction_columns(out, &data.qd, coulomb_velocity);
     for i in 0..4 {
-        let v = data.qd[i];
-        out[(i, COULOMB + i)] = (v / coulomb_velocity).tanh();
-        out[(i, VISCOUS + i)] = v;
         out[(i, OFFSET + i)] = 1.0;
     }
     Ok(())
+}
+
+/// The limb friction's columns of `out` at the limb rates `qd`: tanh(q_dot_i / v_c) and q_dot_i.
+pub fn friction_columns(out: &mut RegressorBlock, qd: &Vector4<f64>, coulomb_velocity: f64) {
+    for i in 0..4 {
+        out[(i, COULOMB + i)] = (qd[i] / coulomb_velocity).tanh();
+        out[(i, VISCOUS + i)] = qd[i];
+    }
 }
 
 /// A random state (x, x_dot, x_dd) across the reference robot's workspace, clear of the yaw

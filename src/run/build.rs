@@ -13,7 +13,9 @@ use crate::control::oracle::Oracle;
 use crate::control::Controller;
 use crate::plant::analytic::{AnalyticConfig, AnalyticPlant};
 use crate::plant::imperfections::Disturbance;
-use crate::plant::payload::{check_event_robots, schedule, with_point_mass, PayloadEvent};
+use crate::plant::payload::{
+    check_event_robots, schedule, with_point_mass, PayloadEvent, Scheduled,
+};
 use crate::plant::rapier::{RapierConfig, RapierPlant};
 use crate::plant::{Plant, PlantBuildError, PlantError};
 use crate::robot::{RobotModel, RobotParams};
@@ -137,7 +139,7 @@ pub fn build_controller(
 /// from the event's step on, and the plant's limb friction compensated at the measured rates
 /// (the passive-joint damping and the disturbance stay unknown to it).
 pub fn build_oracle(scenario: &Scenario, plant_robot: &RobotParams) -> Box<dyn Controller> {
-    let truth = scenario.mismatch.apply(plant_robot);
+    let (truth, robots) = plant_robots(scenario, plant_robot);
     let limit = scenario.controller.force_limit.map(Vector4::from);
     let f = &scenario.friction;
     let friction = f.enabled.then_some(FrictionCompensation {
@@ -153,15 +155,26 @@ pub fn build_oracle(scenario: &Scenario, plant_robot: &RobotParams) -> Box<dyn C
         law.friction = friction;
         law
     };
-    let events = schedule(&scenario.events, scenario.control_period, |e| {
-        law(&with_point_mass(&truth, &e.payload()))
-    });
+    let events = robots.into_iter().map(|r| r.map(|p| law(&p))).collect();
     Box::new(Oracle::new(
         law(&truth),
         events,
         scenario.gains(),
         scenario.control_period,
     ))
+}
+
+/// The plant's true robot (`plant_robot` with `[mismatch]` applied) and, per event, that robot
+/// with the event's payload, from the event's step on.
+pub fn plant_robots(
+    scenario: &Scenario,
+    plant_robot: &RobotParams,
+) -> (RobotParams, Vec<Scheduled<RobotParams>>) {
+    let truth = scenario.mismatch.apply(plant_robot);
+    let events = schedule(&scenario.events, scenario.control_period, |e| {
+        with_point_mass(&truth, &e.payload())
+    });
+    (truth, events)
 }
 
 /// The disturbance signal of the scenario (seeded), shared by every plant.
@@ -179,7 +192,7 @@ pub fn build_plant(
     scenario: &Scenario,
     nominal: &RobotParams,
 ) -> Result<Box<dyn Plant>, BuildError> {
-    let params = scenario.mismatch.apply(nominal);
+    let (params, robots) = plant_robots(scenario, nominal);
     let x0 = scenario.initial_state();
     let dt = scenario.control_period;
     match scenario.plant.kind {
@@ -189,9 +202,10 @@ pub fn build_plant(
                 model.cond_limit = f64::INFINITY; // the plant moves wherever physics takes it
                 model
             };
-            let events = schedule(&scenario.events, dt, |e| {
-                model_of(&with_point_mass(&params, &e.payload()))
-            });
+            let events = robots
+                .into_iter()
+                .map(|r| r.map(|p| model_of(&p)))
+                .collect();
             let plant = AnalyticPlant::new(AnalyticConfig {
                 model: model_of(&params),
                 friction: scenario.friction,
@@ -234,11 +248,11 @@ pub fn loop_config(scenario: &Scenario) -> LoopConfig {
 /// Each plant event's effective time and the plant's platform mass from then on (the robot the
 /// plant is built on, its mismatch applied, plus the event's payload).
 fn event_masses(scenario: &Scenario, plant_robot: &RobotParams) -> Vec<(f64, f64)> {
-    let platform = scenario.mismatch.apply(plant_robot).platform.mass;
     let dt = scenario.control_period;
-    schedule(&scenario.events, dt, |e| e.payload_mass)
-        .into_iter()
-        .map(|s| (s.step as f64 * dt, platform + s.value))
+    plant_robots(scenario, plant_robot)
+        .1
+        .iter()
+        .map(|s| (s.start(dt), s.value.platform.mass))
         .collect()
 }
 
@@ -277,7 +291,7 @@ fn applied_events(scenario: &Scenario, steps: usize, settled: &[Option<f64>]) ->
         .enumerate()
         .map(|(i, s)| EventRecord {
             time: s.value.time,
-            applied_at: s.step as f64 * dt,
+            applied_at: s.start(dt),
             applied: s.step < steps,
             payload_mass: s.value.payload_mass,
             payload_position: s.value.payload_position,

@@ -42,7 +42,10 @@ pub struct GaCtc {
     step: usize,
     kp: Vector4<f64>,
     kd: Vector4<f64>,
-    /// Filtered N estimate and the last period's error, rate and gains (for the residual).
+    /// The gains the law applied in the last period: the GA's, unless an online model's Kd
+    /// bound scaled them down ([`CtcLaw::output`]); the residual and the prediction use these.
+    applied: (Vector4<f64>, Vector4<f64>),
+    /// Filtered N estimate and the last period's error and rate (for the residual).
     n_hat: Vector4<f64>,
     prev: Option<(Vector4<f64>, Vector4<f64>)>,
 }
@@ -67,6 +70,7 @@ impl GaCtc {
             step: 0,
             kp: Vector4::repeat(kp),
             kd: Vector4::repeat(kd),
+            applied: (Vector4::repeat(kp), Vector4::repeat(kd)),
             n_hat: Vector4::zeros(),
             prev: None,
         }
@@ -83,7 +87,8 @@ impl GaCtc {
             let tau = self.tuner.settings.n_filter_time;
             let alpha = self.dt / (tau + self.dt);
             for j in 0..4 {
-                let raw = (ed[j] - ed0[j]) / self.dt + self.kd[j] * ed0[j] + self.kp[j] * e0[j];
+                let (kp, kd) = (self.applied.0[j], self.applied.1[j]);
+                let raw = (ed[j] - ed0[j]) / self.dt + kd * ed0[j] + kp * e0[j];
                 self.n_hat[j] += alpha * (raw - self.n_hat[j]);
             }
         }
@@ -117,13 +122,24 @@ impl Controller for GaCtc {
                 ed: ed[j],
                 n: if use_n { self.n_hat[j] } else { 0.0 },
                 dt: self.dt,
-                kp_now: if self.step == 0 { 0.0 } else { self.kp[j] },
-                kd_now: if self.step == 0 { 0.0 } else { self.kd[j] },
+                kp_now: if self.step == 0 {
+                    0.0
+                } else {
+                    self.applied.0[j]
+                },
+                kd_now: if self.step == 0 {
+                    0.0
+                } else {
+                    self.applied.1[j]
+                },
             });
             self.tuner.tune(&p, &mut self.kp, &mut self.kd);
         }
         self.step += 1;
-        self.law
-            .output(reference, measured, &self.kp, &self.kd, cond)
+        let out = self
+            .law
+            .output(reference, measured, &self.kp, &self.kd, cond)?;
+        self.applied = (out.kp, out.kd);
+        Ok(out)
     }
 }

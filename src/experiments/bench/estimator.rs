@@ -22,7 +22,7 @@ pub const ESTIMATOR_SCENARIO: &str = concat!(
 
 /// Periods an estimator is run untimed before a batch: past its filters' start-up, where an
 /// update is only the filtering.
-const SKIP: usize = 200;
+pub const WARMUP_PERIODS: usize = 200;
 
 /// What the estimator sees of a run: (t, limb lengths, the command of the period before, the
 /// reference's task rates).
@@ -36,7 +36,7 @@ pub fn estimator_replay(
 ) -> Result<(Scenario, Measurements), BenchError> {
     let mut s = Scenario::from_toml_str(ESTIMATOR_SCENARIO, "<estimator bench>")
         .map_err(|e| run_err("estimator scenario", e))?;
-    s.duration = duration.max(2.0 * SKIP as f64 * s.control_period);
+    s.duration = duration.max(2.0 * WARMUP_PERIODS as f64 * s.control_period);
     let mut rec = SeriesRecorder::with_capacity(s.steps() + 1);
     let r = run_scenario(&s, robot, &mut rec).map_err(|e| run_err("estimator run", e))?;
     if let Some(e) = r.error() {
@@ -56,7 +56,8 @@ pub fn estimator_replay(
     Ok((s, m))
 }
 
-fn fresh(
+/// An estimator past the filters' start-up: `WARMUP_PERIODS` updates of `m` done.
+pub fn warmed_estimator(
     s: &Scenario,
     robot: &RobotParams,
     m: &Measurements,
@@ -64,7 +65,7 @@ fn fresh(
     let mut e = build_estimator(s, robot)
         .map_err(|e| run_err("estimator", e))?
         .ok_or_else(|| run_err("estimator", "the scenario has none"))?;
-    for (t, q, tau, xd) in &m[..SKIP] {
+    for (t, q, tau, xd) in &m[..WARMUP_PERIODS] {
         e.update(*t, q, tau, xd);
     }
     Ok(e)
@@ -73,11 +74,11 @@ fn fresh(
 /// One estimator update, per call, over the replayed run.
 pub fn time_estimator_update(robot: &RobotParams, cfg: &BenchConfig) -> Result<Timing, BenchError> {
     let (s, m) = estimator_replay(robot, cfg.run_duration_s)?;
-    let n = m.len() - SKIP;
+    let n = m.len() - WARMUP_PERIODS;
     Harness::from_config(cfg).time(
-        || fresh(&s, robot, &m),
+        || warmed_estimator(&s, robot, &m),
         |e, i| {
-            let (t, q, tau, xd) = &m[SKIP + i % n];
+            let (t, q, tau, xd) = &m[WARMUP_PERIODS + i % n];
             std::hint::black_box(e.update(*t, std::hint::black_box(q), tau, xd));
             Ok(())
         },

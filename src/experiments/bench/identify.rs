@@ -1,7 +1,7 @@
 //! The identification row: `identify` with its default options (the cutoff chosen from the
 //! spectra, the filters, the fit and its covariance) on 20 s at 1 kHz of the proof's excitation
-//! (`models/scenarios/identify_excite.toml`) run on the analytic plant, the limb lengths and
-//! forces with the scenario's sensor noise. MuJoCo has no counterpart.
+//! (`models/scenarios/identify_excite.toml`) run on the analytic plant with the scenario's
+//! sensor noise. MuJoCo has no counterpart.
 
 use nalgebra::Vector4;
 use rand::SeedableRng;
@@ -20,7 +20,9 @@ use crate::run::scenario::{PlantKind, Scenario};
 
 const EXCITATION: &str = include_str!("../../../models/scenarios/identify_excite.toml");
 
-/// What a robot's logger holds of the excitation: times, noisy limb lengths, noisy forces.
+/// What a robot's logger holds of the excitation: times, noisy limb lengths, the commands
+/// (which the run's actuators followed with the scenario's force noise, so they are force
+/// measurements with that error, as in a record).
 type Logged = (Vec<f64>, Vec<Vector4<f64>>, Vec<Vector4<f64>>);
 
 fn logged(robot: &RobotParams) -> Result<Logged, BenchError> {
@@ -36,17 +38,17 @@ fn logged(robot: &RobotParams) -> Result<Logged, BenchError> {
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
     let length = Normal::new(0.0, s.sensor.limb_length_noise_std)
         .map_err(|e| run_err("identify noise", e))?;
-    let force =
-        Normal::new(0.0, s.sensor.force_noise_std).map_err(|e| run_err("identify noise", e))?;
     let mut out: Logged = (Vec::new(), Vec::new(), Vec::new());
-    // The force of a period is held over it: sample k's command goes with sample k's lengths.
-    for w in rec.samples.windows(2) {
-        let q = inverse_kinematics(&model, &Vector4::from(w[0].x));
-        out.0.push(w[0].t);
+    // The series holds the true state: the encoders' noise is drawn here, as the run's sensor
+    // draws it for a record. Sample k's command is held over its period; the last sample's
+    // state is not acted on.
+    let acted = rec.samples.len().saturating_sub(1);
+    for sample in &rec.samples[..acted] {
+        let q = inverse_kinematics(&model, &Vector4::from(sample.x));
+        out.0.push(sample.t);
         out.1
             .push(q + Vector4::from_fn(|_, _| length.sample(&mut rng)));
-        out.2
-            .push(Vector4::from(w[1].tau) + Vector4::from_fn(|_, _| force.sample(&mut rng)));
+        out.2.push(Vector4::from(sample.tau));
     }
     Ok(out)
 }

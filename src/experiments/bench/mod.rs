@@ -51,7 +51,10 @@ pub use accuracy::{
 };
 pub use config::{BenchConfig, BenchError};
 pub use controllers::{time_controller, time_tuning_event, TuningEvent};
-pub use estimator::{estimator_replay, time_estimator_update, Measurements, ESTIMATOR_SCENARIO};
+pub use estimator::{
+    estimator_replay, time_estimator_update, warmed_estimator, Measurements, ESTIMATOR_SCENARIO,
+    WARMUP_PERIODS,
+};
 pub use harness::{median, thread_cpu_seconds, Batch, Harness, Sample, Sampler, Timing};
 pub use identify::time_identify;
 pub use model::{compare_model_eval, holding};

@@ -4,9 +4,14 @@ use super::harness::Timing;
 use super::pairs::PairRatio;
 use super::report::*;
 
+/// Wall / CPU time per call, in ms from 10 ms up (an identification), else in us.
 fn us(t: Option<&Timing>) -> String {
     t.map_or("unavailable".into(), |t| {
-        format!("{:.3} / {:.3} us", t.wall_us, t.cpu_us)
+        if t.cpu_us >= 1e4 {
+            format!("{:.1} / {:.1} ms", 1e-3 * t.wall_us, 1e-3 * t.cpu_us)
+        } else {
+            format!("{:.3} / {:.3} us", t.wall_us, t.cpu_us)
+        }
     })
 }
 

@@ -79,6 +79,9 @@ pub struct RapierPlant {
     secant_lead: f64,
     /// PGS sweeps of a step away from rest and of one with a leg near rest.
     pgs: [usize; 2],
+    /// Per limb, the rate under which its step takes the near-rest sweeps: 0 (never) unless a
+    /// leg's implicit Coulomb friction is on.
+    near_rest_rate: [f64; 4],
     disturbance: Disturbance,
     closure_bound: f64,
     /// Leg (1..3) of the largest closure error of the last measurement.
@@ -163,6 +166,17 @@ impl RapierPlant {
         ip.num_internal_stabilization_iterations = s.stabilization_iterations;
         ip.max_ccd_substeps = 0;
 
+        let near_rest_rate = std::array::from_fn(|i| {
+            let stiff = sliders[i].needs_sweeps_near_rest
+                && cfg.friction.enabled
+                && theta > 0.0
+                && cfg.friction.coulomb[i] > 0.0;
+            if stiff {
+                NEAR_REST_COULOMB_VELOCITIES * cfg.friction.coulomb_velocity
+            } else {
+                0.0
+            }
+        });
         let mut plant = Self {
             platform,
             world,
@@ -179,6 +193,7 @@ impl RapierPlant {
                 s.pgs_iterations,
                 s.near_rest_pgs_iterations.max(s.pgs_iterations),
             ],
+            near_rest_rate,
             disturbance: cfg.disturbance,
             closure_bound: cfg.closure_bound,
             worst_leg: 1,
@@ -272,9 +287,7 @@ impl RapierPlant {
             let predicted =
                 self.last_rate[i].map_or(qd, |last| qd + self.secant_lead * (qd - last));
             self.last_rate[i] = Some(qd);
-            near_rest |= s.needs_sweeps_near_rest
-                && self.friction.coulomb[i] > 0.0
-                && predicted.abs() < NEAR_REST_COULOMB_VELOCITIES * self.friction.coulomb_velocity;
+            near_rest |= predicted.abs() < self.near_rest_rate[i];
             let explicit = match s.damping {
                 Some(h) if self.theta > 0.0 => {
                     h.set(
@@ -311,7 +324,7 @@ impl RapierPlant {
         let a0 = pl.translation();
         pl.add_force_at_point(to_vec(&Vector3::new(0.0, 0.0, w[0])), a0, false);
         pl.add_torque(to_vec(&Vector3::new(w[1], w[2], w[3])), false);
-        near_rest && self.friction.enabled && self.theta > 0.0
+        near_rest
     }
 
     /// State, limb lengths and closure error from the bodies (fails only on non-finite values).

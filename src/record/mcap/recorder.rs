@@ -137,6 +137,9 @@ impl McapRecorder {
     /// Writes the `/events` message of every event that took effect by `stamp` (before the
     /// sample's messages, so the file stays in time order).
     fn emit_events(&mut self, stamp: u64) -> Result<(), RecordError> {
+        if self.next_event == self.events.len() {
+            return Ok(());
+        }
         let Some(k) = CHANNELS.iter().position(|c| c.cadence == Cadence::Event) else {
             return Ok(());
         };
@@ -238,7 +241,7 @@ fn event_messages(info: &RunInfo) -> Vec<(u64, [f64; 5])> {
     schedule(&s.events, dt, |e| *e)
         .into_iter()
         .map(|ev| {
-            let at = info.start_ns + (ev.step as f64 * dt * 1e9).round() as u64;
+            let at = info.start_ns + (ev.start(dt) * 1e9).round() as u64;
             let [x, y, z] = ev.value.payload_position;
             (at, [ev.value.time, ev.value.payload_mass, x, y, z])
         })

@@ -21,8 +21,9 @@ use crate::robot::kinematics::{limb_accelerations, update_kinematics};
 use crate::robot::parameter_groups::Group;
 use crate::robot::params::COM_BODY_MULTIPLE;
 use crate::robot::regressor::{
-    inertia_from_vec, inertia_to_vec, pseudo_inertia, regressor, set_pseudo_inertia,
-    theta_from_params, LimbFriction, RegressorBlock, Theta, COULOMB, PSEUDO_INERTIA_FLOOR, VISCOUS,
+    friction_columns, inertia_from_vec, inertia_to_vec, pseudo_inertia, regressor_at_kinematics,
+    set_pseudo_inertia, theta_from_params, LimbFriction, RegressorBlock, Theta, COULOMB,
+    PSEUDO_INERTIA_FLOOR,
 };
 use crate::robot::{ModelData, RobotModel, RobotParams};
 
@@ -293,15 +294,13 @@ impl OnlineEstimator {
         let bias = limb_accelerations(&self.data, &Vector4::zeros());
         let xdd = lu.solve(&(s.qdd - bias))?;
         let vc = self.coulomb_velocity;
-        let (model, data, y_full) = (&self.model, &mut self.data, &mut self.y_full);
-        regressor(model, data, &x, &xd, &xdd, vc, y_full).ok()?;
+        let (model, data, y_full) = (&self.model, &self.data, &mut self.y_full);
+        regressor_at_kinematics(model, data, &xdd, vc, y_full).ok()?;
         // The friction columns at the reference's limb rates, when asked: free of the noise that
         // shrinks the steep Coulomb term (errors in variables), wrong while the robot is off its
         // reference (docs/online.md, The causal filter).
-        let vd = data.jac * s.xd_desired;
-        for i in (0..4).filter(|_| self.friction_rates == RateSource::Desired) {
-            y_full[(i, COULOMB + i)] = (vd[i] / vc).tanh();
-            y_full[(i, VISCOUS + i)] = vd[i];
+        if self.friction_rates == RateSource::Desired {
+            friction_columns(y_full, &(data.jac * s.xd_desired), vc);
         }
         let mut y = s.tau - *y_full * self.fixed;
         // For the quiet span after a change the friction is held: the filter's transition from
