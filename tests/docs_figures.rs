@@ -446,28 +446,28 @@ fn readme_results_are_the_figures_of_the_pages_they_cite() {
         ),
         (
             "docs/performance.md",
-            "| **8.0x faster** [",
-            "model evaluation 8.0x faster than `mj_inverse`",
+            "| **9.1x faster** [",
+            "model evaluation 9.1x faster than `mj_inverse`",
         ),
         (
             "docs/performance.md",
-            "| **11.3x faster** [",
-            "the analytic plant period 11.3x faster than an RK4 `mj_step`",
+            "| **12.5x faster** [",
+            "the analytic plant period 12.5x faster than an RK4 `mj_step`",
         ),
         (
             "docs/performance.md",
-            "| 42.9 / 42.9 ms: 233x real time,",
-            "a 10-s CTC run in 43 ms (233x real time)",
+            "| 26.5 / 26.5 ms: 377x real time,",
+            "a 10-s CTC run in 27 ms (377x real time)",
         ),
         (
             "docs/performance.md",
-            "| **6.4x slower** [",
-            "the rapier plant period is 6.4x slower than an implicitfast `mj_step`",
+            "| **5.9x slower** [",
+            "the rapier plant period is 5.9x slower than an implicitfast `mj_step`",
         ),
         (
             "docs/performance.md",
-            "ms: 19x real time, 1.9 runs/s/core",
-            "rapier + CTC runs at 19x real time",
+            "ms: 18x real time, 1.8 runs/s/core",
+            "rapier + CTC runs at 18x real time",
         ),
     ];
     let readme = prose("README.md")

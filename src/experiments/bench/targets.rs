@@ -7,6 +7,7 @@ const ANALYTIC: &str = "analytic model";
 const RAPIER: &str = "rapier plant";
 const GA: &str = "GA-CTC";
 const IDENTIFY: &str = "identification";
+const ESTIMATOR: &str = "online estimator";
 const MUJOCO: &str = "vs MuJoCo";
 
 fn ratio_words(r: Option<f64>) -> String {
@@ -74,6 +75,12 @@ fn own_targets(r: &BenchReport, add: &mut impl FnMut(&str, &str, String, Option<
             r.identify_cpu_ms, r.identify_ms
         ),
         Some(r.identify_cpu_ms <= 1000.0),
+    );
+    add(
+        ESTIMATOR,
+        "one update <= 5 us",
+        format!("{:.1} us CPU", r.estimator_update_cpu_us),
+        Some(r.estimator_update_cpu_us <= 5.0),
     );
 }
 
