@@ -159,14 +159,16 @@ fn payload_and_friction_are_recovered_exactly_from_noise_free_data() {
 }
 
 /// Over 20 seeds of sensor noise (1e-5 m on the limb lengths, 0.2 N on the forces): the truth
-/// inside the reported 95 % interval for at least 90 % of the seeds on the payload's keys of
-/// `robot_distribution`, and the deviations informative.
+/// inside the reported 95 % interval for at least 90 % of the seeds on every key of
+/// `robot_distribution`, and the payload's deviations informative.
 #[test]
 fn with_sensor_noise_the_reported_intervals_cover_the_truth() {
     let (p, f) = truth();
     let seeds = 20;
     let mut inside: Vec<usize> = Vec::new();
     let mut keys: Vec<String> = Vec::new();
+    let mut bias: Vec<f64> = Vec::new();
+    let mut spread: Vec<f64> = Vec::new();
     for seed in 0..seeds {
         let run = measure(&p, f, 20.0, 0.0, (1e-5, 0.2), 100 + seed);
         let (id, r) = identified(&run);
@@ -174,11 +176,15 @@ fn with_sensor_noise_the_reported_intervals_cover_the_truth() {
         if keys.is_empty() {
             keys = d.keys.clone();
             inside = vec![0; keys.len()];
+            bias = vec![0.0; keys.len()];
+            spread = vec![0.0; keys.len()];
             println!("{}", run.cutoff_reason);
         }
         for (i, key) in d.keys.iter().enumerate() {
             let std = d.covariance[i][i].sqrt();
             let t = truth_of(key, &p, &f);
+            bias[i] += (d.mean[i] - t) / seeds as f64;
+            spread[i] += std / seeds as f64;
             if (d.mean[i] - t).abs() <= 1.96 * std {
                 inside[i] += 1;
             }
@@ -205,18 +211,12 @@ fn with_sensor_noise_the_reported_intervals_cover_the_truth() {
     }
     for (i, key) in keys.iter().enumerate() {
         println!(
-            "{key}: truth inside the 95 % interval for {}/{seeds} seeds",
-            inside[i]
+            "{key}: truth inside the 95 % interval for {}/{seeds} seeds, mean error {:+.2e}, mean \
+             std {:.2e}",
+            inside[i], bias[i], spread[i]
         );
     }
-    // The friction's coverage is printed, not yet held: on this slow motion the limb-length
-    // noise biases the legs' Coulomb and viscous estimates beyond their deviations, through the
-    // rates of the Coulomb columns (docs/identification.md, Limits).
-    for (i, key) in keys
-        .iter()
-        .enumerate()
-        .filter(|(_, k)| k.starts_with("platform"))
-    {
+    for (i, key) in keys.iter().enumerate() {
         assert!(
             inside[i] * 10 >= 9 * seeds as usize,
             "{key}: truth inside the 95 % interval for only {}/{seeds} seeds",

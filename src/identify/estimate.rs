@@ -10,13 +10,11 @@
 use nalgebra::{Cholesky, DMatrix, DVector, Matrix4, Vector4};
 
 use super::consistent::{minimise, LinearCost, Parametrisation};
+use super::coulomb::{coulomb_columns, ColumnRates};
 use super::covariance::sandwich;
-use super::measured::SHARP_CUTOFF_FACTOR;
 use super::measured::{MeasuredError, Samples};
 use super::physical::make_consistent;
-use super::signal::filtfilt;
-use super::weights::{difference_gain, NoiseModel};
-use crate::robot::kinematics::limb_lengths_and_rates;
+use super::weights::NoiseModel;
 use crate::robot::parameter_groups::EstimateSet;
 use crate::robot::regressor::{regressor, RegressorBlock, Theta, COULOMB, N_PARAMS};
 use crate::robot::{ModelData, RobotModel, RobotParams};
@@ -89,6 +87,7 @@ pub struct FitInput<'a> {
     pub limb_length_noise: [f64; 4],
     /// Initial force noise per actuator (N), from the spectra.
     pub force_noise: [f64; 4],
+    pub column_rates: ColumnRates,
 }
 
 /// The identified parameters of one run.
@@ -99,7 +98,8 @@ pub struct Fit {
     pub columns: Vec<usize>,
     /// All parameters: the estimated ones fitted, the rest from the prior mean.
     pub theta: Theta,
-    /// Covariance of the estimated entries (the sandwich).
+    /// Covariance of the estimated entries: the sandwich, and the Coulomb columns' systematic
+    /// part when [`Fit::add_systematic`] was given one.
     pub cov: DMatrix<f64>,
     /// The posterior covariance if the residuals were white, H^-1: with the prior's, it says
     /// how much each quantity owes to the data.
@@ -119,6 +119,19 @@ pub struct Fit {
     pub samples: usize,
 }
 
+impl Fit {
+    /// Adds the shift to `other` (the same fit on the other estimate of the Coulomb columns'
+    /// rates, [`ColumnRates`]) to the covariance as a systematic error, d d^T: what the data
+    /// cannot resolve near rest is reported, not hidden in a narrow interval.
+    pub fn add_systematic(&mut self, other: &Fit) {
+        let d = DVector::from_iterator(
+            self.columns.len(),
+            self.columns.iter().map(|&j| self.theta[j] - other.theta[j]),
+        );
+        self.cov += &d * d.transpose();
+    }
+}
+
 /// Per-sample regressor rows with the Coulomb columns as the forces saw them.
 struct Rows<'a> {
     input: &'a FitInput<'a>,
@@ -133,10 +146,10 @@ impl<'a> Rows<'a> {
     /// near-step at each reversal, so the column must be too, with the step at the true reversal.
     fn new(input: &'a FitInput<'a>, samples: &'a Samples) -> Self {
         let coulomb = coulomb_columns(
-            input.model,
             samples,
             input.coulomb_velocity,
             &input.limb_length_noise,
+            input.column_rates,
         );
         Self {
             input,
@@ -166,65 +179,6 @@ impl<'a> Rows<'a> {
         }
         Ok(&self.y)
     }
-}
-
-/// The Coulomb columns tanh(q_dot / v_c) per sample as the low-passed forces saw them, when the
-/// samples were low-passed (else `None`: the plain column at the samples' rates). The sharper
-/// rates carry noise comparable to v_c (errors in variables): each value is tanh's expectation
-/// over it, sigma from the limb-length noise and the filter's gain (zero noise: tanh itself).
-pub fn coulomb_columns(
-    model: &RobotModel,
-    samples: &Samples,
-    coulomb_velocity: f64,
-    limb_length_noise: &[f64; 4],
-) -> Option<Vec<Vector4<f64>>> {
-    let fs = 1.0 / samples.dt;
-    samples.cutoff_hz.map(|fc| {
-        let sharp = (SHARP_CUTOFF_FACTOR * fc).min(0.25 * fs);
-        let gain = difference_gain(Some(sharp), fs, false);
-        let rates: Vec<Vector4<f64>> = (0..samples.len())
-            .map(|k| limb_lengths_and_rates(model, &samples.x[k], &samples.xd_sharp[k]).1)
-            .collect();
-        let mut cols = vec![Vector4::zeros(); rates.len()];
-        for i in 0..4 {
-            let sigma = limb_length_noise[i] * gain.sqrt();
-            let col: Vec<f64> = rates
-                .iter()
-                .map(|qd| expected_tanh(qd[i], sigma, coulomb_velocity))
-                .collect();
-            for (k, v) in filtfilt(&col, fc, fs).into_iter().enumerate() {
-                cols[k][i] = v;
-            }
-        }
-        cols
-    })
-}
-
-/// E[tanh((v + n) / vc)] for n ~ N(0, sigma^2), by 5-point Gauss-Hermite quadrature.
-fn expected_tanh(v: f64, sigma: f64, vc: f64) -> f64 {
-    const X: [f64; 5] = [
-        -2.020182870456086,
-        -0.958572464613819,
-        0.0,
-        0.958572464613819,
-        2.020182870456086,
-    ];
-    const W: [f64; 5] = [
-        0.019953242059046,
-        0.393619323152241,
-        0.945308720482942,
-        0.393619323152241,
-        0.019953242059046,
-    ];
-    if sigma <= 0.0 {
-        return (v / vc).tanh();
-    }
-    let s = std::f64::consts::SQRT_2 * sigma;
-    X.iter()
-        .zip(W)
-        .map(|(x, w)| w * ((v + s * x) / vc).tanh())
-        .sum::<f64>()
-        / std::f64::consts::PI.sqrt()
 }
 
 /// Whitening of one sample: L^-1 with L L^T its force covariance.
@@ -278,6 +232,7 @@ pub fn fit(input: &FitInput, samples: &Samples, source: &str) -> Result<Fit, Mea
                 rhs -= y.column(j) * input.prior_mean[j];
             }
             let l = whitener(&propagated[m], &force_var);
+            let y = rows.at(k, source)?;
             let ys = Matrix4xP::from(y, &columns);
             let wy = l * &ys.0;
             let wr = l * rhs;
@@ -311,10 +266,10 @@ pub fn fit(input: &FitInput, samples: &Samples, source: &str) -> Result<Fit, Mea
     let mut scores = DMatrix::zeros(ks.len(), p);
     let mut r2 = Vector4::zeros();
     for (m, &k) in ks.iter().enumerate() {
+        let l = whitener(&propagated[m], &force_var);
         let y = rows.at(k, source)?;
         let res = samples.tau[k] - y * theta;
         r2 += res.component_mul(&res);
-        let l = whitener(&propagated[m], &force_var);
         let ys = Matrix4xP::from(y, &columns);
         let g = (l * &ys.0).transpose() * (l * res);
         scores.row_mut(m).copy_from(&g.transpose());
@@ -466,6 +421,7 @@ pub fn predict(
         coulomb_velocity,
         limb_length_noise: [0.0; 4],
         force_noise: [0.0; 4],
+        column_rates: ColumnRates::Sharp,
     };
     let mut rows = Rows::new(&input, samples);
     (0..samples.len())

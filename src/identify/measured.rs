@@ -9,7 +9,7 @@ use std::path::Path;
 use nalgebra::Vector4;
 
 use super::measured_mcap::read_mcap;
-pub use super::model_samples::{Samples, SHARP_CUTOFF_FACTOR};
+pub use super::model_samples::Samples;
 use super::run_memory;
 use super::signal::{central_differences, filtfilt4, uniform};
 use super::spectrum::{analyse, SpectralFindings};
@@ -387,19 +387,11 @@ impl MeasuredRun {
             }
         }
         let fs = 1.0 / grid.dt;
-        let sharp = self.cutoff_hz.map(|fc| {
-            central_differences(
-                &filtfilt4(&x, (SHARP_CUTOFF_FACTOR * fc).min(0.25 * fs), fs),
-                grid.dt,
-            )
-            .0
-        });
         let (x, tau) = match self.cutoff_hz {
             Some(fc) => (filtfilt4(&x, fc, fs), filtfilt4(&tau, fc, fs)),
             None => (x, tau),
         };
         let (xd, xdd) = central_differences(&x, grid.dt);
-        let xd_sharp = sharp.unwrap_or_else(|| xd.clone());
         let (edge, need) = (self.edge(fs), self.min_samples(fs));
         let n = t.len();
         if n < need {
@@ -418,7 +410,8 @@ impl MeasuredRun {
             dt: grid.dt,
             resampled: grid.resampled,
             cutoff_hz: self.cutoff_hz,
-            xd_sharp: xd_sharp[r].to_vec(),
+            q_measured: q.clone(),
+            edge,
         })
     }
 

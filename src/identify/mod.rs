@@ -16,6 +16,7 @@
 //! | [`report_file`] | the figures an identification report hands on (friction, noise), read back |
 //! | [`replay_mcap`] | the replay's MCAP: the robot moving, forces measured, predicted, residual |
 //! | [`signal`] | resampling, zero-phase filtering, central differences |
+//! | [`coulomb`] | the Coulomb columns as the filtered forces saw them, and their variance |
 //! | [`estimate`] | the streamed, weighted maximum a posteriori fit of the estimated set |
 //! | [`prior`] | the prior: the robot file's values, a standard deviation per group |
 //! | [`consistent`] | physical consistency by construction (log-Cholesky), Levenberg-Marquardt |
@@ -31,6 +32,7 @@
 
 pub mod base;
 pub mod consistent;
+pub mod coulomb;
 pub mod covariance;
 pub mod distribution;
 pub mod estimate;

@@ -16,15 +16,12 @@ pub struct Samples {
     pub resampled: bool,
     /// The low-pass cutoff applied to positions and forces (Hz), if any.
     pub cutoff_hz: Option<f64>,
-    /// Rates from positions low-passed at [`SHARP_CUTOFF_FACTOR`] x the cutoff (the same as
-    /// `xd` without filtering): the Coulomb columns' sign needs the reversals where they are,
-    /// not where the smoothed rate puts them.
-    pub xd_sharp: Vec<Vector4<f64>>,
+    /// The measured limb lengths on the uniform grid, untrimmed: sample k is `edge + k` here.
+    /// The Coulomb columns' rates come from them, at the bandwidth each sample allows
+    /// ([`super::coulomb`]).
+    pub q_measured: Vec<Vector4<f64>>,
+    pub edge: usize,
 }
-
-/// The cutoff of [`Samples::xd_sharp`] relative to the main cutoff (at most a quarter of the
-/// sampling rate).
-pub const SHARP_CUTOFF_FACTOR: f64 = 5.0;
 
 impl Samples {
     pub fn len(&self) -> usize {

@@ -6,8 +6,9 @@ use nalgebra::{DMatrix, Vector4};
 use serde::Serialize;
 
 use super::base::BaseParameters;
+use super::coulomb::ColumnRates;
 use super::distribution::{distribution, Distribution};
-use super::estimate::{fit, predict, rms_rel_residual, Fit, FitInput};
+use super::estimate::{self, fit, predict, rms_rel_residual, Fit, FitInput};
 use super::measured::{MeasuredError, MeasuredRun, Samples};
 use super::physical::{friction_of, to_params};
 use super::prior::Prior;
@@ -88,8 +89,16 @@ pub fn identify(
         coulomb_velocity: vc,
         limb_length_noise: spectrum.limb_length_noise,
         force_noise: spectrum.force_noise,
+        column_rates: ColumnRates::Sharp,
     };
-    let fit = fit(&input, &samples, &run.source)?;
+    let mut fit = fit(&input, &samples, &run.source)?;
+    if samples.cutoff_hz.is_some() {
+        let adaptive = FitInput {
+            column_rates: ColumnRates::Adaptive,
+            ..input
+        };
+        fit.add_systematic(&estimate::fit(&adaptive, &samples, &run.source)?);
+    }
     let theta = fit.theta;
     let params = to_params(&theta, nominal);
     params

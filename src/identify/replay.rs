@@ -6,7 +6,7 @@
 use nalgebra::Vector4;
 use serde::Serialize;
 
-use super::estimate::coulomb_columns;
+use super::coulomb::{coulomb_columns, ColumnRates};
 use super::measured::Samples;
 use crate::plant::imperfections::Friction;
 use crate::robot::dynamics::{evaluate, inverse_dynamics};
@@ -168,7 +168,7 @@ pub fn replay(
     // an identified robot reproduces the residual its report states.
     if let Some(f) = friction {
         let vc = f.coulomb_velocity;
-        let coulomb = coulomb_columns(model, samples, vc, &[0.0; 4]);
+        let coulomb = coulomb_columns(samples, vc, &[0.0; 4], ColumnRates::Sharp);
         for k in 0..n {
             let qd = s.qd[k];
             s.predicted[k] += Vector4::from_fn(|i, _| {
