@@ -125,7 +125,7 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
             "after the event at {t0} s: mass within 2 % after {mass:?} s, COM (x, y) within 2 mm \
              after {xy:?} s"
         );
-        // Measured: 0.087 s after the pick, 0.075 s after the place (docs/online.md, Following
+        // Measured: 0.064 s after the pick and after the place (docs/online.md, Following
         // a payload).
         assert!(mass.is_some_and(|t| t <= 1.0), "{mass:?}");
         // Each event is one change, found within 30 ms (19 ms after the pick; the filter's
@@ -140,7 +140,6 @@ fn the_online_mass_follows_a_pick_and_a_place_within_a_second() {
 }
 
 #[test]
-#[ignore = "1.42 s after the pick, for the height (0.030 s in the plane): docs/online.md, Limits"]
 fn the_online_centre_of_mass_follows_a_pick_within_2_mm_in_a_second() {
     let s = proof();
     let p = s.events[0];
@@ -151,6 +150,7 @@ fn the_online_centre_of_mass_follows_a_pick_within_2_mm_in_a_second() {
         truth(&s, p.payload_mass, p.payload_position),
         0..3,
     );
+    // Measured: 0.91 s (the height is seen only through the tilt's gravity torque).
     println!("after the pick: COM within 2 mm after {com:?} s");
     assert!(com.is_some_and(|t| t <= 1.0), "{com:?}");
 }
@@ -187,7 +187,7 @@ fn within_2x_of_the_oracle(online: &[f64; 4], oracle: &[f64; 4]) {
 
 #[test]
 fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_below_nominal() {
-    // Measured: z 1.51x the oracle, the rotations 0.41-0.74x; z 53x below nominal.
+    // Measured: z 0.72x the oracle, the rotations 0.42-0.66x; z 109x below nominal.
     let [online, oracle, nominal] = contenders(&proof());
     within_2x_of_the_oracle(&online, &oracle);
     assert!(
@@ -199,7 +199,7 @@ fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_be
 }
 
 #[test]
-#[ignore = "after the place, z 2.6x the oracle's (the angles 0.82-1.03x): docs/online.md, Limits"]
+#[ignore = "after the place, phi_x 2.4x the oracle's (z 1.8x, phi_y 1.5x, phi_z 1.7x): docs/online.md, Limits"]
 fn after_a_place_ctc_on_the_online_model_tracks_within_2x_of_the_oracle() {
     let [online, oracle, _] = contenders(&pick_and_place());
     within_2x_of_the_oracle(&online, &oracle);

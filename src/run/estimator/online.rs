@@ -114,6 +114,9 @@ struct ChangeDetector {
     /// the older, which predates its onset (docs/online.md, Changes).
     checkpoints: [Checkpoint; 2],
     next_checkpoint: f64,
+    /// When the payload's variances are reopened a second time: one `lag` after a detection,
+    /// once the causal filter's transition between the two payloads has passed.
+    again_at: Option<f64>,
     lag: f64,
 }
 
@@ -221,6 +224,7 @@ impl OnlineEstimator {
                 last: None,
                 checkpoints: [start; 2],
                 next_checkpoint: 0.0,
+                again_at: None,
                 lag: causal_filter::estimator_delay(config.cutoff, dt) + config.change_time,
             },
         };
@@ -259,6 +263,13 @@ impl OnlineEstimator {
                     self.filter.restore(&self.change.checkpoints[0]);
                     self.filter.reopen(&self.change.reopen);
                     self.guard.unlimited_until = self.change.quiet_until;
+                    self.change.again_at = Some(t + self.change.lag);
+                }
+                // The first reopening's variance is spent on samples the causal filter still
+                // mixes from both payloads: reopened once more when they have passed.
+                if self.change.again_at.is_some_and(|a| t >= a) {
+                    self.change.again_at = None;
+                    self.filter.reopen(&self.change.reopen);
                 }
                 self.change.keep(t, &self.filter);
                 innovation
@@ -543,6 +554,7 @@ mod tests {
             last: None,
             checkpoints: [estimator().filter.checkpoint(); 2],
             next_checkpoint: 0.0,
+            again_at: None,
             lag: 0.03,
         };
         let dt = 1e-3;
