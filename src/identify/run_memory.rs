@@ -3,7 +3,7 @@
 
 /// Bytes `identify` and `replay` hold per sample of the run at their peak (the read's arrays,
 /// the uniform grid, poses, filtered series, rates, the model samples, the predicted forces),
-/// rounded up from the 536 measured: docs/performance.md, Identification.
+/// rounded up from the 505 measured: docs/performance.md, Identification.
 pub const BYTES_PER_SAMPLE: u64 = 640;
 
 /// The process without the run: the model, the estimator's fixed-size state, the buffers.
