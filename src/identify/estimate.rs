@@ -232,7 +232,6 @@ pub fn fit(input: &FitInput, samples: &Samples, source: &str) -> Result<Fit, Mea
                 rhs -= y.column(j) * input.prior_mean[j];
             }
             let l = whitener(&propagated[m], &force_var);
-            let y = rows.at(k, source)?;
             let ys = Matrix4xP::from(y, &columns);
             let wy = l * &ys.0;
             let wr = l * rhs;
@@ -266,10 +265,10 @@ pub fn fit(input: &FitInput, samples: &Samples, source: &str) -> Result<Fit, Mea
     let mut scores = DMatrix::zeros(ks.len(), p);
     let mut r2 = Vector4::zeros();
     for (m, &k) in ks.iter().enumerate() {
-        let l = whitener(&propagated[m], &force_var);
         let y = rows.at(k, source)?;
         let res = samples.tau[k] - y * theta;
         r2 += res.component_mul(&res);
+        let l = whitener(&propagated[m], &force_var);
         let ys = Matrix4xP::from(y, &columns);
         let g = (l * &ys.0).transpose() * (l * res);
         scores.row_mut(m).copy_from(&g.transpose());
