@@ -213,7 +213,7 @@ const RUN_BY_TESTS: [(&str, &str, &str); 4] = [
         "a_study_gives_the_probability_of_a_tracking_bound_with_and_without_adaptation",
     ),
     (
-        "study report out/online_pick --bound 4e-4",
+        "study report out/online_pick --bound 1.5e-4",
         "tests/online_rapier.rs",
         "a_study_gives_the_probability_of_a_tracking_bound_with_and_without_adaptation",
     ),

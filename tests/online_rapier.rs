@@ -1,7 +1,8 @@
 //! The online twin proven on the rapier plant (docs/online.md, Following a payload): the paper's
 //! move shifted in yaw away from the yaw singularity, the disturbance off, no initial error,
 //! sensor noise on (1e-5 m, 0.2 N), a 1 kg payload picked off-centre at 4 s
-//! (`models/scenarios/online_pick.toml`), the controller not told. Bounds: the online mass
+//! (`models/scenarios/online_pick.toml`), the controller not told; it starts from the robot as
+//! identified (the robot file and the friction `identify` finds on the plant, checked here). Bounds: the online mass
 //! within 2 % and the centre of mass within 2 mm of the truth within 1 s of the pick and from
 //! then on; CTC on the online model within 2x of the oracle (CTC on the plant's true parameters,
 //! its friction compensated) on every axis from 1 s after the pick, and 5x below CTC on the
@@ -10,8 +11,9 @@
 
 use std::path::Path;
 
-use upsps_twin::control::ctc::{FrictionCompensation, RateSource};
 use upsps_twin::control::Controller;
+use upsps_twin::identify::measured::{MeasuredRun, ReadOptions};
+use upsps_twin::identify::pipeline::{identify, IdentifyOptions};
 use upsps_twin::record::series::{SeriesRecorder, SeriesSample};
 use upsps_twin::robot::RobotParams;
 use upsps_twin::run::build::{build_controller, build_oracle, run_scenario_controlled};
@@ -150,7 +152,7 @@ fn the_online_centre_of_mass_follows_a_pick_within_2_mm_in_a_second() {
         truth(&s, p.payload_mass, p.payload_position),
         0..3,
     );
-    // Measured: 0.91 s (the height is seen only through the tilt's gravity torque).
+    // Measured: 0.031 s (0.91 s from no friction known: docs/online.md, Following a payload).
     println!("after the pick: COM within 2 mm after {com:?} s");
     assert!(com.is_some_and(|t| t <= 1.0), "{com:?}");
 }
@@ -187,7 +189,7 @@ fn within_2x_of_the_oracle(online: &[f64; 4], oracle: &[f64; 4]) {
 
 #[test]
 fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_below_nominal() {
-    // Measured: z 0.72x the oracle, the rotations 0.42-0.66x; z 109x below nominal.
+    // Measured: z 1.18x the oracle, the rotations 0.41-0.49x; z 64x below nominal.
     let [online, oracle, nominal] = contenders(&proof());
     within_2x_of_the_oracle(&online, &oracle);
     assert!(
@@ -199,35 +201,67 @@ fn after_a_pick_ctc_on_the_online_model_tracks_within_2x_of_the_oracle_and_5x_be
 }
 
 #[test]
-#[ignore = "after the place, phi_x 2.4x the oracle's (z 1.8x, phi_y 1.5x, phi_z 1.7x): docs/online.md, Limits"]
 fn after_a_place_ctc_on_the_online_model_tracks_within_2x_of_the_oracle() {
+    // Measured: 1.09, 0.78, 1.33, 1.05 (z, phi_x, phi_y, phi_z).
     let [online, oracle, _] = contenders(&pick_and_place());
     within_2x_of_the_oracle(&online, &oracle);
 }
-/// The proof without its event, the controller's model an identified robot: the plant's own
-/// parameters and its friction compensated at the desired rates, as the online model does.
-fn identified_without_event() -> Scenario {
-    let mut s = proof();
-    s.events.clear();
-    let f = &s.friction;
-    s.controller.friction_compensation = Some(FrictionCompensation {
-        coulomb: f.coulomb.0,
-        viscous: f.viscous.0,
-        coulomb_velocity: f.coulomb_velocity,
-        rates: RateSource::Desired,
-    });
-    s
+
+#[test]
+fn the_proof_starts_from_the_robot_identify_finds_on_its_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = Path::new(SCENARIOS).join("online_identify.toml");
+    let excitation = Scenario::load(&scenario).unwrap();
+    let s = proof();
+    // The identification's plant is the proof's.
+    assert_eq!(excitation.plant.kind, s.plant.kind);
+    assert_eq!(excitation.friction, s.friction);
+    assert_eq!(excitation.mismatch, s.mismatch);
+    let mcap = dir.path().join("excite.mcap");
+    twin(&[
+        "simulate",
+        "--scenario",
+        &scenario.display().to_string(),
+        "--out",
+        &mcap.display().to_string(),
+    ]);
+    let measured = MeasuredRun::read(&mcap, &ReadOptions::default()).unwrap();
+    let robot = RobotParams::default();
+    let id = identify(&measured, &robot, &IdentifyOptions::default()).unwrap();
+    let used = s.controller.friction_compensation.unwrap();
+    let found = &id.friction;
+    println!(
+        "identified on the proof's plant: platform {:.4} kg, Coulomb {:?} N, viscous {:?} N s/m",
+        id.params.platform.mass, found.coulomb, found.viscous
+    );
+    // The scenario holds the identified friction to four digits, and the robot file is the
+    // identified platform within the identification's own accuracy.
+    for i in 0..4 {
+        assert!(
+            (used.coulomb[i] / found.coulomb[i] - 1.0).abs() < 1e-3,
+            "{used:?}"
+        );
+        assert!(
+            (used.viscous[i] / found.viscous[i] - 1.0).abs() < 1e-3,
+            "{used:?}"
+        );
+    }
+    assert_eq!(used.coulomb_velocity, id.coulomb_velocity);
+    assert!((id.params.platform.mass / robot.platform.mass - 1.0).abs() < 1e-3);
 }
 
 #[test]
 fn without_an_event_the_online_model_costs_nothing() {
-    let s = identified_without_event();
+    // The proof without its event; the fixed contender is the identified robot the online
+    // model starts from.
+    let mut s = proof();
+    s.events.clear();
     let online = max_error_from(&run(&s, "online"), 1.0);
     let fixed = max_error_from(&run(&s, "fixed"), 1.0);
     println!(
         "max |e| after 1 s without an event: online {online:?}, fixed identified robot {fixed:?}"
     );
-    // Measured: 1.02, 1.00, 1.00, 1.01 (z, phi_x, phi_y, phi_z); the data agree with the robot
+    // Measured: 1.02, 0.99, 0.99, 1.02 (z, phi_x, phi_y, phi_z); the data agree with the robot
     // file, so the guard keeps it, and the gains' stability margin costs the few per cent.
     within(1.1, &online, &fixed, "fixed");
 }
@@ -293,15 +327,16 @@ fn a_study_gives_the_probability_of_a_tracking_bound_with_and_without_adaptation
             "--jobs",
             "1",
         ]);
-        twin(&["study", "report", &o, "--bound", "4e-4"]);
+        twin(&["study", "report", &o, "--bound", "1.5e-4"]);
         let report = std::fs::read_to_string(out.join("report/report.md")).unwrap();
         rows.push(bound_row(&report));
     }
     println!(
-        "P(max |e| after 1 s < 4e-4): online {:?}, nominal {:?}",
+        "P(max |e| after 1 s < 1.5e-4): online {:?}, nominal {:?}",
         rows[0], rows[1]
     );
-    // Measured: 12 of 12 on the online model, [0.758, 1]; none on the nominal one.
+    // Measured: 12 of 12 on the online model, [0.758, 1] (worst run 1.2e-4); none on the
+    // nominal one (best run 1.9e-4).
     let [(met_online, runs, ci_online), (met_nominal, _, ci_nominal)] = [rows[0], rows[1]];
     assert_eq!(runs, 12);
     assert!(met_online >= 10 && met_nominal == 0, "{rows:?}");
