@@ -2,12 +2,13 @@
 //! move shifted in yaw away from the yaw singularity, the disturbance off, no initial error,
 //! sensor noise on (1e-5 m, 0.2 N), a 1 kg payload picked off-centre at 4 s
 //! (`models/scenarios/online_pick.toml`), the controller not told; it starts from the robot as
-//! identified (the robot file and the friction `identify` finds on the plant, checked here). Bounds: the online mass
-//! within 2 % and the centre of mass within 2 mm of the truth within 1 s of the pick and from
-//! then on; CTC on the online model within 2x of the oracle (CTC on the plant's true parameters,
-//! its friction compensated) on every axis from 1 s after the pick, and 5x below CTC on the
-//! nominal model on z; without an event, within 10 % of CTC on the fixed true robot; a place
-//! followed the same way. `--nocapture` prints the figures.
+//! identified (the robot file and the friction `identify` finds on the plant, checked here).
+//! Bounds: the online mass within 2 % and the centre of mass within 2 mm of the truth within 1 s
+//! of the pick and from then on; CTC on the online model within 2x of the oracle (CTC on the
+//! plant's true parameters, its friction compensated) on every axis from 1 s after the pick, and
+//! 5x below CTC on the nominal model on z; without an event, within 10 % of CTC on the fixed
+//! identified robot it starts from; a place followed the same way. `--nocapture` prints the
+//! figures.
 
 use std::path::Path;
 
