@@ -188,7 +188,7 @@ fn with_sensor_noise_the_reported_intervals_cover_the_truth() {
             if (d.mean[i] - t).abs() <= 1.96 * std {
                 inside[i] += 1;
             }
-            // Informative where the issue of a payload lies: mass within 1 %, COM within 1 mm.
+            // Informative where a payload matters: mass within 1 %, COM within 1 mm.
             let (limit, what) = match key.as_str() {
                 "platform.mass" => (0.01 * t, "1 %"),
                 k if k.starts_with("platform.com") => (1e-3, "1 mm"),

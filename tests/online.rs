@@ -139,7 +139,11 @@ fn a_motionless_robot_keeps_the_covariance_bounded_and_the_estimate_consistent()
     let robot = RobotParams::default();
     let (summary, rec) = run(&text);
     let prior_mass_std = robot.platform.mass;
-    let prior_std = s.estimator.as_ref().unwrap();
+    let (coulomb_std, viscous_std) = s
+        .estimator
+        .as_ref()
+        .unwrap()
+        .friction_std(s.controller.friction_compensation.as_ref());
     for smp in &rec.samples {
         let e = smp.estimate.unwrap();
         assert!(e.mass > 0.0 && e.mass_std <= prior_mass_std, "{e:?}");
@@ -147,14 +151,8 @@ fn a_motionless_robot_keeps_the_covariance_bounded_and_the_estimate_consistent()
             e.coulomb.iter().chain(&e.viscous).all(|v| *v >= 0.0),
             "{e:?}"
         );
-        assert!(e
-            .coulomb_std
-            .iter()
-            .all(|v| *v <= prior_std.coulomb_std + 1e-9));
-        assert!(e
-            .viscous_std
-            .iter()
-            .all(|v| *v <= prior_std.viscous_std + 1e-9));
+        assert!(e.coulomb_std.iter().all(|v| *v <= coulomb_std + 1e-9));
+        assert!(e.viscous_std.iter().all(|v| *v <= viscous_std + 1e-9));
         let all = [e.mass, e.mass_std]
             .into_iter()
             .chain(e.com)
@@ -168,9 +166,7 @@ fn a_motionless_robot_keeps_the_covariance_bounded_and_the_estimate_consistent()
     let (mass, _) = truth(&text);
     assert!((e.mass / mass - 1.0).abs() < 0.01, "{e:?}");
     assert!(
-        e.viscous_std
-            .iter()
-            .all(|v| *v > 0.5 * prior_std.viscous_std),
+        e.viscous_std.iter().all(|v| *v > 0.5 * viscous_std),
         "{e:?}"
     );
 }

@@ -155,7 +155,7 @@ impl OnlineEstimator {
             },
         );
         let set = config.set();
-        let (mean, std) = prior_of(config, input.robot, &prior);
+        let (mean, std) = prior_of(config, input.robot, &prior, input.friction.as_ref());
         let estimated = OnlineVector::from_fn(|j, _| {
             let on = set.contains(Group::of_column(ONLINE_COLUMNS[j]));
             if on {
@@ -459,7 +459,9 @@ fn prior_of(
     config: &EstimatorConfig,
     robot: &RobotParams,
     prior: &Theta,
+    friction: Option<&FrictionCompensation>,
 ) -> (OnlineVector, OnlineVector) {
+    let (coulomb_std, viscous_std) = config.friction_std(friction);
     let m = config.payload_mass_std.unwrap_or(robot.platform.mass);
     let size = config.payload_size.unwrap_or(robot.platform.radius);
     let mean = OnlineVector::from_fn(|j, _| prior[ONLINE_COLUMNS[j]]);
@@ -467,8 +469,8 @@ fn prior_of(
         0 => m,
         1..=3 => m * size,
         4..=9 => m * size * size,
-        10..=13 => config.coulomb_std,
-        _ => config.viscous_std,
+        10..=13 => coulomb_std,
+        _ => viscous_std,
     });
     (mean, std)
 }

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Checker, ConfigError};
-use crate::control::ctc::RateSource;
+use crate::control::ctc::{FrictionCompensation, RateSource};
 use crate::robot::parameter_groups::{
     EstimateSet, Group, DEFAULT_COULOMB_STD, DEFAULT_VISCOUS_STD,
 };
@@ -71,9 +71,11 @@ pub struct EstimatorConfig {
     /// default: the platform's radius.
     pub payload_size: Option<f64>,
     /// Prior standard deviations of each limb's Coulomb force (N) and viscous coefficient
-    /// (N s/m), about the controller's friction compensation (none: zero).
-    pub coulomb_std: f64,
-    pub viscous_std: f64,
+    /// (N s/m), about the controller's friction compensation (none: zero); default: that
+    /// compensation's largest value, a friction known to within its own size, or 20 N and
+    /// 50 N s/m where it has none ([`Self::friction_std`]).
+    pub coulomb_std: Option<f64>,
+    pub viscous_std: Option<f64>,
     /// The guard: the controller takes a parameter once its standard deviation is below this
     /// fraction of its prior's (the rest stay at the prior), starting with the mass ...
     pub start_fraction: f64,
@@ -106,8 +108,8 @@ impl Default for EstimatorConfig {
             covariance_floor: 1e-3,
             payload_mass_std: None,
             payload_size: None,
-            coulomb_std: DEFAULT_COULOMB_STD,
-            viscous_std: DEFAULT_VISCOUS_STD,
+            coulomb_std: None,
+            viscous_std: None,
             start_fraction: 0.02,
             inertia_margin: 3.0,
             inertia_tolerance: 0.03,
@@ -118,7 +120,31 @@ impl Default for EstimatorConfig {
     }
 }
 
+/// The smallest prior standard deviation of a friction parameter (N, N s/m).
+const MIN_FRICTION_STD: f64 = 1e-3;
+
 impl EstimatorConfig {
+    /// The prior standard deviations of the Coulomb and viscous parameters about `compensation`
+    /// (the controller's): the keys where given, else the compensation's largest value (a
+    /// friction someone identified is known to within its size: docs/online.md, Following a
+    /// payload), else the defaults for a friction nobody measured.
+    pub fn friction_std(&self, compensation: Option<&FrictionCompensation>) -> (f64, f64) {
+        let size = |values: Option<[f64; 4]>, default: f64| {
+            let largest = values.map_or(0.0, |v| v.iter().fold(0.0, |m: f64, x| m.max(x.abs())));
+            if largest > 0.0 {
+                largest.max(MIN_FRICTION_STD)
+            } else {
+                default
+            }
+        };
+        (
+            self.coulomb_std
+                .unwrap_or_else(|| size(compensation.map(|f| f.coulomb), DEFAULT_COULOMB_STD)),
+            self.viscous_std
+                .unwrap_or_else(|| size(compensation.map(|f| f.viscous), DEFAULT_VISCOUS_STD)),
+        )
+    }
+
     /// The estimated groups ([`Self::check`] has refused any other word).
     pub fn set(&self) -> EstimateSet {
         EstimateSet::parse(self.estimate.iter().map(String::as_str)).unwrap_or_default()
@@ -148,8 +174,12 @@ impl EstimatorConfig {
         if let Some(v) = self.payload_size {
             c.range_closed("payload_size", v, 0.01, 10.0)?;
         }
-        c.range_closed("coulomb_std", self.coulomb_std, 1e-3, 1e6)?;
-        c.range_closed("viscous_std", self.viscous_std, 1e-3, 1e6)?;
+        if let Some(v) = self.coulomb_std {
+            c.range_closed("coulomb_std", v, MIN_FRICTION_STD, 1e6)?;
+        }
+        if let Some(v) = self.viscous_std {
+            c.range_closed("viscous_std", v, MIN_FRICTION_STD, 1e6)?;
+        }
         c.range_open_closed("start_fraction", self.start_fraction, 0.0, 1.0)?;
         c.range_closed("inertia_margin", self.inertia_margin, 0.0, 10.0)?;
         c.range_closed("inertia_tolerance", self.inertia_tolerance, 0.0, 1.0)?;
@@ -193,5 +223,28 @@ mod tests {
         );
         let e = refusal(|c| c.max_rate = f64::NAN);
         assert!(e.contains("`estimator.max_rate` is NaN"), "{e}");
+        let e = refusal(|c| c.coulomb_std = Some(0.0));
+        assert!(e.contains("`estimator.coulomb_std` is 0"), "{e}");
+    }
+
+    #[test]
+    fn the_friction_prior_is_the_compensations_size_unless_given() {
+        let c = EstimatorConfig::default();
+        let none = (DEFAULT_COULOMB_STD, DEFAULT_VISCOUS_STD);
+        assert_eq!(c.friction_std(None), none);
+        let identified = FrictionCompensation {
+            coulomb: [0.9, 1.2, -1.1, 1.0],
+            viscous: [4.8, 5.1, 5.2, 5.0],
+            ..FrictionCompensation::default()
+        };
+        assert_eq!(c.friction_std(Some(&identified)), (1.2, 5.2));
+        // A compensation of zeros says nothing about the friction.
+        let zeros = FrictionCompensation::default();
+        assert_eq!(c.friction_std(Some(&zeros)), none);
+        let given = EstimatorConfig {
+            coulomb_std: Some(0.3),
+            ..c
+        };
+        assert_eq!(given.friction_std(Some(&identified)), (0.3, 5.2));
     }
 }
