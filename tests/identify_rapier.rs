@@ -20,11 +20,11 @@ mod report_study;
 #[path = "support/twin_cli.rs"]
 mod twin_cli;
 use report_study::study_from_report;
-use twin_cli::twin;
+use twin_cli::{simulate_measured, twin};
 
 use upsps_twin::control::ctc::FrictionCompensation;
 use upsps_twin::experiments::compare::{nominal_vs_identified, run_contenders};
-use upsps_twin::identify::measured::{MeasuredRun, ReadOptions};
+use upsps_twin::identify::measured::MeasuredRun;
 use upsps_twin::identify::pipeline::{identify, validate, IdentifyOptions};
 use upsps_twin::identify::replay::{replay, report, Verdict};
 use upsps_twin::identify::Identified as Estimate;
@@ -75,15 +75,7 @@ fn measure_over(dir: &Path, base: &str, extra: &str) -> MeasuredRun {
         format!("base = \"{SCENARIOS}/{base}.toml\"\n{extra}"),
     )
     .unwrap();
-    let mcap = dir.join(format!("{base}-over.mcap"));
-    twin(&[
-        "simulate",
-        "--scenario",
-        &scenario.display().to_string(),
-        "--out",
-        &mcap.display().to_string(),
-    ]);
-    MeasuredRun::read(&mcap, &ReadOptions::default()).unwrap()
+    simulate_measured(&scenario, &dir.join(format!("{base}-over.mcap")))
 }
 
 /// Measure (two runs), identify, validate: once for every test of this file.
@@ -94,16 +86,8 @@ fn identified() -> &'static Identified {
         let p = |name: &str| dir.path().join(name);
         let mut runs = Vec::new();
         for run in ["identify_excite", "identify_validate"] {
-            let scenario = format!("{SCENARIOS}/{run}.toml");
-            let mcap = p(&format!("{run}.mcap"));
-            twin(&[
-                "simulate",
-                "--scenario",
-                &scenario,
-                "--out",
-                &mcap.display().to_string(),
-            ]);
-            runs.push(MeasuredRun::read(&mcap, &ReadOptions::default()).unwrap());
+            let scenario = Path::new(SCENARIOS).join(format!("{run}.toml"));
+            runs.push(simulate_measured(&scenario, &p(&format!("{run}.mcap"))));
         }
         let nominal = RobotParams::default();
         let opts = IdentifyOptions::default();

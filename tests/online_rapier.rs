@@ -13,7 +13,6 @@
 use std::path::Path;
 
 use upsps_twin::control::Controller;
-use upsps_twin::identify::measured::{MeasuredRun, ReadOptions};
 use upsps_twin::identify::pipeline::{identify, IdentifyOptions};
 use upsps_twin::record::series::{SeriesRecorder, SeriesSample};
 use upsps_twin::robot::RobotParams;
@@ -26,7 +25,7 @@ use upsps_twin::run::scenario::Scenario;
 
 #[path = "support/twin_cli.rs"]
 mod twin_cli;
-use twin_cli::twin;
+use twin_cli::{simulate_measured, twin};
 
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/scenarios");
 
@@ -218,15 +217,7 @@ fn the_proof_starts_from_the_robot_identify_finds_on_its_plant() {
     assert_eq!(excitation.plant.kind, s.plant.kind);
     assert_eq!(excitation.friction, s.friction);
     assert_eq!(excitation.mismatch, s.mismatch);
-    let mcap = dir.path().join("excite.mcap");
-    twin(&[
-        "simulate",
-        "--scenario",
-        &scenario.display().to_string(),
-        "--out",
-        &mcap.display().to_string(),
-    ]);
-    let measured = MeasuredRun::read(&mcap, &ReadOptions::default()).unwrap();
+    let measured = simulate_measured(&scenario, &dir.path().join("excite.mcap"));
     let robot = RobotParams::default();
     let id = identify(&measured, &robot, &IdentifyOptions::default()).unwrap();
     let used = s.controller.friction_compensation.unwrap();

@@ -25,3 +25,20 @@ pub fn twin_in(dir: Option<&Path>, args: &[&str]) -> String {
 pub fn twin(args: &[&str]) -> String {
     twin_in(None, args)
 }
+
+/// `upsps-twin simulate` of `scenario` into `mcap`, read back as `identify` reads a record.
+#[allow(dead_code)] // only the identification tests record runs to read
+pub fn simulate_measured(
+    scenario: &Path,
+    mcap: &Path,
+) -> upsps_twin::identify::measured::MeasuredRun {
+    use upsps_twin::identify::measured::{MeasuredRun, ReadOptions};
+    twin(&[
+        "simulate",
+        "--scenario",
+        &scenario.display().to_string(),
+        "--out",
+        &mcap.display().to_string(),
+    ]);
+    MeasuredRun::read(mcap, &ReadOptions::default()).unwrap()
+}
